@@ -1,0 +1,576 @@
+//! The Minigrid environment core: agent pose, the seven actions, rewards, termination, the
+//! egocentric partial view and both kinds of frame.
+
+use crate::grid::{Grid, GridError};
+use crate::object::{ObjId, ObjectType, EMPTY_ENCODING, OUTSIDE_WALL_ENCODING, UNSEEN_ENCODING};
+use crate::render::Renderer;
+use crate::rng::NpRandom;
+use std::fmt;
+
+/// Minigrid's action set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum Action {
+    /// Turn counter-clockwise.
+    Left = 0,
+    /// Turn clockwise.
+    Right = 1,
+    /// Move one cell forward if the cell is empty or can be overlapped.
+    Forward = 2,
+    /// Pick up the object in front, if hands are empty.
+    Pickup = 3,
+    /// Drop the carried object onto the empty cell in front.
+    Drop = 4,
+    /// Toggle (open, close, unlock, open a box) the object in front.
+    Toggle = 5,
+    /// Do nothing (BabyAI's "done").
+    Done = 6,
+}
+
+impl Action {
+    /// All actions in index order.
+    pub const ALL: [Action; 7] = [
+        Self::Left,
+        Self::Right,
+        Self::Forward,
+        Self::Pickup,
+        Self::Drop,
+        Self::Toggle,
+        Self::Done,
+    ];
+
+    /// The action with Minigrid's index `i`, if any.
+    pub fn from_index(i: i64) -> Option<Self> {
+        usize::try_from(i)
+            .ok()
+            .and_then(|i| Self::ALL.get(i).copied())
+    }
+}
+
+/// Unit vector for each direction (0 = east, 1 = south, 2 = west, 3 = north; y grows down).
+pub const DIR_TO_VEC: [(i64, i64); 4] = [(1, 0), (0, 1), (-1, 0), (0, -1)];
+
+/// Why an environment could not be built or stepped.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum EnvError {
+    /// The grid itself was invalid.
+    Grid(GridError),
+    /// An argument had an invalid value.
+    InvalidArgument {
+        /// Which argument.
+        name: &'static str,
+        /// What was wrong with it.
+        reason: String,
+    },
+    /// An action index outside 0..=6.
+    UnknownAction(i64),
+    /// The cell in front of the agent lies outside the grid (the world is not walled in).
+    FrontOutOfBounds((i64, i64)),
+}
+
+impl fmt::Display for EnvError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Grid(e) => e.fmt(f),
+            Self::InvalidArgument { name, reason } => write!(f, "invalid {name}: {reason}"),
+            Self::UnknownAction(a) => write!(f, "unknown action: {a} (expected 0..=6)"),
+            Self::FrontOutOfBounds(p) => {
+                write!(
+                    f,
+                    "the cell in front of the agent, {p:?}, is outside the grid"
+                )
+            }
+        }
+    }
+}
+
+impl std::error::Error for EnvError {}
+
+impl From<GridError> for EnvError {
+    fn from(e: GridError) -> Self {
+        Self::Grid(e)
+    }
+}
+
+/// Settings that Minigrid passes to `MiniGridEnv.__init__`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct EnvConfig {
+    /// Episode length limit; `truncated` once `step_count >= max_steps`.
+    pub max_steps: u32,
+    /// Side of the square egocentric view (odd, >= 3).
+    pub agent_view_size: usize,
+    /// Whether walls and shut doors are transparent.
+    pub see_through_walls: bool,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        Self {
+            max_steps: 100,
+            agent_view_size: 7,
+            see_through_walls: false,
+        }
+    }
+}
+
+/// Result of one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepOutcome {
+    /// `1 - 0.9 * step_count / max_steps` on reaching a goal, else 0.
+    pub reward: f64,
+    /// The agent stepped onto a goal or lava.
+    pub terminated: bool,
+    /// `step_count >= max_steps`.
+    pub truncated: bool,
+}
+
+/// What occupies one cell of the agent's view.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum ViewCell {
+    Empty,
+    Obj(ObjId),
+    /// A cell outside the world, which Minigrid shows as a fresh grey wall.
+    OutsideWall,
+}
+
+/// A Minigrid world with an agent in it (Minigrid's `MiniGridEnv` minus level generation).
+#[derive(Clone, Debug)]
+pub struct GridEnv {
+    /// The world.
+    pub grid: Grid,
+    agent_pos: (i64, i64),
+    agent_dir: u8,
+    carrying: Option<ObjId>,
+    /// Steps taken since the state was set.
+    pub step_count: u32,
+    config: EnvConfig,
+    /// The mission string reported in observations.
+    pub mission: String,
+    /// The environment's random stream (`env.np_random`).
+    pub rng: NpRandom,
+    view: Vec<ViewCell>,
+    vis: Vec<bool>,
+    renderer: Renderer,
+}
+
+impl GridEnv {
+    /// An environment over `grid` with the agent at `agent_pos` facing `agent_dir`, optionally
+    /// carrying an object from the grid's arena. Errors name the offending argument.
+    pub fn new(
+        grid: Grid,
+        agent_pos: (i64, i64),
+        agent_dir: u8,
+        carrying: Option<ObjId>,
+        config: EnvConfig,
+        mission: impl Into<String>,
+    ) -> Result<Self, EnvError> {
+        let v = config.agent_view_size;
+        if v < 3 || v % 2 == 0 {
+            return Err(EnvError::InvalidArgument {
+                name: "agent_view_size",
+                reason: format!("must be odd and >= 3, got {v}"),
+            });
+        }
+        if config.max_steps == 0 {
+            return Err(EnvError::InvalidArgument {
+                name: "max_steps",
+                reason: "must be >= 1".into(),
+            });
+        }
+        let mut env = Self {
+            grid,
+            agent_pos: (0, 0),
+            agent_dir: 0,
+            carrying: None,
+            step_count: 0,
+            config,
+            mission: mission.into(),
+            rng: NpRandom::from_seed(0),
+            view: vec![ViewCell::Empty; v * v],
+            vis: vec![false; v * v],
+            renderer: Renderer::new(),
+        };
+        env.set_agent(agent_pos, agent_dir)?;
+        env.set_carrying(carrying)?;
+        Ok(env)
+    }
+
+    /// Move the agent; the target cell must be inside the grid and empty or overlappable.
+    pub fn set_agent(&mut self, pos: (i64, i64), dir: u8) -> Result<(), EnvError> {
+        if dir > 3 {
+            return Err(EnvError::InvalidArgument {
+                name: "agent_dir",
+                reason: format!("must be 0..=3, got {dir}"),
+            });
+        }
+        if !self.grid.in_bounds(pos.0, pos.1) {
+            return Err(GridError::OutOfBounds {
+                what: "agent_pos".into(),
+                pos,
+            }
+            .into());
+        }
+        if let Some(o) = self.grid.get_obj(pos.0 as usize, pos.1 as usize) {
+            if !o.can_overlap() {
+                return Err(EnvError::InvalidArgument {
+                    name: "agent_pos",
+                    reason: format!("the agent cannot stand on the {} at {pos:?}", o.kind),
+                });
+            }
+        }
+        self.agent_pos = pos;
+        self.agent_dir = dir;
+        Ok(())
+    }
+
+    /// Set the carried object (an arena id not placed in the grid), marking it as carried.
+    pub fn set_carrying(&mut self, id: Option<ObjId>) -> Result<(), EnvError> {
+        if let Some(id) = id {
+            if id as usize >= self.grid.num_objects() {
+                return Err(EnvError::InvalidArgument {
+                    name: "carrying",
+                    reason: format!("no object with id {id}"),
+                });
+            }
+            self.grid.obj_mut(id).cur_pos = Some((-1, -1));
+        }
+        self.carrying = id;
+        Ok(())
+    }
+
+    /// Agent position `(x, y)`.
+    #[inline]
+    pub fn agent_pos(&self) -> (i64, i64) {
+        self.agent_pos
+    }
+
+    /// Agent direction (0 = east, 1 = south, 2 = west, 3 = north).
+    #[inline]
+    pub fn agent_dir(&self) -> u8 {
+        self.agent_dir
+    }
+
+    /// The carried object's id, if any.
+    #[inline]
+    pub fn carrying(&self) -> Option<ObjId> {
+        self.carrying
+    }
+
+    /// The environment's settings.
+    pub fn config(&self) -> &EnvConfig {
+        &self.config
+    }
+
+    /// Change the step limit (takes effect on the next step).
+    pub fn set_max_steps(&mut self, max_steps: u32) -> Result<(), EnvError> {
+        if max_steps == 0 {
+            return Err(EnvError::InvalidArgument {
+                name: "max_steps",
+                reason: "must be >= 1".into(),
+            });
+        }
+        self.config.max_steps = max_steps;
+        Ok(())
+    }
+
+    /// The direction the agent faces, as a unit vector.
+    #[inline]
+    pub fn dir_vec(&self) -> (i64, i64) {
+        DIR_TO_VEC[self.agent_dir as usize]
+    }
+
+    /// The vector pointing to the agent's right.
+    #[inline]
+    pub fn right_vec(&self) -> (i64, i64) {
+        let (dx, dy) = self.dir_vec();
+        (-dy, dx)
+    }
+
+    /// The cell in front of the agent.
+    #[inline]
+    pub fn front_pos(&self) -> (i64, i64) {
+        let (dx, dy) = self.dir_vec();
+        (self.agent_pos.0 + dx, self.agent_pos.1 + dy)
+    }
+
+    /// Minigrid's `_reward()` for the current step count.
+    #[inline]
+    pub fn success_reward(&self) -> f64 {
+        1.0 - 0.9 * (self.step_count as f64 / self.config.max_steps as f64)
+    }
+
+    /// Apply one action with Minigrid's semantics. Allocates nothing.
+    pub fn step(&mut self, action: Action) -> Result<StepOutcome, EnvError> {
+        let fwd = self.front_pos();
+        if !self.grid.in_bounds(fwd.0, fwd.1) {
+            return Err(EnvError::FrontOutOfBounds(fwd));
+        }
+        self.step_count += 1;
+        let (fx, fy) = (fwd.0 as usize, fwd.1 as usize);
+        let fwd_cell = self.grid.get(fx, fy);
+        let mut out = StepOutcome {
+            reward: 0.0,
+            terminated: false,
+            truncated: false,
+        };
+        match action {
+            Action::Left => self.agent_dir = (self.agent_dir + 3) % 4,
+            Action::Right => self.agent_dir = (self.agent_dir + 1) % 4,
+            Action::Forward => {
+                let obj = fwd_cell.map(|id| self.grid.obj(id));
+                if obj.is_none_or(|o| o.can_overlap()) {
+                    self.agent_pos = fwd;
+                }
+                match obj.map(|o| o.kind) {
+                    Some(ObjectType::Goal) => {
+                        out.terminated = true;
+                        out.reward = self.success_reward();
+                    }
+                    Some(ObjectType::Lava) => out.terminated = true,
+                    _ => {}
+                }
+            }
+            Action::Pickup => {
+                if let Some(id) = fwd_cell {
+                    if self.grid.obj(id).can_pickup() && self.carrying.is_none() {
+                        self.carrying = Some(id);
+                        self.grid.obj_mut(id).cur_pos = Some((-1, -1));
+                        self.grid.set(fx, fy, None);
+                    }
+                }
+            }
+            Action::Drop => {
+                if let (None, Some(id)) = (fwd_cell, self.carrying) {
+                    self.grid.set(fx, fy, Some(id));
+                    self.grid.obj_mut(id).cur_pos = Some((fwd.0 as i32, fwd.1 as i32));
+                    self.carrying = None;
+                }
+            }
+            Action::Toggle => {
+                if let Some(id) = fwd_cell {
+                    self.toggle(id, fx, fy);
+                }
+            }
+            Action::Done => {}
+        }
+        out.truncated = self.step_count >= self.config.max_steps;
+        Ok(out)
+    }
+
+    /// Minigrid's `toggle` of the object `id` at `(x, y)`.
+    fn toggle(&mut self, id: ObjId, x: usize, y: usize) {
+        let carried_key_color = self
+            .carrying
+            .map(|c| self.grid.obj(c))
+            .filter(|c| c.kind == ObjectType::Key)
+            .map(|c| c.color);
+        let obj = self.grid.obj_mut(id);
+        match obj.kind {
+            ObjectType::Door if obj.is_locked => {
+                // The key is not consumed; an unlocked door never re-locks.
+                if carried_key_color == Some(obj.color) {
+                    obj.is_locked = false;
+                    obj.is_open = true;
+                }
+            }
+            ObjectType::Door => obj.is_open = !obj.is_open,
+            ObjectType::Box => {
+                // The revealed object's positions are left untouched, as in Minigrid.
+                let contents = obj.contains;
+                self.grid.set(x, y, contents);
+            }
+            _ => {}
+        }
+    }
+
+    /// Side of the egocentric view.
+    #[inline]
+    pub fn view_size(&self) -> usize {
+        self.config.agent_view_size
+    }
+
+    /// World position of view cell `(vx, vy)`; the agent sits at `(V/2, V-1)` looking towards vy = 0.
+    #[inline]
+    fn view_to_world(&self, vx: usize, vy: usize) -> (i64, i64) {
+        let v = self.view_size() as i64;
+        let (f, r) = (self.dir_vec(), self.right_vec());
+        let (ahead, right) = (v - 1 - vy as i64, vx as i64 - v / 2);
+        (
+            self.agent_pos.0 + f.0 * ahead + r.0 * right,
+            self.agent_pos.1 + f.1 * ahead + r.1 * right,
+        )
+    }
+
+    /// Fill the view scratch (`gen_obs_grid`): slice, rotate, occlude, then the carried object.
+    fn compute_view(&mut self) {
+        let v = self.view_size();
+        for vx in 0..v {
+            for vy in 0..v {
+                let (x, y) = self.view_to_world(vx, vy);
+                self.view[vx * v + vy] = if self.grid.in_bounds(x, y) {
+                    self.grid
+                        .get(x as usize, y as usize)
+                        .map_or(ViewCell::Empty, ViewCell::Obj)
+                } else {
+                    ViewCell::OutsideWall
+                };
+            }
+        }
+        if self.config.see_through_walls {
+            self.vis.fill(true);
+        } else {
+            self.process_vis();
+        }
+        let agent_cell = (v / 2) * v + (v - 1);
+        self.view[agent_cell] = self.carrying.map_or(ViewCell::Empty, ViewCell::Obj);
+    }
+
+    fn view_see_behind(&self, c: ViewCell) -> bool {
+        match c {
+            ViewCell::Empty => true,
+            ViewCell::Obj(id) => self.grid.obj(id).see_behind(),
+            ViewCell::OutsideWall => false,
+        }
+    }
+
+    /// Minigrid's `process_vis` over the view, then blanks what is hidden.
+    fn process_vis(&mut self) {
+        let v = self.view_size();
+        let idx = |i: usize, j: usize| i * v + j;
+        self.vis.fill(false);
+        self.vis[idx(v / 2, v - 1)] = true;
+        for j in (0..v).rev() {
+            for i in 0..v - 1 {
+                if !self.vis[idx(i, j)] || !self.view_see_behind(self.view[idx(i, j)]) {
+                    continue;
+                }
+                self.vis[idx(i + 1, j)] = true;
+                if j > 0 {
+                    self.vis[idx(i + 1, j - 1)] = true;
+                    self.vis[idx(i, j - 1)] = true;
+                }
+            }
+            for i in (1..v).rev() {
+                if !self.vis[idx(i, j)] || !self.view_see_behind(self.view[idx(i, j)]) {
+                    continue;
+                }
+                self.vis[idx(i - 1, j)] = true;
+                if j > 0 {
+                    self.vis[idx(i - 1, j - 1)] = true;
+                    self.vis[idx(i, j - 1)] = true;
+                }
+            }
+        }
+        for (c, &seen) in self.view.iter_mut().zip(&self.vis) {
+            if !seen {
+                *c = ViewCell::Empty;
+            }
+        }
+    }
+
+    fn view_cell_encoding(&self, c: ViewCell) -> [u8; 3] {
+        match c {
+            ViewCell::Empty => EMPTY_ENCODING,
+            ViewCell::Obj(id) => self.grid.obj(id).encode(),
+            ViewCell::OutsideWall => OUTSIDE_WALL_ENCODING,
+        }
+    }
+
+    /// The observation image (`obs["image"]`): `V x V x 3`, laid out `[vx][vy][channel]`.
+    /// Panics if `out` is not `V * V * 3` long. Allocates nothing.
+    pub fn observe_into(&mut self, out: &mut [u8]) {
+        let v = self.view_size();
+        assert_eq!(out.len(), v * v * 3, "observe_into: wrong buffer length");
+        self.compute_view();
+        for (k, (&c, &seen)) in self.view.iter().zip(&self.vis).enumerate() {
+            let enc = if seen {
+                self.view_cell_encoding(c)
+            } else {
+                UNSEEN_ENCODING
+            };
+            out[k * 3..k * 3 + 3].copy_from_slice(&enc);
+        }
+    }
+
+    /// The visibility mask of the current view, `[vx][vy]` (Minigrid's `vis_mask`).
+    pub fn visibility_into(&mut self, out: &mut [bool]) {
+        self.compute_view();
+        out.copy_from_slice(&self.vis);
+    }
+
+    /// `FullyObsWrapper`'s image: the grid encoding with the agent cell set to `(10, 0, dir)`.
+    pub fn full_encoding_into(&self, out: &mut [u8]) {
+        self.grid.encode_into(out);
+        let o = (self.agent_pos.0 as usize * self.grid.height() + self.agent_pos.1 as usize) * 3;
+        out[o..o + 3].copy_from_slice(&[ObjectType::Agent as u8, 0, self.agent_dir]);
+    }
+
+    /// `(height, width)` in pixels of a full frame at `tile_size`.
+    pub fn frame_shape(&self, tile_size: usize) -> (usize, usize) {
+        (
+            self.grid.height() * tile_size,
+            self.grid.width() * tile_size,
+        )
+    }
+
+    /// Minigrid's full frame (`get_full_render`): `H*ts x W*ts x 3` RGB, optionally highlighting the
+    /// cells the agent sees. Panics if `out` has the wrong length.
+    pub fn render_into(&mut self, tile_size: usize, highlight: bool, out: &mut [u8]) {
+        let (w, h) = (self.grid.width(), self.grid.height());
+        let v = self.view_size();
+        if highlight {
+            self.compute_view();
+        }
+        let Self {
+            grid,
+            renderer,
+            vis,
+            agent_pos,
+            agent_dir,
+            ..
+        } = self;
+        let (ax, ay) = *agent_pos;
+        let dir = *agent_dir;
+        let (f, r) = (
+            DIR_TO_VEC[dir as usize],
+            (-DIR_TO_VEC[dir as usize].1, DIR_TO_VEC[dir as usize].0),
+        );
+        let vi = v as i64;
+        renderer.draw_grid(tile_size, w, h, out, |i, j| {
+            let enc = grid.encode_cell(i, j);
+            let here = (i as i64, j as i64) == (ax, ay);
+            let hl = highlight && {
+                // Inverse of view_to_world; no occlusion beyond the mask.
+                let (lx, ly) = (i as i64 - ax, j as i64 - ay);
+                let right = r.0 * lx + r.1 * ly;
+                let ahead = f.0 * lx + f.1 * ly;
+                let (vx, vy) = (right + vi / 2, vi - 1 - ahead);
+                (0..vi).contains(&vx) && (0..vi).contains(&vy) && vis[(vx * vi + vy) as usize]
+            };
+            (enc, here.then_some(dir), hl)
+        });
+    }
+
+    /// Minigrid's agent-POV frame (`get_pov_render`): the `V x V` view with hidden cells blank, the
+    /// agent at the bottom centre facing up, visible cells highlighted.
+    pub fn render_agent_view_into(&mut self, tile_size: usize, out: &mut [u8]) {
+        self.compute_view();
+        let v = self.view_size();
+        let Self {
+            grid,
+            renderer,
+            vis,
+            view,
+            ..
+        } = self;
+        renderer.draw_grid(tile_size, v, v, out, |i, j| {
+            let enc = match view[i * v + j] {
+                ViewCell::Empty => EMPTY_ENCODING,
+                ViewCell::Obj(id) => grid.obj(id).encode(),
+                ViewCell::OutsideWall => OUTSIDE_WALL_ENCODING,
+            };
+            let here = (i, j) == (v / 2, v - 1);
+            (enc, here.then_some(3), vis[i * v + j])
+        });
+    }
+}

@@ -1,0 +1,342 @@
+//! The grid: a row-major array of cells over an arena of objects.
+
+use crate::object::{Color, DoorState, ObjId, ObjectType, WorldObj, EMPTY_ENCODING};
+use std::fmt;
+
+/// Why a grid or state could not be built.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum GridError {
+    /// Width or height below Minigrid's minimum of 3.
+    TooSmall {
+        /// Requested width.
+        width: usize,
+        /// Requested height.
+        height: usize,
+    },
+    /// A position outside the grid.
+    OutOfBounds {
+        /// What the position was for.
+        what: String,
+        /// The position.
+        pos: (i64, i64),
+    },
+    /// An encoding triple that names no object.
+    BadEncoding {
+        /// Where the triple was found.
+        what: String,
+        /// The triple.
+        triple: [u8; 3],
+    },
+}
+
+impl fmt::Display for GridError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::TooSmall { width, height } => {
+                write!(
+                    f,
+                    "grid must be at least 3x3, got width={width} height={height}"
+                )
+            }
+            Self::OutOfBounds { what, pos } => {
+                write!(f, "{what}: position {pos:?} is outside the grid")
+            }
+            Self::BadEncoding { what, triple } => {
+                write!(
+                    f,
+                    "{what}: encoding {triple:?} is not a valid (type, colour, state)"
+                )
+            }
+        }
+    }
+}
+
+impl std::error::Error for GridError {}
+
+/// A `width x height` grid. Cell `(x, y)` is stored at `y * width + x`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Grid {
+    width: usize,
+    height: usize,
+    cells: Vec<Option<ObjId>>,
+    objects: Vec<WorldObj>,
+}
+
+impl Grid {
+    /// An empty grid. Errors if either side is below 3, as Minigrid asserts.
+    pub fn new(width: usize, height: usize) -> Result<Self, GridError> {
+        if width < 3 || height < 3 {
+            return Err(GridError::TooSmall { width, height });
+        }
+        Ok(Self {
+            width,
+            height,
+            cells: vec![None; width * height],
+            objects: Vec::new(),
+        })
+    }
+
+    /// Empty every cell and forget every object, keeping the allocations (used by level resets).
+    pub fn clear(&mut self, width: usize, height: usize) -> Result<(), GridError> {
+        if width < 3 || height < 3 {
+            return Err(GridError::TooSmall { width, height });
+        }
+        self.width = width;
+        self.height = height;
+        self.cells.clear();
+        self.cells.resize(width * height, None);
+        self.objects.clear();
+        Ok(())
+    }
+
+    /// Width in cells.
+    #[inline]
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height in cells.
+    #[inline]
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Whether `(x, y)` lies inside the grid.
+    #[inline]
+    pub fn in_bounds(&self, x: i64, y: i64) -> bool {
+        x >= 0 && y >= 0 && (x as usize) < self.width && (y as usize) < self.height
+    }
+
+    /// Add an object to the arena without placing it; returns its id.
+    pub fn add_object(&mut self, obj: WorldObj) -> ObjId {
+        self.objects.push(obj);
+        (self.objects.len() - 1) as ObjId
+    }
+
+    /// The object with id `id`.
+    #[inline]
+    pub fn obj(&self, id: ObjId) -> &WorldObj {
+        &self.objects[id as usize]
+    }
+
+    /// The object with id `id`, mutably.
+    #[inline]
+    pub fn obj_mut(&mut self, id: ObjId) -> &mut WorldObj {
+        &mut self.objects[id as usize]
+    }
+
+    /// Number of objects in the arena (placed, carried, inside boxes or removed).
+    pub fn num_objects(&self) -> usize {
+        self.objects.len()
+    }
+
+    /// The object id at `(x, y)`. Panics outside the grid, as Minigrid asserts.
+    #[inline]
+    pub fn get(&self, x: usize, y: usize) -> Option<ObjId> {
+        assert!(
+            x < self.width && y < self.height,
+            "get({x}, {y}) outside grid"
+        );
+        self.cells[y * self.width + x]
+    }
+
+    /// The object at `(x, y)`, if any.
+    #[inline]
+    pub fn get_obj(&self, x: usize, y: usize) -> Option<&WorldObj> {
+        self.get(x, y).map(|id| self.obj(id))
+    }
+
+    /// Put `id` (or nothing) at `(x, y)`. Positions of the object are not touched, as in Minigrid.
+    #[inline]
+    pub fn set(&mut self, x: usize, y: usize, id: Option<ObjId>) {
+        assert!(
+            x < self.width && y < self.height,
+            "set({x}, {y}) outside grid"
+        );
+        self.cells[y * self.width + x] = id;
+    }
+
+    /// Add `obj` to the arena and place it at `(x, y)`, setting `init_pos` and `cur_pos`.
+    pub fn place(&mut self, x: usize, y: usize, mut obj: WorldObj) -> ObjId {
+        obj.init_pos = Some((x as i32, y as i32));
+        obj.cur_pos = Some((x as i32, y as i32));
+        let id = self.add_object(obj);
+        self.set(x, y, Some(id));
+        id
+    }
+
+    /// Place a fresh object at `(x, y)` without touching its positions (Minigrid's `grid.set`).
+    pub fn put(&mut self, x: usize, y: usize, obj: WorldObj) -> ObjId {
+        let id = self.add_object(obj);
+        self.set(x, y, Some(id));
+        id
+    }
+
+    /// A horizontal line of fresh objects of `kind` starting at `(x, y)`, `length` cells long.
+    pub fn horz_wall(&mut self, x: usize, y: usize, length: usize, kind: ObjectType, color: Color) {
+        for i in 0..length {
+            self.put(x + i, y, WorldObj::new(kind, color));
+        }
+    }
+
+    /// A vertical line of fresh objects of `kind` starting at `(x, y)`, `length` cells long.
+    pub fn vert_wall(&mut self, x: usize, y: usize, length: usize, kind: ObjectType, color: Color) {
+        for j in 0..length {
+            self.put(x, y + j, WorldObj::new(kind, color));
+        }
+    }
+
+    /// Grey walls around the `w x h` rectangle at `(x, y)`: top, bottom, left, right (Minigrid order).
+    pub fn wall_rect(&mut self, x: usize, y: usize, w: usize, h: usize) {
+        self.horz_wall(x, y, w, ObjectType::Wall, Color::Grey);
+        self.horz_wall(x, y + h - 1, w, ObjectType::Wall, Color::Grey);
+        self.vert_wall(x, y, h, ObjectType::Wall, Color::Grey);
+        self.vert_wall(x + w - 1, y, h, ObjectType::Wall, Color::Grey);
+    }
+
+    /// Encoding of cell `(x, y)`: the object's triple or `(1, 0, 0)` for an empty cell.
+    #[inline]
+    pub fn encode_cell(&self, x: usize, y: usize) -> [u8; 3] {
+        match self.get(x, y) {
+            Some(id) => self.obj(id).encode(),
+            None => EMPTY_ENCODING,
+        }
+    }
+
+    /// Minigrid's `grid.encode()` (all visible) into `out`, laid out `[x][y][channel]`.
+    /// Panics if `out` is not `width * height * 3` long.
+    pub fn encode_into(&self, out: &mut [u8]) {
+        assert_eq!(
+            out.len(),
+            self.width * self.height * 3,
+            "encode_into: wrong buffer length"
+        );
+        for x in 0..self.width {
+            for y in 0..self.height {
+                let o = (x * self.height + y) * 3;
+                out[o..o + 3].copy_from_slice(&self.encode_cell(x, y));
+            }
+        }
+    }
+
+    /// `grid.encode()` as a new vector.
+    pub fn encode(&self) -> Vec<u8> {
+        let mut out = vec![0; self.width * self.height * 3];
+        self.encode_into(&mut out);
+        out
+    }
+
+    /// Build a grid from a `[x][y][channel]` encoding (Minigrid's `Grid.decode`, keeping colours of
+    /// goals and lava as given). Unseen, empty and agent cells decode to empty.
+    pub fn decode(width: usize, height: usize, encoding: &[u8]) -> Result<Self, GridError> {
+        let mut g = Self::new(width, height)?;
+        if encoding.len() != width * height * 3 {
+            return Err(GridError::BadEncoding {
+                what: format!(
+                    "encoding of length {} for a {width}x{height} grid",
+                    encoding.len()
+                ),
+                triple: [0, 0, 0],
+            });
+        }
+        for x in 0..width {
+            for y in 0..height {
+                let o = (x * height + y) * 3;
+                let t = [encoding[o], encoding[o + 1], encoding[o + 2]];
+                if let Some(obj) = decode_object(t, &format!("cell ({x}, {y})"))? {
+                    g.place(x, y, obj);
+                }
+            }
+        }
+        Ok(g)
+    }
+
+    /// Minigrid's `grid.slice(top_x, top_y, w, h)`: cells outside this grid become grey walls.
+    /// Objects are copied (Minigrid shares them), which is indistinguishable for encoding and rendering.
+    pub fn slice(&self, top_x: i64, top_y: i64, w: usize, h: usize) -> Result<Self, GridError> {
+        let mut g = Self::new(w, h)?;
+        for j in 0..h {
+            for i in 0..w {
+                let (x, y) = (top_x + i as i64, top_y + j as i64);
+                if self.in_bounds(x, y) {
+                    if let Some(id) = self.get(x as usize, y as usize) {
+                        g.put(i, j, self.obj(id).clone());
+                    }
+                } else {
+                    g.put(i, j, WorldObj::new(ObjectType::Wall, Color::Grey));
+                }
+            }
+        }
+        Ok(g)
+    }
+
+    /// Minigrid's `rotate_left()` (counter-clockwise): old `(i, j)` goes to new `(j, width - 1 - i)`.
+    pub fn rotate_left(&self) -> Self {
+        let mut g = Self::new(self.height, self.width).expect("sides already >= 3");
+        g.objects = self.objects.clone();
+        for i in 0..self.width {
+            for j in 0..self.height {
+                g.set(j, self.width - 1 - i, self.get(i, j));
+            }
+        }
+        g
+    }
+}
+
+/// Decode one `(type, colour, state)` triple: `None` for unseen/empty/agent, an error for junk.
+pub fn decode_object(t: [u8; 3], what: &str) -> Result<Option<WorldObj>, GridError> {
+    let bad = || GridError::BadEncoding {
+        what: what.to_string(),
+        triple: t,
+    };
+    let kind = ObjectType::from_index(t[0]).ok_or_else(bad)?;
+    let color = Color::from_index(t[1]).ok_or_else(bad)?;
+    Ok(match kind {
+        ObjectType::Unseen | ObjectType::Empty | ObjectType::Agent => None,
+        ObjectType::Door => Some(WorldObj::door(
+            color,
+            DoorState::from_index(t[2]).ok_or_else(bad)?,
+        )),
+        _ if t[2] != 0 => return Err(bad()),
+        _ => Some(WorldObj::new(kind, color)),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn encode_decode_round_trip() {
+        let mut g = Grid::new(5, 4).unwrap();
+        g.wall_rect(0, 0, 5, 4);
+        g.place(1, 1, WorldObj::new(ObjectType::Key, Color::Red));
+        g.place(2, 2, WorldObj::door(Color::Blue, DoorState::Locked));
+        let e = g.encode();
+        assert_eq!(&e[(1 * 4 + 1) * 3..(1 * 4 + 1) * 3 + 3], &[5, 0, 0]);
+        assert_eq!(&e[(2 * 4 + 2) * 3..(2 * 4 + 2) * 3 + 3], &[4, 2, 2]);
+        let d = Grid::decode(5, 4, &e).unwrap();
+        assert_eq!(d.encode(), e);
+    }
+
+    #[test]
+    fn rotate_left_four_times_is_identity() {
+        let mut g = Grid::new(4, 3).unwrap();
+        g.place(0, 1, WorldObj::new(ObjectType::Ball, Color::Green));
+        let r = g.rotate_left();
+        assert_eq!((r.width(), r.height()), (3, 4));
+        // Old (0, 1) goes to new (1, 4 - 1 - 0) = (1, 3).
+        assert_eq!(r.get_obj(1, 3).unwrap().kind, ObjectType::Ball);
+        assert_eq!(
+            r.rotate_left().rotate_left().rotate_left().encode(),
+            g.encode()
+        );
+    }
+
+    #[test]
+    fn bad_encoding_is_named() {
+        let err = decode_object([5, 0, 1], "cell (1, 2)").unwrap_err();
+        assert!(err.to_string().contains("cell (1, 2)"));
+        assert!(Grid::new(2, 5).is_err());
+    }
+}

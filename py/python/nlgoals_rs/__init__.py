@@ -1,0 +1,42 @@
+"""Minigrid-exact BabyAI gridworld in Rust (native module of the nlgoals toolkit).
+
+Positions are ``(x, y)`` with y growing down; encodings are Minigrid's ``(type, colour, state)``
+triples laid out ``[x][y][channel]``. See ``GridEnv`` and ``Rng``.
+"""
+
+from ._native import GridEnv, Rng, __version__, render_tile
+
+#: Minigrid's ``OBJECT_TO_IDX``.
+OBJECT_TO_IDX = {
+    "unseen": 0,
+    "empty": 1,
+    "wall": 2,
+    "floor": 3,
+    "door": 4,
+    "key": 5,
+    "ball": 6,
+    "box": 7,
+    "goal": 8,
+    "lava": 9,
+    "agent": 10,
+}
+#: Minigrid's ``COLOR_TO_IDX``.
+COLOR_TO_IDX = {"red": 0, "green": 1, "blue": 2, "purple": 3, "yellow": 4, "grey": 5}
+#: Minigrid's ``STATE_TO_IDX`` (door states).
+STATE_TO_IDX = {"open": 0, "closed": 1, "locked": 2}
+#: Minigrid's ``COLOR_NAMES``: sorted, the order random colour draws index.
+COLOR_NAMES = sorted(COLOR_TO_IDX)
+#: Action indices.
+ACTIONS = {"left": 0, "right": 1, "forward": 2, "pickup": 3, "drop": 4, "toggle": 5, "done": 6}
+
+__all__ = [
+    "ACTIONS",
+    "COLOR_NAMES",
+    "COLOR_TO_IDX",
+    "GridEnv",
+    "OBJECT_TO_IDX",
+    "Rng",
+    "STATE_TO_IDX",
+    "__version__",
+    "render_tile",
+]

@@ -1,0 +1,106 @@
+"""Type stubs for the native module ``nlgoals_rs._native``."""
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+Triple = tuple[int, int, int]
+
+class Rng:
+    """numpy's ``Generator(PCG64(SeedSequence(seed)))``, bit for bit, with Minigrid's helpers."""
+
+    def __init__(self, seed: int) -> None: ...
+    def integers(self, low: int, high: int) -> int:
+        """``integers(low, high)``, high exclusive."""
+    def uniform(self, low: float = 0.0, high: float = 1.0) -> float:
+        """``uniform(low, high)``."""
+    def mixed(
+        self,
+        ops: npt.NDArray[np.uint8],
+        int_low: npt.NDArray[np.int64],
+        int_high: npt.NDArray[np.int64],
+        float_low: npt.NDArray[np.float64],
+        float_high: npt.NDArray[np.float64],
+    ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+        """Op 0 draws ``integers(int_low[k], int_high[k])``, op 1 ``uniform(float_low[k], float_high[k])``."""
+    def rand_bool(self) -> bool:
+        """Minigrid ``_rand_bool``."""
+    def rand_elem(self, seq: Any) -> Any:
+        """Minigrid ``_rand_elem``."""
+    def rand_subset(self, seq: Any, n: int) -> list[Any]:
+        """Minigrid ``_rand_subset``."""
+    def rand_color(self) -> str:
+        """Minigrid ``_rand_color``."""
+    def rand_pos(self, x_low: int, x_high: int, y_low: int, y_high: int) -> tuple[int, int]:
+        """Minigrid ``_rand_pos``."""
+    def get_state(self) -> tuple[int, int, int | None]:
+        """``(state, inc, buffered 32-bit half or None)``."""
+    def set_state(self, state: tuple[int, int, int | None]) -> None:
+        """Restore a ``get_state`` value."""
+
+class GridEnv:
+    """A Minigrid world with an agent, built from an explicit state."""
+
+    @staticmethod
+    def from_encoding(
+        encoding: npt.NDArray[np.uint8],
+        agent_pos: tuple[int, int],
+        agent_dir: int,
+        carrying: Triple | None = None,
+        contents: dict[tuple[int, int], Triple] | None = None,
+        carrying_contents: Triple | None = None,
+        door_flags: dict[tuple[int, int], tuple[bool, bool]] | None = None,
+        max_steps: int = 100,
+        agent_view_size: int = 7,
+        see_through_walls: bool = False,
+        mission: str = "",
+    ) -> GridEnv:
+        """Build from a ``(width, height, 3)`` encoding, agent pose, carried object and box contents."""
+    def step(self, action: int) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        """One action; ``(obs, reward, terminated, truncated, info)``."""
+    def step_many(
+        self, actions: npt.NDArray[np.int64], obs_out: npt.NDArray[np.uint8] | None = None
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
+        """A whole action sequence in Rust; observations into ``obs_out`` ``(n, V, V, 3)``."""
+    def observation(self) -> dict[str, Any]:
+        """``{"image", "direction", "mission"}`` as Minigrid's ``gen_obs``."""
+    def visibility(self) -> npt.NDArray[np.bool_]:
+        """Visibility mask ``(V, V, 1)`` indexed ``[vx][vy]``."""
+    def grid_encoding(self) -> npt.NDArray[np.uint8]:
+        """``grid.encode()``, ``(width, height, 3)``."""
+    def full_encoding(self) -> npt.NDArray[np.uint8]:
+        """``FullyObsWrapper`` image."""
+    def render(self, tile_size: int = 32, highlight: bool = True) -> npt.NDArray[np.uint8]:
+        """Full frame ``(height*ts, width*ts, 3)``."""
+    def render_agent_view(self, tile_size: int = 8) -> npt.NDArray[np.uint8]:
+        """Agent-POV frame ``(V*ts, V*ts, 3)``."""
+    def render_many(self, out: npt.NDArray[np.uint8], tile_size: int = 32, highlight: bool = True) -> None:
+        """Render the current state into every frame of ``out``."""
+    def box_contents(self, x: int, y: int) -> Triple | None:
+        """Contents of the box at ``(x, y)``."""
+    @property
+    def agent_pos(self) -> tuple[int, int]: ...
+    @property
+    def agent_dir(self) -> int: ...
+    @property
+    def carrying(self) -> Triple | None: ...
+    @property
+    def step_count(self) -> int: ...
+    @property
+    def max_steps(self) -> int: ...
+    @property
+    def agent_view_size(self) -> int: ...
+    @property
+    def width(self) -> int: ...
+    @property
+    def height(self) -> int: ...
+    @property
+    def mission(self) -> str: ...
+
+def render_tile(
+    obj: Triple | None, agent_dir: int | None = None, highlight: bool = False, tile_size: int = 32
+) -> npt.NDArray[np.uint8]:
+    """One tile as Minigrid's ``Grid.render_tile``."""

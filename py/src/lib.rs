@@ -1,0 +1,687 @@
+//! PyO3 bindings: the native module behind `nlgoals_rs`. The only crate that knows about Python.
+//!
+//! Conventions: every error names the argument or value at fault and becomes a Python exception;
+//! calls that do real work release the GIL; arrays go out as numpy arrays of the documented shape.
+
+use gridworld::grid::decode_object;
+use gridworld::{Action, EnvConfig, EnvError, Grid, GridEnv, NpRandom, ObjId, Pcg64};
+use numpy::ndarray::{Array1, Array3};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray3, PyReadonlyArray1, PyReadonlyArray3, PyReadwriteArray4,
+    PyUntypedArrayMethods,
+};
+use pyo3::exceptions::{PyIndexError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+
+fn env_err(e: EnvError) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// Little-endian 32-bit words of a non-negative Python int of any size (numpy's seed entropy).
+fn seed_words(seed: &Bound<'_, PyAny>) -> PyResult<Vec<u32>> {
+    if seed.is_instance_of::<pyo3::types::PyBool>() || !seed.is_instance_of::<pyo3::types::PyInt>()
+    {
+        return Err(PyTypeError::new_err(format!(
+            "seed must be a non-negative int, got {}",
+            seed.repr()?
+        )));
+    }
+    if seed.lt(0)? {
+        return Err(PyValueError::new_err(format!(
+            "seed must be non-negative, got {seed}"
+        )));
+    }
+    let bits: usize = seed.call_method0("bit_length")?.extract()?;
+    let n_words = bits.div_ceil(32).max(1);
+    let bytes: Vec<u8> = seed
+        .call_method1("to_bytes", (n_words * 4, "little"))?
+        .extract()?;
+    Ok(bytes
+        .chunks(4)
+        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect())
+}
+
+/// numpy's `Generator(PCG64(SeedSequence(seed)))`, bit for bit, with Minigrid's helpers.
+#[pyclass(module = "nlgoals_rs", name = "Rng")]
+#[derive(Clone)]
+struct PyRng {
+    inner: NpRandom,
+}
+
+#[pymethods]
+impl PyRng {
+    #[new]
+    fn new(seed: &Bound<'_, PyAny>) -> PyResult<Self> {
+        Ok(Self {
+            inner: NpRandom::from_seed_words(&seed_words(seed)?),
+        })
+    }
+
+    /// `integers(low, high)`, high exclusive.
+    fn integers(&mut self, low: i64, high: i64) -> PyResult<i64> {
+        if high <= low {
+            return Err(PyValueError::new_err(format!(
+                "high must be > low, got low={low} high={high}"
+            )));
+        }
+        Ok(self.inner.integers(low, high))
+    }
+
+    /// `uniform(low, high)`; like numpy, `high - low` must be finite and non-negative.
+    #[pyo3(signature = (low=0.0, high=1.0))]
+    fn uniform(&mut self, low: f64, high: f64) -> PyResult<f64> {
+        check_uniform_range(low, high)?;
+        Ok(self.inner.uniform(low, high))
+    }
+
+    /// A mixed stream of draws in one call: where `ops[k] == 0` draw `integers(int_low[k],
+    /// int_high[k])` into `ints[k]`, where `ops[k] == 1` draw `uniform(float_low[k], float_high[k])`
+    /// into `floats[k]`. Returns `(ints, floats)`; unused slots hold 0.
+    fn mixed<'py>(
+        &mut self,
+        py: Python<'py>,
+        ops: PyReadonlyArray1<'py, u8>,
+        int_low: PyReadonlyArray1<'py, i64>,
+        int_high: PyReadonlyArray1<'py, i64>,
+        float_low: PyReadonlyArray1<'py, f64>,
+        float_high: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<(Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>)> {
+        let (ops, il, ih, fl, fh) = (
+            ops.as_slice()?,
+            int_low.as_slice()?,
+            int_high.as_slice()?,
+            float_low.as_slice()?,
+            float_high.as_slice()?,
+        );
+        let n = ops.len();
+        for (name, len) in [
+            ("int_low", il.len()),
+            ("int_high", ih.len()),
+            ("float_low", fl.len()),
+            ("float_high", fh.len()),
+        ] {
+            if len != n {
+                return Err(PyValueError::new_err(format!(
+                    "{name} has length {len}, ops has {n}"
+                )));
+            }
+        }
+        if let Some(k) = (0..n).find(|&k| ops[k] > 1 || (ops[k] == 0 && ih[k] <= il[k])) {
+            return Err(PyValueError::new_err(format!(
+                "draw {k}: op {} with int_low={} int_high={} is invalid (op must be 0 or 1, and high > low)",
+                ops[k], il[k], ih[k]
+            )));
+        }
+        for k in (0..n).filter(|&k| ops[k] == 1) {
+            check_uniform_range(fl[k], fh[k])
+                .map_err(|e| PyValueError::new_err(format!("draw {k}: {e}")))?;
+        }
+        let mut ints = Array1::<i64>::zeros(n);
+        let mut floats = Array1::<f64>::zeros(n);
+        let rng = &mut self.inner;
+        py.detach(|| {
+            for k in 0..n {
+                if ops[k] == 0 {
+                    ints[k] = rng.integers(il[k], ih[k]);
+                } else {
+                    floats[k] = rng.uniform(fl[k], fh[k]);
+                }
+            }
+        });
+        Ok((ints.into_pyarray(py), floats.into_pyarray(py)))
+    }
+
+    /// Minigrid `_rand_bool()`.
+    fn rand_bool(&mut self) -> bool {
+        self.inner.rand_bool()
+    }
+
+    /// Minigrid `_rand_elem(seq)`.
+    fn rand_elem<'py>(&mut self, seq: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let items: Vec<Bound<'py, PyAny>> = seq.try_iter()?.collect::<PyResult<_>>()?;
+        if items.is_empty() {
+            return Err(PyValueError::new_err("rand_elem: seq is empty"));
+        }
+        Ok(items[self.inner.rand_index(items.len())].clone())
+    }
+
+    /// Minigrid `_rand_subset(seq, n)` (removal by first equal element, like `list.remove`).
+    fn rand_subset<'py>(
+        &mut self,
+        seq: &Bound<'py, PyAny>,
+        n: usize,
+    ) -> PyResult<Vec<Bound<'py, PyAny>>> {
+        let mut pool: Vec<Bound<'py, PyAny>> = seq.try_iter()?.collect::<PyResult<_>>()?;
+        if n > pool.len() {
+            return Err(PyValueError::new_err(format!(
+                "rand_subset: n = {n} exceeds len(seq) = {}",
+                pool.len()
+            )));
+        }
+        let mut out = Vec::with_capacity(n);
+        while out.len() < n {
+            let e = pool[self.inner.rand_index(pool.len())].clone();
+            let mut first = None;
+            for (i, x) in pool.iter().enumerate() {
+                if x.eq(&e)? {
+                    first = Some(i);
+                    break;
+                }
+            }
+            pool.remove(first.expect("drawn element is in the pool"));
+            out.push(e);
+        }
+        Ok(out)
+    }
+
+    /// Minigrid `_rand_color()`: a name from the sorted `COLOR_NAMES`.
+    fn rand_color(&mut self) -> &'static str {
+        self.inner.rand_color().name()
+    }
+
+    /// Minigrid `_rand_pos(x_low, x_high, y_low, y_high)`.
+    fn rand_pos(
+        &mut self,
+        x_low: i64,
+        x_high: i64,
+        y_low: i64,
+        y_high: i64,
+    ) -> PyResult<(i64, i64)> {
+        if x_high <= x_low || y_high <= y_low {
+            return Err(PyValueError::new_err(
+                "rand_pos: each high must exceed its low",
+            ));
+        }
+        Ok(self.inner.rand_pos(x_low, x_high, y_low, y_high))
+    }
+
+    /// The bit generator state `(state, inc, buffered 32-bit half or None)`.
+    fn get_state(&self) -> (u128, u128, Option<u32>) {
+        self.inner.bitgen().parts()
+    }
+
+    /// Restore a state returned by `get_state`.
+    fn set_state(&mut self, state: (u128, u128, Option<u32>)) {
+        self.inner = NpRandom::from_bitgen(Pcg64::from_parts(state.0, state.1, state.2));
+    }
+
+    fn __getstate__(&self) -> (u128, u128, Option<u32>) {
+        self.get_state()
+    }
+
+    fn __setstate__(&mut self, state: (u128, u128, Option<u32>)) {
+        self.set_state(state)
+    }
+
+    fn __getnewargs__(&self) -> (u32,) {
+        (0,)
+    }
+}
+
+fn check_uniform_range(low: f64, high: f64) -> PyResult<()> {
+    let range = high - low;
+    if range.is_nan() || range < 0.0 || range.is_infinite() {
+        return Err(PyValueError::new_err(format!(
+            "uniform: high - low must be finite and >= 0, got low={low} high={high}"
+        )));
+    }
+    Ok(())
+}
+
+type Triple = (u8, u8, u8);
+
+/// A Minigrid world with an agent, built from an explicit state.
+#[pyclass(module = "nlgoals_rs", name = "GridEnv")]
+struct PyGridEnv {
+    inner: GridEnv,
+}
+
+/// Decode a triple into an arena object, with its optional box contents.
+fn add_decoded(
+    grid: &mut Grid,
+    t: Triple,
+    contents: Option<Triple>,
+    what: &str,
+) -> PyResult<Option<ObjId>> {
+    let obj =
+        decode_object([t.0, t.1, t.2], what).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let Some(mut obj) = obj else { return Ok(None) };
+    if let Some(c) = contents {
+        if obj.kind != gridworld::ObjectType::Box {
+            return Err(PyValueError::new_err(format!(
+                "{what}: contents given for a {}, not a box",
+                obj.kind
+            )));
+        }
+        obj.contains = add_decoded(grid, c, None, &format!("contents of {what}"))?;
+    }
+    Ok(Some(grid.add_object(obj)))
+}
+
+impl PyGridEnv {
+    fn obs<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let v = self.inner.view_size();
+        let mut img = Array3::<u8>::zeros((v, v, 3));
+        self.inner
+            .observe_into(img.as_slice_mut().expect("fresh array is contiguous"));
+        let d = PyDict::new(py);
+        d.set_item("image", img.into_pyarray(py))?;
+        d.set_item("direction", self.inner.agent_dir())?;
+        d.set_item("mission", &self.inner.mission)?;
+        Ok(d)
+    }
+
+    fn triple_of(&self, id: ObjId) -> Triple {
+        let e = self.inner.grid.obj(id).encode();
+        (e[0], e[1], e[2])
+    }
+}
+
+#[pymethods]
+impl PyGridEnv {
+    /// Build a world from a `(width, height, 3)` uint8 encoding (Minigrid's `grid.encode()` layout),
+    /// the agent pose, the carried object as a `(type, colour, state)` triple, and box contents as
+    /// `{(x, y): triple}` (plus `carrying_contents` if the carried object is a box). `door_flags`
+    /// `{(x, y): (is_open, is_locked)}` sets door flags beyond what an encoding can say (a door can
+    /// be open *and* locked after Minigrid's `open_all_doors`).
+    #[staticmethod]
+    #[pyo3(signature = (encoding, agent_pos, agent_dir, carrying=None, contents=None, carrying_contents=None,
+                        door_flags=None, max_steps=100, agent_view_size=7, see_through_walls=false,
+                        mission=String::new()))]
+    #[allow(clippy::too_many_arguments)]
+    fn from_encoding(
+        encoding: PyReadonlyArray3<'_, u8>,
+        agent_pos: (i64, i64),
+        agent_dir: u8,
+        carrying: Option<Triple>,
+        contents: Option<std::collections::HashMap<(i64, i64), Triple>>,
+        carrying_contents: Option<Triple>,
+        door_flags: Option<std::collections::HashMap<(i64, i64), (bool, bool)>>,
+        max_steps: u32,
+        agent_view_size: usize,
+        see_through_walls: bool,
+        mission: String,
+    ) -> PyResult<Self> {
+        let shape = encoding.shape();
+        if shape.len() != 3 || shape[2] != 3 {
+            return Err(PyValueError::new_err(format!(
+                "encoding must have shape (width, height, 3), got {shape:?}"
+            )));
+        }
+        let (w, h) = (shape[0], shape[1]);
+        let flat: Vec<u8> = encoding.as_array().iter().copied().collect();
+        let mut grid = Grid::decode(w, h, &flat)
+            .map_err(|e| PyValueError::new_err(format!("encoding: {e}")))?;
+        for ((x, y), c) in contents.unwrap_or_default() {
+            if !grid.in_bounds(x, y) {
+                return Err(PyValueError::new_err(format!(
+                    "contents: position ({x}, {y}) is outside the grid"
+                )));
+            }
+            let what = format!("contents at ({x}, {y})");
+            let Some(id) = grid.get(x as usize, y as usize) else {
+                return Err(PyValueError::new_err(format!(
+                    "{what}: there is no box at ({x}, {y})"
+                )));
+            };
+            if grid.obj(id).kind != gridworld::ObjectType::Box {
+                return Err(PyValueError::new_err(format!(
+                    "{what}: the object there is a {}, not a box",
+                    grid.obj(id).kind
+                )));
+            }
+            grid.obj_mut(id).contains = add_decoded(&mut grid, c, None, &what)?;
+        }
+        for ((x, y), (is_open, is_locked)) in door_flags.unwrap_or_default() {
+            let door = grid
+                .in_bounds(x, y)
+                .then(|| grid.get(x as usize, y as usize))
+                .flatten()
+                .filter(|&id| grid.obj(id).kind == gridworld::ObjectType::Door);
+            let Some(id) = door else {
+                return Err(PyValueError::new_err(format!(
+                    "door_flags: there is no door at ({x}, {y})"
+                )));
+            };
+            let d = grid.obj_mut(id);
+            d.is_open = is_open;
+            d.is_locked = is_locked;
+        }
+        let carried = match carrying {
+            Some(t) => add_decoded(&mut grid, t, carrying_contents, "carrying")?,
+            None if carrying_contents.is_some() => {
+                return Err(PyValueError::new_err(
+                    "carrying_contents given without carrying",
+                ));
+            }
+            None => None,
+        };
+        if let Some(id) = carried {
+            if !grid.obj(id).can_pickup() {
+                return Err(PyValueError::new_err(format!(
+                    "carrying: a {} cannot be carried",
+                    grid.obj(id).kind
+                )));
+            }
+        }
+        let config = EnvConfig {
+            max_steps,
+            agent_view_size,
+            see_through_walls,
+        };
+        let inner =
+            GridEnv::new(grid, agent_pos, agent_dir, carried, config, mission).map_err(env_err)?;
+        Ok(Self { inner })
+    }
+
+    /// Take one action; returns `(obs, reward, terminated, truncated, info)` like Gymnasium.
+    fn step<'py>(&mut self, py: Python<'py>, action: i64) -> PyResult<Bound<'py, PyTuple>> {
+        let a =
+            Action::from_index(action).ok_or_else(|| env_err(EnvError::UnknownAction(action)))?;
+        let out = self.inner.step(a).map_err(env_err)?;
+        let obs = self.obs(py)?;
+        (
+            obs,
+            out.reward,
+            out.terminated,
+            out.truncated,
+            PyDict::new(py),
+        )
+            .into_pyobject(py)
+    }
+
+    /// Run a whole action sequence in Rust with the GIL released. Writes each step's observation
+    /// image into `obs_out` (shape `(n, V, V, 3)`, uint8) when given; returns `(rewards, terminated,
+    /// truncated)` arrays. Stops with an error at the first invalid action, naming its index.
+    #[pyo3(signature = (actions, obs_out=None))]
+    fn step_many<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray1<'py, i64>,
+        obs_out: Option<PyReadwriteArray4<'py, u8>>,
+    ) -> PyResult<(
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<bool>>,
+    )> {
+        let acts = actions.as_slice()?;
+        let n = acts.len();
+        let v = self.inner.view_size();
+        let mut obs_out = obs_out;
+        let mut buf = match obs_out.as_mut() {
+            Some(o) => {
+                if o.shape() != [n, v, v, 3] {
+                    return Err(PyValueError::new_err(format!(
+                        "obs_out must have shape ({n}, {v}, {v}, 3), got {:?}",
+                        o.shape()
+                    )));
+                }
+                Some(
+                    o.as_slice_mut()
+                        .map_err(|_| PyValueError::new_err("obs_out must be C-contiguous"))?,
+                )
+            }
+            None => None,
+        };
+        let mut rewards = Array1::<f64>::zeros(n);
+        let mut terminated = Array1::<bool>::from_elem(n, false);
+        let mut truncated = Array1::<bool>::from_elem(n, false);
+        let env = &mut self.inner;
+        let res: Result<(), (usize, EnvError)> = py.detach(|| {
+            let mut scratch = vec![0u8; v * v * 3];
+            for (k, &a) in acts.iter().enumerate() {
+                let act = Action::from_index(a).ok_or((k, EnvError::UnknownAction(a)))?;
+                let o = env.step(act).map_err(|e| (k, e))?;
+                rewards[k] = o.reward;
+                terminated[k] = o.terminated;
+                truncated[k] = o.truncated;
+                match buf.as_mut() {
+                    Some(b) => env.observe_into(&mut b[k * v * v * 3..(k + 1) * v * v * 3]),
+                    None => env.observe_into(&mut scratch),
+                }
+            }
+            Ok(())
+        });
+        res.map_err(|(k, e)| PyValueError::new_err(format!("actions[{k}]: {e}")))?;
+        Ok((
+            rewards.into_pyarray(py),
+            terminated.into_pyarray(py),
+            truncated.into_pyarray(py),
+        ))
+    }
+
+    /// The current observation dict (`image`, `direction`, `mission`), as Minigrid's `gen_obs`.
+    fn observation<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        self.obs(py)
+    }
+
+    /// The visibility mask of the agent's view, `(V, V)` bool indexed `[vx][vy]`.
+    fn visibility<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray3<bool>> {
+        let v = self.inner.view_size();
+        let mut m = Array3::<bool>::from_elem((v, v, 1), false);
+        self.inner
+            .visibility_into(m.as_slice_mut().expect("contiguous"));
+        m.into_pyarray(py)
+    }
+
+    /// `grid.encode()`: `(width, height, 3)` uint8, all cells visible.
+    fn grid_encoding<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<u8>> {
+        let g = &self.inner.grid;
+        Array3::from_shape_vec((g.width(), g.height(), 3), g.encode())
+            .expect("shape")
+            .into_pyarray(py)
+    }
+
+    /// `FullyObsWrapper` image: the grid encoding with the agent cell set to `(10, 0, dir)`.
+    fn full_encoding<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<u8>> {
+        let g = &self.inner.grid;
+        let mut a = Array3::<u8>::zeros((g.width(), g.height(), 3));
+        self.inner
+            .full_encoding_into(a.as_slice_mut().expect("contiguous"));
+        a.into_pyarray(py)
+    }
+
+    /// Full RGB frame `(height*ts, width*ts, 3)` uint8 (Minigrid's `get_full_render`).
+    #[pyo3(signature = (tile_size=32, highlight=true))]
+    fn render<'py>(
+        &mut self,
+        py: Python<'py>,
+        tile_size: usize,
+        highlight: bool,
+    ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        check_tile_size(tile_size)?;
+        let (h, w) = self.inner.frame_shape(tile_size);
+        let mut img = Array3::<u8>::zeros((h, w, 3));
+        let env = &mut self.inner;
+        py.detach(|| {
+            env.render_into(
+                tile_size,
+                highlight,
+                img.as_slice_mut().expect("contiguous"),
+            )
+        });
+        Ok(img.into_pyarray(py))
+    }
+
+    /// Agent-view RGB frame `(V*ts, V*ts, 3)` uint8 (Minigrid's `get_pov_render`).
+    #[pyo3(signature = (tile_size=8))]
+    fn render_agent_view<'py>(
+        &mut self,
+        py: Python<'py>,
+        tile_size: usize,
+    ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        check_tile_size(tile_size)?;
+        let v = self.inner.view_size();
+        let mut img = Array3::<u8>::zeros((v * tile_size, v * tile_size, 3));
+        let env = &mut self.inner;
+        py.detach(|| {
+            env.render_agent_view_into(tile_size, img.as_slice_mut().expect("contiguous"))
+        });
+        Ok(img.into_pyarray(py))
+    }
+
+    /// Render `n` full frames of the current state into `out` (`(n, H*ts, W*ts, 3)`), for benchmarks
+    /// and batch export; the GIL is released for the whole batch.
+    #[pyo3(signature = (out, tile_size=32, highlight=true))]
+    fn render_many(
+        &mut self,
+        py: Python<'_>,
+        mut out: PyReadwriteArray4<'_, u8>,
+        tile_size: usize,
+        highlight: bool,
+    ) -> PyResult<()> {
+        check_tile_size(tile_size)?;
+        let (h, w) = self.inner.frame_shape(tile_size);
+        let n = out.shape()[0];
+        if out.shape()[1..] != [h, w, 3] {
+            return Err(PyValueError::new_err(format!(
+                "out must have shape (n, {h}, {w}, 3), got {:?}",
+                out.shape()
+            )));
+        }
+        let buf = out
+            .as_slice_mut()
+            .map_err(|_| PyValueError::new_err("out must be C-contiguous"))?;
+        let env = &mut self.inner;
+        py.detach(|| {
+            for frame in buf.chunks_exact_mut(h * w * 3).take(n) {
+                env.render_into(tile_size, highlight, frame);
+            }
+        });
+        Ok(())
+    }
+
+    /// Agent position `(x, y)`.
+    #[getter]
+    fn agent_pos(&self) -> (i64, i64) {
+        self.inner.agent_pos()
+    }
+
+    /// Agent direction (0 = east, 1 = south, 2 = west, 3 = north).
+    #[getter]
+    fn agent_dir(&self) -> u8 {
+        self.inner.agent_dir()
+    }
+
+    /// The carried object's `(type, colour, state)`, or None.
+    #[getter]
+    fn carrying(&self) -> Option<Triple> {
+        self.inner.carrying().map(|id| self.triple_of(id))
+    }
+
+    /// Steps taken so far.
+    #[getter]
+    fn step_count(&self) -> u32 {
+        self.inner.step_count
+    }
+
+    /// Episode step limit.
+    #[getter]
+    fn max_steps(&self) -> u32 {
+        self.inner.config().max_steps
+    }
+
+    /// Side of the egocentric view.
+    #[getter]
+    fn agent_view_size(&self) -> usize {
+        self.inner.view_size()
+    }
+
+    /// Grid width in cells.
+    #[getter]
+    fn width(&self) -> usize {
+        self.inner.grid.width()
+    }
+
+    /// Grid height in cells.
+    #[getter]
+    fn height(&self) -> usize {
+        self.inner.grid.height()
+    }
+
+    /// The mission string.
+    #[getter]
+    fn mission(&self) -> String {
+        self.inner.mission.clone()
+    }
+
+    /// The `(type, colour, state)` inside the box at `(x, y)`, or None if it is empty.
+    fn box_contents(&self, x: i64, y: i64) -> PyResult<Option<Triple>> {
+        let g = &self.inner.grid;
+        if !g.in_bounds(x, y) {
+            return Err(PyIndexError::new_err(format!(
+                "({x}, {y}) is outside the grid"
+            )));
+        }
+        match g.get_obj(x as usize, y as usize) {
+            Some(o) if o.kind == gridworld::ObjectType::Box => {
+                Ok(o.contains.map(|c| self.triple_of(c)))
+            }
+            _ => Err(PyValueError::new_err(format!(
+                "there is no box at ({x}, {y})"
+            ))),
+        }
+    }
+
+    fn __repr__(&self) -> String {
+        let (x, y) = self.inner.agent_pos();
+        format!(
+            "GridEnv({}x{}, agent=({x}, {y}) dir {}, step {}/{})",
+            self.inner.grid.width(),
+            self.inner.grid.height(),
+            self.inner.agent_dir(),
+            self.inner.step_count,
+            self.inner.config().max_steps
+        )
+    }
+}
+
+fn check_tile_size(tile_size: usize) -> PyResult<()> {
+    if tile_size == 0 || tile_size > 1024 {
+        return Err(PyValueError::new_err(format!(
+            "tile_size must be in 1..=1024, got {tile_size}"
+        )));
+    }
+    Ok(())
+}
+
+/// Render one tile like Minigrid's `Grid.render_tile`: `obj` is a `(type, colour, state)` triple or
+/// None for an empty cell. Returns `(tile_size, tile_size, 3)` uint8.
+#[pyfunction]
+#[pyo3(signature = (obj, agent_dir=None, highlight=false, tile_size=32))]
+fn render_tile<'py>(
+    py: Python<'py>,
+    obj: Option<Triple>,
+    agent_dir: Option<u8>,
+    highlight: bool,
+    tile_size: usize,
+) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    check_tile_size(tile_size)?;
+    if let Some(d) = agent_dir.filter(|&d| d > 3) {
+        return Err(PyValueError::new_err(format!(
+            "agent_dir must be 0..=3 or None, got {d}"
+        )));
+    }
+    let enc = match obj {
+        Some(t) => decode_object([t.0, t.1, t.2], "obj")
+            .map_err(|e| PyValueError::new_err(e.to_string()))?
+            .map(|o| o.encode()),
+        None => None,
+    };
+    let px = py.detach(|| gridworld::render_tile(enc, agent_dir, highlight, tile_size));
+    Ok(Array3::from_shape_vec((tile_size, tile_size, 3), px)
+        .expect("shape")
+        .into_pyarray(py))
+}
+
+/// The native module.
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyRng>()?;
+    m.add_class::<PyGridEnv>()?;
+    m.add_function(wrap_pyfunction!(render_tile, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}
