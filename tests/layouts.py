@@ -51,8 +51,15 @@ def random_object(rng: random.Random, allow: tuple[str, ...] | None = None) -> O
     if kind == "door":
         return ("door", color, rng.choice(["open", "closed", "locked", "open_locked"]), None)
     if kind == "box":
-        contents = rng.choice([None, None, ("key", rng.choice(COLORS), 0, None),
-                               ("ball", rng.choice(COLORS), 0, None), ("box", rng.choice(COLORS), 0, None)])
+        contents = rng.choice(
+            [
+                None,
+                None,
+                ("key", rng.choice(COLORS), 0, None),
+                ("ball", rng.choice(COLORS), 0, None),
+                ("box", rng.choice(COLORS), 0, None),
+            ]
+        )
         return ("box", color, 0, contents)
     if kind == "wall" and rng.random() < 0.7:
         color = "grey"
@@ -84,8 +91,14 @@ def random_layout(seed: int) -> Layout:
         if rng.random() < 0.5:
             objects.pop(pos)
         else:
-            objects[pos] = rng.choice([("door", rng.choice(COLORS), "open", None), ("floor", rng.choice(COLORS), 0, None),
-                                       ("goal", rng.choice(COLORS), 0, None), ("lava", "red", 0, None)])
+            objects[pos] = rng.choice(
+                [
+                    ("door", rng.choice(COLORS), "open", None),
+                    ("floor", rng.choice(COLORS), 0, None),
+                    ("goal", rng.choice(COLORS), 0, None),
+                    ("lava", "red", 0, None),
+                ]
+            )
     carrying = random_object(rng, CARRYABLE) if rng.random() < 0.4 else None
     view = rng.choice([7, 7, 7, 3, 5, 9, 11])
     return Layout(
@@ -174,10 +187,7 @@ def make_minigrid(layout: Layout) -> LayoutEnv:
 
 def triple(spec: ObjSpec) -> tuple[int, int, int]:
     kind, color, state, _ = spec
-    if kind == "door":
-        s = {"open": 0, "open_locked": 0, "closed": 1, "locked": 2}[state]
-    else:
-        s = 0
+    s = {"open": 0, "open_locked": 0, "closed": 1, "locked": 2}[state] if kind == "door" else 0
     return (OBJECT_TO_IDX[kind], COLOR_TO_IDX[color], s)
 
 

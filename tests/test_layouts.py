@@ -7,6 +7,7 @@ import random
 
 import numpy as np
 import pytest
+
 from layouts import carried_triple, make_minigrid, make_ours, minigrid_full_encoding, random_layout
 
 NUM_LAYOUTS = 10_000

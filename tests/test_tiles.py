@@ -27,7 +27,13 @@ def all_objects():
             yield Door(c, is_open=is_open, is_locked=is_locked), (OBJECT_TO_IDX["door"], ci, state)
 
 
-@pytest.mark.parametrize("tile_size", [8, 16, 28, 32, 3, 5, 7, 9, 13, 24, 48])
+# The sizes the thesis and Minigrid use, plus odd ones; more under the slow marker (Minigrid's
+# per-pixel Python rasteriser makes large tiles slow to draw on its side).
+SIZES = [8, 16, 28, 32, 5, 7, 13]
+SLOW_SIZES = [3, 9, 24, 48, 64]
+
+
+@pytest.mark.parametrize("tile_size", SIZES + [pytest.param(s, marks=pytest.mark.slow) for s in SLOW_SIZES])
 def test_every_tile_matches_minigrid(tile_size):
     n = 0
     for (obj, trip), agent_dir, highlight in itertools.product(all_objects(), [None, 0, 1, 2, 3], [False, True]):

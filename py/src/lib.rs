@@ -7,7 +7,7 @@ use gridworld::grid::decode_object;
 use gridworld::{Action, EnvConfig, EnvError, Grid, GridEnv, NpRandom, ObjId, Pcg64};
 use numpy::ndarray::{Array1, Array3};
 use numpy::{
-    IntoPyArray, PyArray1, PyArray3, PyReadonlyArray1, PyReadonlyArray3, PyReadwriteArray4,
+    IntoPyArray, PyArray1, PyArray3, PyReadonlyArray1, PyReadonlyArrayDyn, PyReadwriteArray4,
     PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyIndexError, PyTypeError, PyValueError};
@@ -87,7 +87,7 @@ impl PyRng {
         int_high: PyReadonlyArray1<'py, i64>,
         float_low: PyReadonlyArray1<'py, f64>,
         float_high: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<(Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>)> {
+    ) -> PyResult<MixedDraws<'py>> {
         let (ops, il, ih, fl, fh) = (
             ops.as_slice()?,
             int_low.as_slice()?,
@@ -231,6 +231,14 @@ fn check_uniform_range(low: f64, high: f64) -> PyResult<()> {
 }
 
 type Triple = (u8, u8, u8);
+/// `(ints, floats)` returned by `Rng.mixed`.
+type MixedDraws<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>);
+/// `(rewards, terminated, truncated)` returned by `GridEnv.step_many`.
+type StepArrays<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<bool>>,
+    Bound<'py, PyArray1<bool>>,
+);
 
 /// A Minigrid world with an agent, built from an explicit state.
 #[pyclass(module = "nlgoals_rs", name = "GridEnv")]
@@ -292,7 +300,7 @@ impl PyGridEnv {
                         mission=String::new()))]
     #[allow(clippy::too_many_arguments)]
     fn from_encoding(
-        encoding: PyReadonlyArray3<'_, u8>,
+        encoding: &Bound<'_, PyAny>,
         agent_pos: (i64, i64),
         agent_dir: u8,
         carrying: Option<Triple>,
@@ -304,6 +312,12 @@ impl PyGridEnv {
         see_through_walls: bool,
         mission: String,
     ) -> PyResult<Self> {
+        let encoding: PyReadonlyArrayDyn<'_, u8> = encoding.extract().map_err(|_| {
+            let got = describe_array(encoding);
+            PyTypeError::new_err(format!(
+                "encoding must be a uint8 numpy array of shape (width, height, 3), got {got}"
+            ))
+        })?;
         let shape = encoding.shape();
         if shape.len() != 3 || shape[2] != 3 {
             return Err(PyValueError::new_err(format!(
@@ -401,11 +415,7 @@ impl PyGridEnv {
         py: Python<'py>,
         actions: PyReadonlyArray1<'py, i64>,
         obs_out: Option<PyReadwriteArray4<'py, u8>>,
-    ) -> PyResult<(
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray1<bool>>,
-        Bound<'py, PyArray1<bool>>,
-    )> {
+    ) -> PyResult<StepArrays<'py>> {
         let acts = actions.as_slice()?;
         let n = acts.len();
         let v = self.inner.view_size();
@@ -635,6 +645,18 @@ impl PyGridEnv {
             self.inner.step_count,
             self.inner.config().max_steps
         )
+    }
+}
+
+/// `dtype` and `shape` of an array-like, or its type name, for error messages.
+fn describe_array(obj: &Bound<'_, PyAny>) -> String {
+    match (obj.getattr("dtype"), obj.getattr("shape")) {
+        (Ok(d), Ok(s)) => format!("dtype {d} shape {s}"),
+        _ => obj
+            .get_type()
+            .name()
+            .map(|n| n.to_string())
+            .unwrap_or_else(|_| "an unknown object".into()),
     }
 }
 

@@ -2,9 +2,10 @@
 //! egocentric partial view and both kinds of frame.
 
 use crate::grid::{Grid, GridError};
-use crate::object::{ObjId, ObjectType, EMPTY_ENCODING, OUTSIDE_WALL_ENCODING, UNSEEN_ENCODING};
+use crate::object::{code_encoding, ObjId, ObjectType, EMPTY_CODE};
 use crate::render::Renderer;
 use crate::rng::NpRandom;
+use crate::view::{View, MAX_VIEW_SIZE};
 use std::fmt;
 
 /// Minigrid's action set.
@@ -124,15 +125,6 @@ pub struct StepOutcome {
     pub truncated: bool,
 }
 
-/// What occupies one cell of the agent's view.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum ViewCell {
-    Empty,
-    Obj(ObjId),
-    /// A cell outside the world, which Minigrid shows as a fresh grey wall.
-    OutsideWall,
-}
-
 /// A Minigrid world with an agent in it (Minigrid's `MiniGridEnv` minus level generation).
 #[derive(Clone, Debug)]
 pub struct GridEnv {
@@ -148,8 +140,7 @@ pub struct GridEnv {
     pub mission: String,
     /// The environment's random stream (`env.np_random`).
     pub rng: NpRandom,
-    view: Vec<ViewCell>,
-    vis: Vec<bool>,
+    view: View,
     renderer: Renderer,
 }
 
@@ -165,10 +156,10 @@ impl GridEnv {
         mission: impl Into<String>,
     ) -> Result<Self, EnvError> {
         let v = config.agent_view_size;
-        if v < 3 || v % 2 == 0 {
+        if !(3..=MAX_VIEW_SIZE).contains(&v) || v % 2 == 0 {
             return Err(EnvError::InvalidArgument {
                 name: "agent_view_size",
-                reason: format!("must be odd and >= 3, got {v}"),
+                reason: format!("must be odd and in 3..={MAX_VIEW_SIZE}, got {v}"),
             });
         }
         if config.max_steps == 0 {
@@ -186,8 +177,7 @@ impl GridEnv {
             config,
             mission: mission.into(),
             rng: NpRandom::from_seed(0),
-            view: vec![ViewCell::Empty; v * v],
-            vis: vec![false; v * v],
+            view: View::new(v),
             renderer: Renderer::new(),
         };
         env.set_agent(agent_pos, agent_dir)?;
@@ -232,7 +222,7 @@ impl GridEnv {
                     reason: format!("no object with id {id}"),
                 });
             }
-            self.grid.obj_mut(id).cur_pos = Some((-1, -1));
+            self.grid.set_cur_pos(id, Some((-1, -1)));
         }
         self.carrying = id;
         Ok(())
@@ -334,7 +324,7 @@ impl GridEnv {
                 if let Some(id) = fwd_cell {
                     if self.grid.obj(id).can_pickup() && self.carrying.is_none() {
                         self.carrying = Some(id);
-                        self.grid.obj_mut(id).cur_pos = Some((-1, -1));
+                        self.grid.set_cur_pos(id, Some((-1, -1)));
                         self.grid.set(fx, fy, None);
                     }
                 }
@@ -342,7 +332,8 @@ impl GridEnv {
             Action::Drop => {
                 if let (None, Some(id)) = (fwd_cell, self.carrying) {
                     self.grid.set(fx, fy, Some(id));
-                    self.grid.obj_mut(id).cur_pos = Some((fwd.0 as i32, fwd.1 as i32));
+                    self.grid
+                        .set_cur_pos(id, Some((fwd.0 as i32, fwd.1 as i32)));
                     self.carrying = None;
                 }
             }
@@ -364,19 +355,19 @@ impl GridEnv {
             .map(|c| self.grid.obj(c))
             .filter(|c| c.kind == ObjectType::Key)
             .map(|c| c.color);
-        let obj = self.grid.obj_mut(id);
-        match obj.kind {
-            ObjectType::Door if obj.is_locked => {
-                // The key is not consumed; an unlocked door never re-locks.
-                if carried_key_color == Some(obj.color) {
-                    obj.is_locked = false;
-                    obj.is_open = true;
+        match self.grid.obj(id).kind {
+            ObjectType::Door => self.grid.update_placed(x, y, id, |door| {
+                if !door.is_locked {
+                    door.is_open = !door.is_open;
+                } else if carried_key_color == Some(door.color) {
+                    // The key is not consumed; an unlocked door never re-locks.
+                    door.is_locked = false;
+                    door.is_open = true;
                 }
-            }
-            ObjectType::Door => obj.is_open = !obj.is_open,
+            }),
             ObjectType::Box => {
                 // The revealed object's positions are left untouched, as in Minigrid.
-                let contents = obj.contains;
+                let contents = self.grid.obj(id).contains;
                 self.grid.set(x, y, contents);
             }
             _ => {}
@@ -401,79 +392,18 @@ impl GridEnv {
         )
     }
 
-    /// Fill the view scratch (`gen_obs_grid`): slice, rotate, occlude, then the carried object.
+    /// Recompute the view (`gen_obs_grid`).
     fn compute_view(&mut self) {
-        let v = self.view_size();
-        for vx in 0..v {
-            for vy in 0..v {
-                let (x, y) = self.view_to_world(vx, vy);
-                self.view[vx * v + vy] = if self.grid.in_bounds(x, y) {
-                    self.grid
-                        .get(x as usize, y as usize)
-                        .map_or(ViewCell::Empty, ViewCell::Obj)
-                } else {
-                    ViewCell::OutsideWall
-                };
-            }
-        }
-        if self.config.see_through_walls {
-            self.vis.fill(true);
-        } else {
-            self.process_vis();
-        }
-        let agent_cell = (v / 2) * v + (v - 1);
-        self.view[agent_cell] = self.carrying.map_or(ViewCell::Empty, ViewCell::Obj);
-    }
-
-    fn view_see_behind(&self, c: ViewCell) -> bool {
-        match c {
-            ViewCell::Empty => true,
-            ViewCell::Obj(id) => self.grid.obj(id).see_behind(),
-            ViewCell::OutsideWall => false,
-        }
-    }
-
-    /// Minigrid's `process_vis` over the view, then blanks what is hidden.
-    fn process_vis(&mut self) {
-        let v = self.view_size();
-        let idx = |i: usize, j: usize| i * v + j;
-        self.vis.fill(false);
-        self.vis[idx(v / 2, v - 1)] = true;
-        for j in (0..v).rev() {
-            for i in 0..v - 1 {
-                if !self.vis[idx(i, j)] || !self.view_see_behind(self.view[idx(i, j)]) {
-                    continue;
-                }
-                self.vis[idx(i + 1, j)] = true;
-                if j > 0 {
-                    self.vis[idx(i + 1, j - 1)] = true;
-                    self.vis[idx(i, j - 1)] = true;
-                }
-            }
-            for i in (1..v).rev() {
-                if !self.vis[idx(i, j)] || !self.view_see_behind(self.view[idx(i, j)]) {
-                    continue;
-                }
-                self.vis[idx(i - 1, j)] = true;
-                if j > 0 {
-                    self.vis[idx(i - 1, j - 1)] = true;
-                    self.vis[idx(i, j - 1)] = true;
-                }
-            }
-        }
-        for (c, &seen) in self.view.iter_mut().zip(&self.vis) {
-            if !seen {
-                *c = ViewCell::Empty;
-            }
-        }
-    }
-
-    fn view_cell_encoding(&self, c: ViewCell) -> [u8; 3] {
-        match c {
-            ViewCell::Empty => EMPTY_ENCODING,
-            ViewCell::Obj(id) => self.grid.obj(id).encode(),
-            ViewCell::OutsideWall => OUTSIDE_WALL_ENCODING,
-        }
+        let corner = self.view_to_world(0, 0);
+        let (f, r) = (self.dir_vec(), self.right_vec());
+        let dims = (self.grid.width() as i64, self.grid.height() as i64);
+        let carried = self
+            .carrying
+            .map_or(EMPTY_CODE, |id| self.grid.obj(id).code());
+        let see_through = self.config.see_through_walls;
+        let codes = self.grid.codes();
+        self.view
+            .compute(codes, dims, corner, f, r, carried, see_through);
     }
 
     /// The observation image (`obs["image"]`): `V x V x 3`, laid out `[vx][vy][channel]`.
@@ -482,20 +412,18 @@ impl GridEnv {
         let v = self.view_size();
         assert_eq!(out.len(), v * v * 3, "observe_into: wrong buffer length");
         self.compute_view();
-        for (k, (&c, &seen)) in self.view.iter().zip(&self.vis).enumerate() {
-            let enc = if seen {
-                self.view_cell_encoding(c)
-            } else {
-                UNSEEN_ENCODING
-            };
-            out[k * 3..k * 3 + 3].copy_from_slice(&enc);
-        }
+        self.view.encode_into(out);
     }
 
     /// The visibility mask of the current view, `[vx][vy]` (Minigrid's `vis_mask`).
+    /// Panics if `out` is not `V * V` long.
     pub fn visibility_into(&mut self, out: &mut [bool]) {
+        let v = self.view_size();
+        assert_eq!(out.len(), v * v, "visibility_into: wrong buffer length");
         self.compute_view();
-        out.copy_from_slice(&self.vis);
+        for (k, seen) in out.iter_mut().enumerate() {
+            *seen = self.view.seen(k / v, k % v);
+        }
     }
 
     /// `FullyObsWrapper`'s image: the grid encoding with the agent cell set to `(10, 0, dir)`.
@@ -517,37 +445,32 @@ impl GridEnv {
     /// cells the agent sees. Panics if `out` has the wrong length.
     pub fn render_into(&mut self, tile_size: usize, highlight: bool, out: &mut [u8]) {
         let (w, h) = (self.grid.width(), self.grid.height());
-        let v = self.view_size();
         if highlight {
             self.compute_view();
         }
+        let vi = self.view_size() as i64;
+        let (ax, ay) = self.agent_pos;
+        let dir = self.agent_dir;
+        let (f, r) = (self.dir_vec(), self.right_vec());
         let Self {
             grid,
             renderer,
-            vis,
-            agent_pos,
-            agent_dir,
+            view,
             ..
         } = self;
-        let (ax, ay) = *agent_pos;
-        let dir = *agent_dir;
-        let (f, r) = (
-            DIR_TO_VEC[dir as usize],
-            (-DIR_TO_VEC[dir as usize].1, DIR_TO_VEC[dir as usize].0),
-        );
-        let vi = v as i64;
+        let codes = grid.codes();
         renderer.draw_grid(tile_size, w, h, out, |i, j| {
-            let enc = grid.encode_cell(i, j);
-            let here = (i as i64, j as i64) == (ax, ay);
+            let (lx, ly) = (i as i64 - ax, j as i64 - ay);
             let hl = highlight && {
-                // Inverse of view_to_world; no occlusion beyond the mask.
-                let (lx, ly) = (i as i64 - ax, j as i64 - ay);
-                let right = r.0 * lx + r.1 * ly;
-                let ahead = f.0 * lx + f.1 * ly;
-                let (vx, vy) = (right + vi / 2, vi - 1 - ahead);
-                (0..vi).contains(&vx) && (0..vi).contains(&vy) && vis[(vx * vi + vy) as usize]
+                // World to view coordinates (the inverse of `view_to_world`).
+                let vx = r.0 * lx + r.1 * ly + vi / 2;
+                let vy = vi - 1 - (f.0 * lx + f.1 * ly);
+                (0..vi).contains(&vx)
+                    && (0..vi).contains(&vy)
+                    && view.seen(vx as usize, vy as usize)
             };
-            (enc, here.then_some(dir), hl)
+            let here = lx == 0 && ly == 0;
+            (code_encoding(codes[j * w + i]), here.then_some(dir), hl)
         });
     }
 
@@ -556,21 +479,144 @@ impl GridEnv {
     pub fn render_agent_view_into(&mut self, tile_size: usize, out: &mut [u8]) {
         self.compute_view();
         let v = self.view_size();
-        let Self {
-            grid,
-            renderer,
-            vis,
-            view,
-            ..
-        } = self;
+        let Self { renderer, view, .. } = self;
         renderer.draw_grid(tile_size, v, v, out, |i, j| {
-            let enc = match view[i * v + j] {
-                ViewCell::Empty => EMPTY_ENCODING,
-                ViewCell::Obj(id) => grid.obj(id).encode(),
-                ViewCell::OutsideWall => OUTSIDE_WALL_ENCODING,
-            };
             let here = (i, j) == (v / 2, v - 1);
-            (enc, here.then_some(3), vis[i * v + j])
+            (
+                code_encoding(view.shown_code(i, j)),
+                here.then_some(3),
+                view.seen(i, j),
+            )
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::object::{Color, DoorState, WorldObj};
+
+    fn room(w: usize, h: usize) -> Grid {
+        let mut g = Grid::new(w, h).unwrap();
+        g.wall_rect(0, 0, w, h);
+        g
+    }
+
+    #[test]
+    fn success_on_the_last_step_terminates_and_truncates() {
+        let mut g = room(5, 5);
+        g.place(2, 1, WorldObj::new(ObjectType::Goal, Color::Green));
+        let cfg = EnvConfig {
+            max_steps: 1,
+            ..Default::default()
+        };
+        let mut env = GridEnv::new(g, (1, 1), 0, None, cfg, "").unwrap();
+        let o = env.step(Action::Forward).unwrap();
+        assert_eq!(
+            o,
+            StepOutcome {
+                reward: 0.09999999999999998,
+                terminated: true,
+                truncated: true
+            }
+        );
+    }
+
+    #[test]
+    fn locked_door_needs_a_key_of_its_colour_and_keeps_it() {
+        let mut g = room(5, 5);
+        let door = g.place(2, 1, WorldObj::door(Color::Red, DoorState::Locked));
+        let key = g.add_object(WorldObj::new(ObjectType::Key, Color::Blue));
+        let mut env = GridEnv::new(g, (1, 1), 0, Some(key), EnvConfig::default(), "").unwrap();
+        env.step(Action::Toggle).unwrap();
+        assert!(env.grid.obj(door).is_locked);
+        env.grid.obj_mut(key).color = Color::Red;
+        env.step(Action::Toggle).unwrap();
+        assert!(env.grid.obj(door).is_open && !env.grid.obj(door).is_locked);
+        assert_eq!(env.carrying(), Some(key));
+        env.step(Action::Toggle).unwrap();
+        assert!(!env.grid.obj(door).is_open && !env.grid.obj(door).is_locked);
+    }
+
+    #[test]
+    fn box_toggle_reveals_contents_and_cannot_drop_on_open_door() {
+        let mut g = room(6, 5);
+        let ball = g.add_object(WorldObj::new(ObjectType::Ball, Color::Purple));
+        let mut b = WorldObj::new(ObjectType::Box, Color::Yellow);
+        b.contains = Some(ball);
+        g.place(2, 1, b);
+        let mut env = GridEnv::new(g, (1, 1), 0, None, EnvConfig::default(), "").unwrap();
+        env.step(Action::Toggle).unwrap();
+        assert_eq!(env.grid.get(2, 1), Some(ball));
+        assert_eq!(env.grid.obj(ball).cur_pos, None);
+        env.step(Action::Pickup).unwrap();
+        assert_eq!(env.carrying(), Some(ball));
+        env.grid
+            .put(2, 1, WorldObj::door(Color::Red, DoorState::Open));
+        env.step(Action::Drop).unwrap();
+        assert_eq!(env.carrying(), Some(ball), "cannot drop onto a door");
+    }
+
+    /// The closed-form view equals Minigrid's slice + rotate_left (dir + 1 times) construction.
+    #[test]
+    fn closed_form_view_equals_slice_and_rotate() {
+        let mut g = room(9, 7);
+        g.place(3, 2, WorldObj::new(ObjectType::Key, Color::Red));
+        g.place(6, 4, WorldObj::new(ObjectType::Ball, Color::Green));
+        g.place(2, 5, WorldObj::new(ObjectType::Box, Color::Blue));
+        for v in [3usize, 5, 7, 9] {
+            for dir in 0..4u8 {
+                let cfg = EnvConfig {
+                    agent_view_size: v,
+                    see_through_walls: true,
+                    ..Default::default()
+                };
+                let mut env = GridEnv::new(g.clone(), (4, 3), dir, None, cfg, "").unwrap();
+                let mut obs = vec![0u8; v * v * 3];
+                env.observe_into(&mut obs);
+                let (ax, ay) = (4i64, 3i64);
+                let (vi, hs) = (v as i64, v as i64 / 2);
+                let top = match dir {
+                    0 => (ax, ay - hs),
+                    1 => (ax - hs, ay),
+                    2 => (ax - vi + 1, ay - hs),
+                    _ => (ax - hs, ay - vi + 1),
+                };
+                let mut s = g.slice(top.0, top.1, v, v).unwrap();
+                for _ in 0..dir + 1 {
+                    s = s.rotate_left();
+                }
+                s.set(v / 2, v - 1, None);
+                assert_eq!(obs, s.encode(), "view {v} dir {dir}");
+            }
+        }
+    }
+
+    #[test]
+    fn bad_arguments_are_named() {
+        let g = room(5, 5);
+        let bad_view = EnvConfig {
+            agent_view_size: 4,
+            ..Default::default()
+        };
+        let e = GridEnv::new(g.clone(), (1, 1), 0, None, bad_view, "").unwrap_err();
+        assert!(e.to_string().contains("agent_view_size"));
+        let e = GridEnv::new(g.clone(), (0, 0), 0, None, EnvConfig::default(), "").unwrap_err();
+        assert!(e.to_string().contains("agent_pos"), "{e}");
+        let e = GridEnv::new(g, (9, 1), 0, None, EnvConfig::default(), "").unwrap_err();
+        assert!(e.to_string().contains("agent_pos"), "{e}");
+        assert_eq!(Action::from_index(7), None);
+        assert_eq!(Action::from_index(-1), None);
+    }
+
+    #[test]
+    fn unwalled_edge_is_an_error_not_a_panic() {
+        let g = Grid::new(4, 4).unwrap();
+        let mut env = GridEnv::new(g, (3, 1), 0, None, EnvConfig::default(), "").unwrap();
+        assert_eq!(
+            env.step(Action::Forward),
+            Err(EnvError::FrontOutOfBounds((4, 1)))
+        );
+        assert_eq!(env.step_count, 0);
     }
 }

@@ -1,6 +1,8 @@
 //! The grid: a row-major array of cells over an arena of objects.
 
-use crate::object::{Color, DoorState, ObjId, ObjectType, WorldObj, EMPTY_ENCODING};
+use crate::object::{
+    code_encoding, CellCode, Color, DoorState, ObjId, ObjectType, WorldObj, EMPTY_CODE,
+};
 use std::fmt;
 
 /// Why a grid or state could not be built.
@@ -54,11 +56,17 @@ impl fmt::Display for GridError {
 impl std::error::Error for GridError {}
 
 /// A `width x height` grid. Cell `(x, y)` is stored at `y * width + x`.
-#[derive(Clone, Debug, PartialEq, Eq)]
+///
+/// Beside the object ids the grid keeps each cell's [`CellCode`] (encoding + transparency), so the
+/// view and the renderer never chase object ids. Placing objects keeps the codes current; a change
+/// through [`Grid::obj_mut`] marks them all stale, and they are rebuilt on next use.
+#[derive(Clone, Debug)]
 pub struct Grid {
     width: usize,
     height: usize,
     cells: Vec<Option<ObjId>>,
+    codes: Vec<CellCode>,
+    codes_stale: bool,
     objects: Vec<WorldObj>,
 }
 
@@ -72,6 +80,8 @@ impl Grid {
             width,
             height,
             cells: vec![None; width * height],
+            codes: vec![EMPTY_CODE; width * height],
+            codes_stale: false,
             objects: Vec::new(),
         })
     }
@@ -85,6 +95,9 @@ impl Grid {
         self.height = height;
         self.cells.clear();
         self.cells.resize(width * height, None);
+        self.codes.clear();
+        self.codes.resize(width * height, EMPTY_CODE);
+        self.codes_stale = false;
         self.objects.clear();
         Ok(())
     }
@@ -119,15 +132,48 @@ impl Grid {
         &self.objects[id as usize]
     }
 
-    /// The object with id `id`, mutably.
+    /// The object with id `id`, mutably. Marks the cell codes stale (rebuilt on next use).
     #[inline]
     pub fn obj_mut(&mut self, id: ObjId) -> &mut WorldObj {
+        self.codes_stale = true;
         &mut self.objects[id as usize]
+    }
+
+    /// Set an object's current position; positions do not show in codes, so nothing goes stale.
+    #[inline]
+    pub fn set_cur_pos(&mut self, id: ObjId, pos: Option<(i32, i32)>) {
+        self.objects[id as usize].cur_pos = pos;
+    }
+
+    /// Change the object at `(x, y)` (which must hold `id`) and refresh just that cell's code.
+    #[inline]
+    pub fn update_placed(&mut self, x: usize, y: usize, id: ObjId, f: impl FnOnce(&mut WorldObj)) {
+        debug_assert_eq!(self.get(x, y), Some(id));
+        f(&mut self.objects[id as usize]);
+        self.codes[y * self.width + x] = self.objects[id as usize].code();
+    }
+
+    /// Every cell's [`CellCode`], row-major; rebuilt first if an object changed through `obj_mut`.
+    #[inline]
+    pub fn codes(&mut self) -> &[CellCode] {
+        if self.codes_stale {
+            for (code, cell) in self.codes.iter_mut().zip(&self.cells) {
+                *code = cell.map_or(EMPTY_CODE, |id| self.objects[id as usize].code());
+            }
+            self.codes_stale = false;
+        }
+        &self.codes
     }
 
     /// Number of objects in the arena (placed, carried, inside boxes or removed).
     pub fn num_objects(&self) -> usize {
         self.objects.len()
+    }
+
+    /// All cells, row-major (`y * width + x`).
+    #[inline]
+    pub fn cells(&self) -> &[Option<ObjId>] {
+        &self.cells
     }
 
     /// The object id at `(x, y)`. Panics outside the grid, as Minigrid asserts.
@@ -154,6 +200,8 @@ impl Grid {
             "set({x}, {y}) outside grid"
         );
         self.cells[y * self.width + x] = id;
+        self.codes[y * self.width + x] =
+            id.map_or(EMPTY_CODE, |id| self.objects[id as usize].code());
     }
 
     /// Add `obj` to the arena and place it at `(x, y)`, setting `init_pos` and `cur_pos`.
@@ -199,7 +247,7 @@ impl Grid {
     pub fn encode_cell(&self, x: usize, y: usize) -> [u8; 3] {
         match self.get(x, y) {
             Some(id) => self.obj(id).encode(),
-            None => EMPTY_ENCODING,
+            None => code_encoding(EMPTY_CODE),
         }
     }
 
@@ -313,8 +361,10 @@ mod tests {
         g.place(1, 1, WorldObj::new(ObjectType::Key, Color::Red));
         g.place(2, 2, WorldObj::door(Color::Blue, DoorState::Locked));
         let e = g.encode();
-        assert_eq!(&e[(1 * 4 + 1) * 3..(1 * 4 + 1) * 3 + 3], &[5, 0, 0]);
-        assert_eq!(&e[(2 * 4 + 2) * 3..(2 * 4 + 2) * 3 + 3], &[4, 2, 2]);
+        // Layout is [x][y][channel]: cell (x, y) starts at (x * height + y) * 3.
+        let at = |x: usize, y: usize| &e[(x * 4 + y) * 3..(x * 4 + y) * 3 + 3];
+        assert_eq!(at(1, 1), &[5, 0, 0]);
+        assert_eq!(at(2, 2), &[4, 2, 2]);
         let d = Grid::decode(5, 4, &e).unwrap();
         assert_eq!(d.encode(), e);
     }

@@ -10,6 +10,8 @@ pub mod grid;
 pub mod object;
 pub mod render;
 pub mod rng;
+pub mod view;
+pub mod visibility;
 
 pub use env::{Action, EnvConfig, EnvError, GridEnv, StepOutcome, DIR_TO_VEC};
 pub use grid::{Grid, GridError};

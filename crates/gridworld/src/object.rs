@@ -262,12 +262,10 @@ impl WorldObj {
     }
 
     /// Whether the agent sees past this object (walls and shut doors block sight).
+    #[inline]
     pub fn see_behind(&self) -> bool {
-        match self.kind {
-            ObjectType::Wall => false,
-            ObjectType::Door => self.is_open,
-            _ => true,
-        }
+        // Non-short-circuit form: this sits in the view loop, where branches mispredict.
+        (self.kind != ObjectType::Wall) & ((self.kind != ObjectType::Door) | self.is_open)
     }
 
     /// Door state as Minigrid encodes it (open takes precedence over locked).
@@ -296,6 +294,42 @@ impl WorldObj {
         [self.kind.index(), color, state]
     }
 }
+
+/// A cell's encoding and transparency packed in a `u32`: bytes 0..3 = `(type, colour, state)`,
+/// byte 3 = 1 if the cell lets sight through. The hot paths work on these.
+pub type CellCode = u32;
+
+/// Pack an encoding and a transparency flag into a [`CellCode`].
+#[inline]
+pub const fn pack_code(enc: [u8; 3], transparent: bool) -> CellCode {
+    u32::from_le_bytes([enc[0], enc[1], enc[2], transparent as u8])
+}
+
+/// The encoding part of a [`CellCode`].
+#[inline]
+pub const fn code_encoding(code: CellCode) -> [u8; 3] {
+    let b = code.to_le_bytes();
+    [b[0], b[1], b[2]]
+}
+
+/// Whether a [`CellCode`] lets sight through.
+#[inline]
+pub const fn code_transparent(code: CellCode) -> bool {
+    code >> 24 != 0
+}
+
+impl WorldObj {
+    /// This object's [`CellCode`].
+    #[inline]
+    pub fn code(&self) -> CellCode {
+        pack_code(self.encode(), self.see_behind())
+    }
+}
+
+/// Code of an empty cell.
+pub const EMPTY_CODE: CellCode = pack_code(EMPTY_ENCODING, true);
+/// Code of the grey wall standing for every cell outside the world.
+pub const OUTSIDE_WALL_CODE: CellCode = pack_code(OUTSIDE_WALL_ENCODING, false);
 
 /// Encoding of an empty visible cell.
 pub const EMPTY_ENCODING: [u8; 3] = [ObjectType::Empty as u8, 0, 0];

@@ -282,10 +282,23 @@ impl TileCache {
     }
 }
 
-/// Tile caches for every tile size in use.
+/// The last frame drawn at one (tile size, columns, rows), with the tile key of every cell, so a
+/// redraw only repaints cells whose key changed and then copies the frame out in one go.
+#[derive(Clone, Debug)]
+struct FrameCache {
+    tile_size: usize,
+    cols: usize,
+    rows: usize,
+    /// Tile key per cell, row-major; `usize::MAX` until first drawn.
+    keys: Vec<usize>,
+    pixels: Vec<u8>,
+}
+
+/// Tile caches for every tile size in use, and the last frame of each frame shape.
 #[derive(Clone, Debug, Default)]
 pub struct Renderer {
     caches: Vec<TileCache>,
+    frames: Vec<FrameCache>,
 }
 
 impl Renderer {
@@ -296,14 +309,18 @@ impl Renderer {
 
     /// The cache for `tile_size`, created on first use.
     pub fn cache(&mut self, tile_size: usize) -> &mut TileCache {
-        let i = match self.caches.iter().position(|c| c.tile_size == tile_size) {
+        let i = self.cache_index(tile_size);
+        &mut self.caches[i]
+    }
+
+    fn cache_index(&mut self, tile_size: usize) -> usize {
+        match self.caches.iter().position(|c| c.tile_size == tile_size) {
             Some(i) => i,
             None => {
                 self.caches.push(TileCache::new(tile_size));
                 self.caches.len() - 1
             }
-        };
-        &mut self.caches[i]
+        }
     }
 
     /// Draw a `cols x rows` grid of tiles into `out` (`rows*ts x cols*ts x 3`, row-major RGB).
@@ -322,18 +339,42 @@ impl Renderer {
             rows * tile_size * row_bytes,
             "draw_grid: wrong buffer length"
         );
-        let cache = self.cache(tile_size);
+        let fi = match self
+            .frames
+            .iter()
+            .position(|f| (f.tile_size, f.cols, f.rows) == (tile_size, cols, rows))
+        {
+            Some(i) => i,
+            None => {
+                self.frames.push(FrameCache {
+                    tile_size,
+                    cols,
+                    rows,
+                    keys: vec![usize::MAX; cols * rows],
+                    pixels: vec![0; out.len()],
+                });
+                self.frames.len() - 1
+            }
+        };
+        let ci = self.cache_index(tile_size);
+        let (frame, cache) = (&mut self.frames[fi], &mut self.caches[ci]);
         for j in 0..rows {
             for i in 0..cols {
                 let (enc, dir, hl) = cell(i, j);
+                let key = key_index(enc, dir, hl);
+                if frame.keys[j * cols + i] == key {
+                    continue;
+                }
+                frame.keys[j * cols + i] = key;
                 let tile = cache.tile(enc, dir, hl);
                 for ty in 0..tile_size {
                     let src = &tile[ty * tile_size * 3..(ty + 1) * tile_size * 3];
                     let o = (j * tile_size + ty) * row_bytes + i * tile_size * 3;
-                    out[o..o + tile_size * 3].copy_from_slice(src);
+                    frame.pixels[o..o + tile_size * 3].copy_from_slice(src);
                 }
             }
         }
+        out.copy_from_slice(&frame.pixels);
     }
 }
 

@@ -33,10 +33,10 @@ __all__ = [
     "ACTIONS",
     "COLOR_NAMES",
     "COLOR_TO_IDX",
-    "GridEnv",
     "OBJECT_TO_IDX",
-    "Rng",
     "STATE_TO_IDX",
+    "GridEnv",
+    "Rng",
     "__version__",
     "render_tile",
 ]

@@ -1,0 +1,60 @@
+# One entry point for set-up, the demo, tests and benchmarks. Everything installs into .venv/ and
+# target/; nothing needs to be installed by hand beyond Python 3.10+ and a Rust toolchain.
+
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.requirements-installed
+export VIRTUAL_ENV := $(abspath $(VENV))
+
+.PHONY: demo test test-slow setup develop bench bench-quick lint fmt clean
+
+## demo: set everything up, then run the main job (for now: step a world, write PNGs to results/demo)
+demo: develop
+	$(BIN)/nlgoals demo --out results/demo
+
+## test: set everything up, then run every test (Rust unit/integration, Python differential)
+test: develop
+	cargo test --release
+	$(BIN)/python -m pytest -n auto
+
+## test-slow: the long sweeps kept out of CI (run before resolving an issue)
+test-slow: develop
+	$(BIN)/python -m pytest -n auto -m slow
+
+$(STAMP): py/requirements-dev.txt py/pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -r py/requirements-dev.txt
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+## develop: build the native module (release) into the virtual environment
+develop: setup
+	$(BIN)/maturin develop --release --quiet -m py/Cargo.toml
+
+## bench: criterion benches, then the Minigrid-vs-ours ratio table
+bench: develop
+	cargo bench -p gridworld
+	$(BIN)/python bench/bench_gridworld.py
+
+## bench-quick: the same in a minute or two (CI; timings are informational)
+bench-quick: develop
+	cargo bench -p gridworld -- --warm-up-time 0.5 --measurement-time 1 --noplot
+	$(BIN)/python bench/bench_gridworld.py --quick
+
+## lint: formatting and lints, Rust and Python
+lint: setup
+	cargo fmt --all --check
+	cargo clippy --workspace --all-targets --release -- -D warnings
+	$(BIN)/ruff check py tests bench
+	$(BIN)/ruff format --check py tests bench
+
+fmt: setup
+	cargo fmt --all
+	$(BIN)/ruff format py tests bench
+	$(BIN)/ruff check --fix py tests bench
+
+clean:
+	rm -rf $(VENV) target results

@@ -1,0 +1,22 @@
+"""The ``nlgoals`` command line: one subcommand per job."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand registered."""
+    parser = argparse.ArgumentParser(prog="nlgoals", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    from nlgoals import demo
+
+    demo.add_arguments(sub.add_parser("demo", help=demo.__doc__.splitlines()[0], description=demo.__doc__))
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the process exit code."""
+    args = build_parser().parse_args(argv)
+    return int(args.run(args) or 0)
