@@ -139,3 +139,24 @@ def test_batch_calls_release_the_gil():
     t.join()
     # With the GIL held for the whole call the main thread could not run at all meanwhile.
     assert spins > 1000
+
+
+def test_a_rust_panic_is_a_python_exception():
+    from nlgoals_rs import _native
+
+    with pytest.raises(BaseException, match="deliberate panic") as info:
+        _native._panic_for_tests()
+    assert type(info.value).__name__ == "PanicException"
+    # The interpreter is still alive and the module still works.
+    assert nlgoals_rs.Rng(0).integers(0, 6) == 5
+
+
+def test_oversized_frames_are_refused_not_aborted():
+    enc = room(30, 30)  # 30 cells x 1024 px x 30 x 1024 x 3 bytes > 2 GiB
+    env = nlgoals_rs.GridEnv.from_encoding(enc, (1, 1), 0, agent_view_size=63)
+    with pytest.raises(ValueError, match="byte limit"):
+        env.render(tile_size=1024)
+    with pytest.raises(ValueError, match="byte limit"):
+        env.render_agent_view(tile_size=1024)
+    with pytest.raises(ValueError, match="agent_view_size"):
+        nlgoals_rs.GridEnv.from_encoding(enc, (1, 1), 0, agent_view_size=65)

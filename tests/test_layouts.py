@@ -24,6 +24,7 @@ def compare_state(mg, ours, seed, tile_size, highlight, where):
     assert o["direction"] == obs["direction"], ctx
     assert o["mission"] == obs["mission"], ctx
     np.testing.assert_array_equal(ours.full_encoding(), minigrid_full_encoding(mg), err_msg=f"full encoding: {ctx}")
+    np.testing.assert_array_equal(ours.visibility(), mg.gen_obs_grid()[1], err_msg=f"visibility mask: {ctx}")
     np.testing.assert_array_equal(
         ours.render(tile_size, highlight), mg.get_frame(highlight, tile_size), err_msg=f"full render: {ctx}"
     )

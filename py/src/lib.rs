@@ -5,9 +5,9 @@
 
 use gridworld::grid::decode_object;
 use gridworld::{Action, EnvConfig, EnvError, Grid, GridEnv, NpRandom, ObjId, Pcg64};
-use numpy::ndarray::{Array1, Array3};
+use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{
-    IntoPyArray, PyArray1, PyArray3, PyReadonlyArray1, PyReadonlyArrayDyn, PyReadwriteArray4,
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArrayDyn, PyReadwriteArray4,
     PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyIndexError, PyTypeError, PyValueError};
@@ -20,27 +20,16 @@ fn env_err(e: EnvError) -> PyErr {
 
 /// Little-endian 32-bit words of a non-negative Python int of any size (numpy's seed entropy).
 fn seed_words(seed: &Bound<'_, PyAny>) -> PyResult<Vec<u32>> {
-    if seed.is_instance_of::<pyo3::types::PyBool>() || !seed.is_instance_of::<pyo3::types::PyInt>()
-    {
-        return Err(PyTypeError::new_err(format!(
-            "seed must be a non-negative int, got {}",
-            seed.repr()?
-        )));
+    if seed.is_instance_of::<pyo3::types::PyBool>() || !seed.is_instance_of::<pyo3::types::PyInt>() {
+        return Err(PyTypeError::new_err(format!("seed must be a non-negative int, got {}", seed.repr()?)));
     }
     if seed.lt(0)? {
-        return Err(PyValueError::new_err(format!(
-            "seed must be non-negative, got {seed}"
-        )));
+        return Err(PyValueError::new_err(format!("seed must be non-negative, got {seed}")));
     }
     let bits: usize = seed.call_method0("bit_length")?.extract()?;
     let n_words = bits.div_ceil(32).max(1);
-    let bytes: Vec<u8> = seed
-        .call_method1("to_bytes", (n_words * 4, "little"))?
-        .extract()?;
-    Ok(bytes
-        .chunks(4)
-        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect())
+    let bytes: Vec<u8> = seed.call_method1("to_bytes", (n_words * 4, "little"))?.extract()?;
+    Ok(bytes.chunks(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
 }
 
 /// numpy's `Generator(PCG64(SeedSequence(seed)))`, bit for bit, with Minigrid's helpers.
@@ -54,17 +43,13 @@ struct PyRng {
 impl PyRng {
     #[new]
     fn new(seed: &Bound<'_, PyAny>) -> PyResult<Self> {
-        Ok(Self {
-            inner: NpRandom::from_seed_words(&seed_words(seed)?),
-        })
+        Ok(Self { inner: NpRandom::from_seed_words(&seed_words(seed)?) })
     }
 
     /// `integers(low, high)`, high exclusive.
     fn integers(&mut self, low: i64, high: i64) -> PyResult<i64> {
         if high <= low {
-            return Err(PyValueError::new_err(format!(
-                "high must be > low, got low={low} high={high}"
-            )));
+            return Err(PyValueError::new_err(format!("high must be > low, got low={low} high={high}")));
         }
         Ok(self.inner.integers(low, high))
     }
@@ -96,16 +81,11 @@ impl PyRng {
             float_high.as_slice()?,
         );
         let n = ops.len();
-        for (name, len) in [
-            ("int_low", il.len()),
-            ("int_high", ih.len()),
-            ("float_low", fl.len()),
-            ("float_high", fh.len()),
-        ] {
+        for (name, len) in
+            [("int_low", il.len()), ("int_high", ih.len()), ("float_low", fl.len()), ("float_high", fh.len())]
+        {
             if len != n {
-                return Err(PyValueError::new_err(format!(
-                    "{name} has length {len}, ops has {n}"
-                )));
+                return Err(PyValueError::new_err(format!("{name} has length {len}, ops has {n}")));
             }
         }
         if let Some(k) = (0..n).find(|&k| ops[k] > 1 || (ops[k] == 0 && ih[k] <= il[k])) {
@@ -115,8 +95,7 @@ impl PyRng {
             )));
         }
         for k in (0..n).filter(|&k| ops[k] == 1) {
-            check_uniform_range(fl[k], fh[k])
-                .map_err(|e| PyValueError::new_err(format!("draw {k}: {e}")))?;
+            check_uniform_range(fl[k], fh[k]).map_err(|e| PyValueError::new_err(format!("draw {k}: {e}")))?;
         }
         let mut ints = Array1::<i64>::zeros(n);
         let mut floats = Array1::<f64>::zeros(n);
@@ -148,11 +127,7 @@ impl PyRng {
     }
 
     /// Minigrid `_rand_subset(seq, n)` (removal by first equal element, like `list.remove`).
-    fn rand_subset<'py>(
-        &mut self,
-        seq: &Bound<'py, PyAny>,
-        n: usize,
-    ) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    fn rand_subset<'py>(&mut self, seq: &Bound<'py, PyAny>, n: usize) -> PyResult<Vec<Bound<'py, PyAny>>> {
         let mut pool: Vec<Bound<'py, PyAny>> = seq.try_iter()?.collect::<PyResult<_>>()?;
         if n > pool.len() {
             return Err(PyValueError::new_err(format!(
@@ -182,17 +157,9 @@ impl PyRng {
     }
 
     /// Minigrid `_rand_pos(x_low, x_high, y_low, y_high)`.
-    fn rand_pos(
-        &mut self,
-        x_low: i64,
-        x_high: i64,
-        y_low: i64,
-        y_high: i64,
-    ) -> PyResult<(i64, i64)> {
+    fn rand_pos(&mut self, x_low: i64, x_high: i64, y_low: i64, y_high: i64) -> PyResult<(i64, i64)> {
         if x_high <= x_low || y_high <= y_low {
-            return Err(PyValueError::new_err(
-                "rand_pos: each high must exceed its low",
-            ));
+            return Err(PyValueError::new_err("rand_pos: each high must exceed its low"));
         }
         Ok(self.inner.rand_pos(x_low, x_high, y_low, y_high))
     }
@@ -234,11 +201,7 @@ type Triple = (u8, u8, u8);
 /// `(ints, floats)` returned by `Rng.mixed`.
 type MixedDraws<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>);
 /// `(rewards, terminated, truncated)` returned by `GridEnv.step_many`.
-type StepArrays<'py> = (
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray1<bool>>,
-    Bound<'py, PyArray1<bool>>,
-);
+type StepArrays<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<bool>>);
 
 /// A Minigrid world with an agent, built from an explicit state.
 #[pyclass(module = "nlgoals_rs", name = "GridEnv")]
@@ -247,14 +210,8 @@ struct PyGridEnv {
 }
 
 /// Decode a triple into an arena object, with its optional box contents.
-fn add_decoded(
-    grid: &mut Grid,
-    t: Triple,
-    contents: Option<Triple>,
-    what: &str,
-) -> PyResult<Option<ObjId>> {
-    let obj =
-        decode_object([t.0, t.1, t.2], what).map_err(|e| PyValueError::new_err(e.to_string()))?;
+fn add_decoded(grid: &mut Grid, t: Triple, contents: Option<Triple>, what: &str) -> PyResult<Option<ObjId>> {
+    let obj = decode_object([t.0, t.1, t.2], what).map_err(|e| PyValueError::new_err(e.to_string()))?;
     let Some(mut obj) = obj else { return Ok(None) };
     if let Some(c) = contents {
         if obj.kind != gridworld::ObjectType::Box {
@@ -272,8 +229,7 @@ impl PyGridEnv {
     fn obs<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let v = self.inner.view_size();
         let mut img = Array3::<u8>::zeros((v, v, 3));
-        self.inner
-            .observe_into(img.as_slice_mut().expect("fresh array is contiguous"));
+        self.inner.observe_into(img.as_slice_mut().expect("fresh array is contiguous"));
         let d = PyDict::new(py);
         d.set_item("image", img.into_pyarray(py))?;
         d.set_item("direction", self.inner.agent_dir())?;
@@ -326,8 +282,8 @@ impl PyGridEnv {
         }
         let (w, h) = (shape[0], shape[1]);
         let flat: Vec<u8> = encoding.as_array().iter().copied().collect();
-        let mut grid = Grid::decode(w, h, &flat)
-            .map_err(|e| PyValueError::new_err(format!("encoding: {e}")))?;
+        let mut grid =
+            Grid::decode(w, h, &flat).map_err(|e| PyValueError::new_err(format!("encoding: {e}")))?;
         for ((x, y), c) in contents.unwrap_or_default() {
             if !grid.in_bounds(x, y) {
                 return Err(PyValueError::new_err(format!(
@@ -336,9 +292,7 @@ impl PyGridEnv {
             }
             let what = format!("contents at ({x}, {y})");
             let Some(id) = grid.get(x as usize, y as usize) else {
-                return Err(PyValueError::new_err(format!(
-                    "{what}: there is no box at ({x}, {y})"
-                )));
+                return Err(PyValueError::new_err(format!("{what}: there is no box at ({x}, {y})")));
             };
             if grid.obj(id).kind != gridworld::ObjectType::Box {
                 return Err(PyValueError::new_err(format!(
@@ -355,9 +309,7 @@ impl PyGridEnv {
                 .flatten()
                 .filter(|&id| grid.obj(id).kind == gridworld::ObjectType::Door);
             let Some(id) = door else {
-                return Err(PyValueError::new_err(format!(
-                    "door_flags: there is no door at ({x}, {y})"
-                )));
+                return Err(PyValueError::new_err(format!("door_flags: there is no door at ({x}, {y})")));
             };
             let d = grid.obj_mut(id);
             d.is_open = is_open;
@@ -366,9 +318,7 @@ impl PyGridEnv {
         let carried = match carrying {
             Some(t) => add_decoded(&mut grid, t, carrying_contents, "carrying")?,
             None if carrying_contents.is_some() => {
-                return Err(PyValueError::new_err(
-                    "carrying_contents given without carrying",
-                ));
+                return Err(PyValueError::new_err("carrying_contents given without carrying"));
             }
             None => None,
         };
@@ -380,30 +330,17 @@ impl PyGridEnv {
                 )));
             }
         }
-        let config = EnvConfig {
-            max_steps,
-            agent_view_size,
-            see_through_walls,
-        };
-        let inner =
-            GridEnv::new(grid, agent_pos, agent_dir, carried, config, mission).map_err(env_err)?;
+        let config = EnvConfig { max_steps, agent_view_size, see_through_walls };
+        let inner = GridEnv::new(grid, agent_pos, agent_dir, carried, config, mission).map_err(env_err)?;
         Ok(Self { inner })
     }
 
     /// Take one action; returns `(obs, reward, terminated, truncated, info)` like Gymnasium.
     fn step<'py>(&mut self, py: Python<'py>, action: i64) -> PyResult<Bound<'py, PyTuple>> {
-        let a =
-            Action::from_index(action).ok_or_else(|| env_err(EnvError::UnknownAction(action)))?;
+        let a = Action::from_index(action).ok_or_else(|| env_err(EnvError::UnknownAction(action)))?;
         let out = self.inner.step(a).map_err(env_err)?;
         let obs = self.obs(py)?;
-        (
-            obs,
-            out.reward,
-            out.terminated,
-            out.truncated,
-            PyDict::new(py),
-        )
-            .into_pyobject(py)
+        (obs, out.reward, out.terminated, out.truncated, PyDict::new(py)).into_pyobject(py)
     }
 
     /// Run a whole action sequence in Rust with the GIL released. Writes each step's observation
@@ -428,10 +365,7 @@ impl PyGridEnv {
                         o.shape()
                     )));
                 }
-                Some(
-                    o.as_slice_mut()
-                        .map_err(|_| PyValueError::new_err("obs_out must be C-contiguous"))?,
-                )
+                Some(o.as_slice_mut().map_err(|_| PyValueError::new_err("obs_out must be C-contiguous"))?)
             }
             None => None,
         };
@@ -455,11 +389,7 @@ impl PyGridEnv {
             Ok(())
         });
         res.map_err(|(k, e)| PyValueError::new_err(format!("actions[{k}]: {e}")))?;
-        Ok((
-            rewards.into_pyarray(py),
-            terminated.into_pyarray(py),
-            truncated.into_pyarray(py),
-        ))
+        Ok((rewards.into_pyarray(py), terminated.into_pyarray(py), truncated.into_pyarray(py)))
     }
 
     /// The current observation dict (`image`, `direction`, `mission`), as Minigrid's `gen_obs`.
@@ -468,28 +398,24 @@ impl PyGridEnv {
     }
 
     /// The visibility mask of the agent's view, `(V, V)` bool indexed `[vx][vy]`.
-    fn visibility<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray3<bool>> {
+    fn visibility<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray2<bool>> {
         let v = self.inner.view_size();
-        let mut m = Array3::<bool>::from_elem((v, v, 1), false);
-        self.inner
-            .visibility_into(m.as_slice_mut().expect("contiguous"));
+        let mut m = Array2::<bool>::from_elem((v, v), false);
+        self.inner.visibility_into(m.as_slice_mut().expect("contiguous"));
         m.into_pyarray(py)
     }
 
     /// `grid.encode()`: `(width, height, 3)` uint8, all cells visible.
     fn grid_encoding<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<u8>> {
         let g = &self.inner.grid;
-        Array3::from_shape_vec((g.width(), g.height(), 3), g.encode())
-            .expect("shape")
-            .into_pyarray(py)
+        Array3::from_shape_vec((g.width(), g.height(), 3), g.encode()).expect("shape").into_pyarray(py)
     }
 
     /// `FullyObsWrapper` image: the grid encoding with the agent cell set to `(10, 0, dir)`.
     fn full_encoding<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<u8>> {
         let g = &self.inner.grid;
         let mut a = Array3::<u8>::zeros((g.width(), g.height(), 3));
-        self.inner
-            .full_encoding_into(a.as_slice_mut().expect("contiguous"));
+        self.inner.full_encoding_into(a.as_slice_mut().expect("contiguous"));
         a.into_pyarray(py)
     }
 
@@ -503,16 +429,11 @@ impl PyGridEnv {
     ) -> PyResult<Bound<'py, PyArray3<u8>>> {
         check_tile_size(tile_size)?;
         let (h, w) = self.inner.frame_shape(tile_size);
-        let mut img = Array3::<u8>::zeros((h, w, 3));
+        check_frame(h, w, tile_size)?;
         let env = &mut self.inner;
-        py.detach(|| {
-            env.render_into(
-                tile_size,
-                highlight,
-                img.as_slice_mut().expect("contiguous"),
-            )
-        });
-        Ok(img.into_pyarray(py))
+        // `to_vec` copies the cached frame without zeroing first; numpy then owns the Vec as is.
+        let px = py.detach(|| env.render(tile_size, highlight).to_vec());
+        Ok(Array3::from_shape_vec((h, w, 3), px).expect("frame shape").into_pyarray(py))
     }
 
     /// Agent-view RGB frame `(V*ts, V*ts, 3)` uint8 (Minigrid's `get_pov_render`).
@@ -523,13 +444,11 @@ impl PyGridEnv {
         tile_size: usize,
     ) -> PyResult<Bound<'py, PyArray3<u8>>> {
         check_tile_size(tile_size)?;
-        let v = self.inner.view_size();
-        let mut img = Array3::<u8>::zeros((v * tile_size, v * tile_size, 3));
+        let side = self.inner.view_size() * tile_size;
+        check_frame(side, side, tile_size)?;
         let env = &mut self.inner;
-        py.detach(|| {
-            env.render_agent_view_into(tile_size, img.as_slice_mut().expect("contiguous"))
-        });
-        Ok(img.into_pyarray(py))
+        let px = py.detach(|| env.render_agent_view(tile_size).to_vec());
+        Ok(Array3::from_shape_vec((side, side, 3), px).expect("frame shape").into_pyarray(py))
     }
 
     /// Render `n` full frames of the current state into `out` (`(n, H*ts, W*ts, 3)`), for benchmarks
@@ -551,9 +470,7 @@ impl PyGridEnv {
                 out.shape()
             )));
         }
-        let buf = out
-            .as_slice_mut()
-            .map_err(|_| PyValueError::new_err("out must be C-contiguous"))?;
+        let buf = out.as_slice_mut().map_err(|_| PyValueError::new_err("out must be C-contiguous"))?;
         let env = &mut self.inner;
         py.detach(|| {
             for frame in buf.chunks_exact_mut(h * w * 3).take(n) {
@@ -621,17 +538,11 @@ impl PyGridEnv {
     fn box_contents(&self, x: i64, y: i64) -> PyResult<Option<Triple>> {
         let g = &self.inner.grid;
         if !g.in_bounds(x, y) {
-            return Err(PyIndexError::new_err(format!(
-                "({x}, {y}) is outside the grid"
-            )));
+            return Err(PyIndexError::new_err(format!("({x}, {y}) is outside the grid")));
         }
         match g.get_obj(x as usize, y as usize) {
-            Some(o) if o.kind == gridworld::ObjectType::Box => {
-                Ok(o.contains.map(|c| self.triple_of(c)))
-            }
-            _ => Err(PyValueError::new_err(format!(
-                "there is no box at ({x}, {y})"
-            ))),
+            Some(o) if o.kind == gridworld::ObjectType::Box => Ok(o.contains.map(|c| self.triple_of(c))),
+            _ => Err(PyValueError::new_err(format!("there is no box at ({x}, {y})"))),
         }
     }
 
@@ -652,21 +563,33 @@ impl PyGridEnv {
 fn describe_array(obj: &Bound<'_, PyAny>) -> String {
     match (obj.getattr("dtype"), obj.getattr("shape")) {
         (Ok(d), Ok(s)) => format!("dtype {d} shape {s}"),
-        _ => obj
-            .get_type()
-            .name()
-            .map(|n| n.to_string())
-            .unwrap_or_else(|_| "an unknown object".into()),
+        _ => obj.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "an unknown object".into()),
     }
 }
 
+/// Largest frame `render` will allocate; beyond it an allocation failure would abort the process.
+const MAX_FRAME_BYTES: usize = 1 << 31;
+
 fn check_tile_size(tile_size: usize) -> PyResult<()> {
     if tile_size == 0 || tile_size > 1024 {
+        return Err(PyValueError::new_err(format!("tile_size must be in 1..=1024, got {tile_size}")));
+    }
+    Ok(())
+}
+
+fn check_frame(h: usize, w: usize, tile_size: usize) -> PyResult<()> {
+    if h * w * 3 > MAX_FRAME_BYTES {
         return Err(PyValueError::new_err(format!(
-            "tile_size must be in 1..=1024, got {tile_size}"
+            "tile_size {tile_size} gives a {h}x{w} frame, over the {MAX_FRAME_BYTES}-byte limit"
         )));
     }
     Ok(())
+}
+
+/// Panics inside Rust; exists so the tests can check that a panic becomes a Python exception.
+#[pyfunction]
+fn _panic_for_tests() {
+    panic!("deliberate panic from nlgoals_rs._native._panic_for_tests");
 }
 
 /// Render one tile like Minigrid's `Grid.render_tile`: `obj` is a `(type, colour, state)` triple or
@@ -682,9 +605,7 @@ fn render_tile<'py>(
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
     check_tile_size(tile_size)?;
     if let Some(d) = agent_dir.filter(|&d| d > 3) {
-        return Err(PyValueError::new_err(format!(
-            "agent_dir must be 0..=3 or None, got {d}"
-        )));
+        return Err(PyValueError::new_err(format!("agent_dir must be 0..=3 or None, got {d}")));
     }
     let enc = match obj {
         Some(t) => decode_object([t.0, t.1, t.2], "obj")
@@ -693,9 +614,7 @@ fn render_tile<'py>(
         None => None,
     };
     let px = py.detach(|| gridworld::render_tile(enc, agent_dir, highlight, tile_size));
-    Ok(Array3::from_shape_vec((tile_size, tile_size, 3), px)
-        .expect("shape")
-        .into_pyarray(py))
+    Ok(Array3::from_shape_vec((tile_size, tile_size, 3), px).expect("shape").into_pyarray(py))
 }
 
 /// The native module.
@@ -704,6 +623,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRng>()?;
     m.add_class::<PyGridEnv>()?;
     m.add_function(wrap_pyfunction!(render_tile, m)?)?;
+    m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

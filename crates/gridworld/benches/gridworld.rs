@@ -3,9 +3,7 @@
 //! which runs both in one process and prints ratios.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use gridworld::{
-    Action, Color, DoorState, EnvConfig, Grid, GridEnv, NpRandom, ObjectType, WorldObj,
-};
+use gridworld::{Action, Color, DoorState, EnvConfig, Grid, GridEnv, NpRandom, ObjectType, WorldObj};
 use std::hint::black_box;
 
 /// A BabyAI-like room of side `n` (8 = one room, 22 = a 3x3 maze footprint) with scattered objects.
@@ -18,11 +16,7 @@ fn world(n: usize) -> GridEnv {
         let (x, y) = rng.rand_pos(1, n as i64 - 1, 1, n as i64 - 1);
         if g.get(x as usize, y as usize).is_none() && (x, y) != (1, 1) {
             let kind = kinds[rng.rand_index(3)];
-            g.place(
-                x as usize,
-                y as usize,
-                WorldObj::new(kind, rng.rand_color()),
-            );
+            g.place(x as usize, y as usize, WorldObj::new(kind, rng.rand_color()));
         }
     }
     if n > 8 {
@@ -33,10 +27,7 @@ fn world(n: usize) -> GridEnv {
         }
         g.put(7, 3, WorldObj::door(Color::Red, DoorState::Closed));
     }
-    let cfg = EnvConfig {
-        max_steps: u32::MAX,
-        ..Default::default()
-    };
+    let cfg = EnvConfig { max_steps: u32::MAX, ..Default::default() };
     GridEnv::new(g, (1, 1), 0, None, cfg, "go to the red ball").unwrap()
 }
 
@@ -114,9 +105,7 @@ fn bench_render(c: &mut Criterion) {
 
 fn bench_rng(c: &mut Criterion) {
     let mut rng = NpRandom::from_seed(3);
-    c.bench_function("rng_integers_0_6", |b| {
-        b.iter(|| black_box(rng.integers(0, 6)))
-    });
+    c.bench_function("rng_integers_0_6", |b| b.iter(|| black_box(rng.integers(0, 6))));
 }
 
 criterion_group!(benches, bench_step, bench_observe, bench_render, bench_rng);

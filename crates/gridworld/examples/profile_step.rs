@@ -8,17 +8,11 @@ fn main() {
     g.wall_rect(0, 0, n, n);
     g.place(3, 3, WorldObj::new(ObjectType::Key, Color::Red));
     g.place(5, 2, WorldObj::new(ObjectType::Ball, Color::Blue));
-    let cfg = EnvConfig {
-        max_steps: u32::MAX,
-        ..Default::default()
-    };
+    let cfg = EnvConfig { max_steps: u32::MAX, ..Default::default() };
     let mut env = GridEnv::new(g, (1, 1), 0, None, cfg, "").unwrap();
     let mut rng = NpRandom::from_seed(0);
     let acts: Vec<Action> = (0..4096).map(|_| Action::ALL[rng.rand_index(6)]).collect();
-    let steps: usize = std::env::args()
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(10_000_000);
+    let steps: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(10_000_000);
     let mut obs = [0u8; 147];
     let mut sum = 0u64;
     let t = std::time::Instant::now();
@@ -28,8 +22,5 @@ fn main() {
         sum += obs[10] as u64;
     }
     let dt = t.elapsed().as_secs_f64();
-    println!(
-        "{steps} steps in {dt:.3} s: {:.0} ns/step ({sum})",
-        dt * 1e9 / steps as f64
-    );
+    println!("{steps} steps in {dt:.3} s: {:.0} ns/step ({sum})", dt * 1e9 / steps as f64);
 }

@@ -5,7 +5,7 @@ use crate::grid::{Grid, GridError};
 use crate::object::{code_encoding, ObjId, ObjectType, EMPTY_CODE};
 use crate::render::Renderer;
 use crate::rng::NpRandom;
-use crate::view::{View, MAX_VIEW_SIZE};
+use crate::view::{View, ViewPose, MAX_VIEW_SIZE};
 use std::fmt;
 
 /// Minigrid's action set.
@@ -30,21 +30,12 @@ pub enum Action {
 
 impl Action {
     /// All actions in index order.
-    pub const ALL: [Action; 7] = [
-        Self::Left,
-        Self::Right,
-        Self::Forward,
-        Self::Pickup,
-        Self::Drop,
-        Self::Toggle,
-        Self::Done,
-    ];
+    pub const ALL: [Action; 7] =
+        [Self::Left, Self::Right, Self::Forward, Self::Pickup, Self::Drop, Self::Toggle, Self::Done];
 
     /// The action with Minigrid's index `i`, if any.
     pub fn from_index(i: i64) -> Option<Self> {
-        usize::try_from(i)
-            .ok()
-            .and_then(|i| Self::ALL.get(i).copied())
+        usize::try_from(i).ok().and_then(|i| Self::ALL.get(i).copied())
     }
 }
 
@@ -76,10 +67,7 @@ impl fmt::Display for EnvError {
             Self::InvalidArgument { name, reason } => write!(f, "invalid {name}: {reason}"),
             Self::UnknownAction(a) => write!(f, "unknown action: {a} (expected 0..=6)"),
             Self::FrontOutOfBounds(p) => {
-                write!(
-                    f,
-                    "the cell in front of the agent, {p:?}, is outside the grid"
-                )
+                write!(f, "the cell in front of the agent, {p:?}, is outside the grid")
             }
         }
     }
@@ -106,11 +94,7 @@ pub struct EnvConfig {
 
 impl Default for EnvConfig {
     fn default() -> Self {
-        Self {
-            max_steps: 100,
-            agent_view_size: 7,
-            see_through_walls: false,
-        }
+        Self { max_steps: 100, agent_view_size: 7, see_through_walls: false }
     }
 }
 
@@ -163,10 +147,7 @@ impl GridEnv {
             });
         }
         if config.max_steps == 0 {
-            return Err(EnvError::InvalidArgument {
-                name: "max_steps",
-                reason: "must be >= 1".into(),
-            });
+            return Err(EnvError::InvalidArgument { name: "max_steps", reason: "must be >= 1".into() });
         }
         let mut env = Self {
             grid,
@@ -194,11 +175,7 @@ impl GridEnv {
             });
         }
         if !self.grid.in_bounds(pos.0, pos.1) {
-            return Err(GridError::OutOfBounds {
-                what: "agent_pos".into(),
-                pos,
-            }
-            .into());
+            return Err(GridError::OutOfBounds { what: "agent_pos".into(), pos }.into());
         }
         if let Some(o) = self.grid.get_obj(pos.0 as usize, pos.1 as usize) {
             if !o.can_overlap() {
@@ -254,10 +231,7 @@ impl GridEnv {
     /// Change the step limit (takes effect on the next step).
     pub fn set_max_steps(&mut self, max_steps: u32) -> Result<(), EnvError> {
         if max_steps == 0 {
-            return Err(EnvError::InvalidArgument {
-                name: "max_steps",
-                reason: "must be >= 1".into(),
-            });
+            return Err(EnvError::InvalidArgument { name: "max_steps", reason: "must be >= 1".into() });
         }
         self.config.max_steps = max_steps;
         Ok(())
@@ -298,11 +272,7 @@ impl GridEnv {
         self.step_count += 1;
         let (fx, fy) = (fwd.0 as usize, fwd.1 as usize);
         let fwd_cell = self.grid.get(fx, fy);
-        let mut out = StepOutcome {
-            reward: 0.0,
-            terminated: false,
-            truncated: false,
-        };
+        let mut out = StepOutcome { reward: 0.0, terminated: false, truncated: false };
         match action {
             Action::Left => self.agent_dir = (self.agent_dir + 3) % 4,
             Action::Right => self.agent_dir = (self.agent_dir + 1) % 4,
@@ -332,8 +302,7 @@ impl GridEnv {
             Action::Drop => {
                 if let (None, Some(id)) = (fwd_cell, self.carrying) {
                     self.grid.set(fx, fy, Some(id));
-                    self.grid
-                        .set_cur_pos(id, Some((fwd.0 as i32, fwd.1 as i32)));
+                    self.grid.set_cur_pos(id, Some((fwd.0 as i32, fwd.1 as i32)));
                     self.carrying = None;
                 }
             }
@@ -350,11 +319,8 @@ impl GridEnv {
 
     /// Minigrid's `toggle` of the object `id` at `(x, y)`.
     fn toggle(&mut self, id: ObjId, x: usize, y: usize) {
-        let carried_key_color = self
-            .carrying
-            .map(|c| self.grid.obj(c))
-            .filter(|c| c.kind == ObjectType::Key)
-            .map(|c| c.color);
+        let carried_key_color =
+            self.carrying.map(|c| self.grid.obj(c)).filter(|c| c.kind == ObjectType::Key).map(|c| c.color);
         match self.grid.obj(id).kind {
             ObjectType::Door => self.grid.update_placed(x, y, id, |door| {
                 if !door.is_locked {
@@ -386,24 +352,21 @@ impl GridEnv {
         let v = self.view_size() as i64;
         let (f, r) = (self.dir_vec(), self.right_vec());
         let (ahead, right) = (v - 1 - vy as i64, vx as i64 - v / 2);
-        (
-            self.agent_pos.0 + f.0 * ahead + r.0 * right,
-            self.agent_pos.1 + f.1 * ahead + r.1 * right,
-        )
+        (self.agent_pos.0 + f.0 * ahead + r.0 * right, self.agent_pos.1 + f.1 * ahead + r.1 * right)
     }
 
     /// Recompute the view (`gen_obs_grid`).
     fn compute_view(&mut self) {
-        let corner = self.view_to_world(0, 0);
-        let (f, r) = (self.dir_vec(), self.right_vec());
-        let dims = (self.grid.width() as i64, self.grid.height() as i64);
-        let carried = self
-            .carrying
-            .map_or(EMPTY_CODE, |id| self.grid.obj(id).code());
+        let v = self.view_size();
+        if self.grid.code_padding() < v - 1 {
+            // Also covers a grid swapped in through the public field.
+            self.grid.set_code_padding(v - 1);
+        }
+        let pose =
+            ViewPose { corner: self.view_to_world(0, 0), forward: self.dir_vec(), right: self.right_vec() };
+        let carried = self.carrying.map_or(EMPTY_CODE, |id| self.grid.obj(id).code());
         let see_through = self.config.see_through_walls;
-        let codes = self.grid.codes();
-        self.view
-            .compute(codes, dims, corner, f, r, carried, see_through);
+        self.view.compute(self.grid.codes(), pose, carried, see_through);
     }
 
     /// The observation image (`obs["image"]`): `V x V x 3`, laid out `[vx][vy][channel]`.
@@ -435,15 +398,17 @@ impl GridEnv {
 
     /// `(height, width)` in pixels of a full frame at `tile_size`.
     pub fn frame_shape(&self, tile_size: usize) -> (usize, usize) {
-        (
-            self.grid.height() * tile_size,
-            self.grid.width() * tile_size,
-        )
+        (self.grid.height() * tile_size, self.grid.width() * tile_size)
+    }
+
+    /// [`GridEnv::render`] copied into `out`. Panics if `out` is not `H*ts x W*ts x 3` long.
+    pub fn render_into(&mut self, tile_size: usize, highlight: bool, out: &mut [u8]) {
+        out.copy_from_slice(self.render(tile_size, highlight));
     }
 
     /// Minigrid's full frame (`get_full_render`): `H*ts x W*ts x 3` RGB, optionally highlighting the
-    /// cells the agent sees. Panics if `out` has the wrong length.
-    pub fn render_into(&mut self, tile_size: usize, highlight: bool, out: &mut [u8]) {
+    /// cells the agent sees. The slice lives in the renderer's cache until the next render.
+    pub fn render(&mut self, tile_size: usize, highlight: bool) -> &[u8] {
         let (w, h) = (self.grid.width(), self.grid.height());
         if highlight {
             self.compute_view();
@@ -452,42 +417,37 @@ impl GridEnv {
         let (ax, ay) = self.agent_pos;
         let dir = self.agent_dir;
         let (f, r) = (self.dir_vec(), self.right_vec());
-        let Self {
-            grid,
-            renderer,
-            view,
-            ..
-        } = self;
+        let Self { grid, renderer, view, .. } = self;
         let codes = grid.codes();
-        renderer.draw_grid(tile_size, w, h, out, |i, j| {
+        renderer.draw_grid(tile_size, w, h, |i, j| {
             let (lx, ly) = (i as i64 - ax, j as i64 - ay);
             let hl = highlight && {
                 // World to view coordinates (the inverse of `view_to_world`).
                 let vx = r.0 * lx + r.1 * ly + vi / 2;
                 let vy = vi - 1 - (f.0 * lx + f.1 * ly);
-                (0..vi).contains(&vx)
-                    && (0..vi).contains(&vy)
-                    && view.seen(vx as usize, vy as usize)
+                (0..vi).contains(&vx) && (0..vi).contains(&vy) && view.seen(vx as usize, vy as usize)
             };
             let here = lx == 0 && ly == 0;
-            (code_encoding(codes[j * w + i]), here.then_some(dir), hl)
-        });
+            (code_encoding(codes.get(i as i64, j as i64)), here.then_some(dir), hl)
+        })
+    }
+
+    /// [`GridEnv::render_agent_view`] copied into `out`. Panics if `out` has the wrong length.
+    pub fn render_agent_view_into(&mut self, tile_size: usize, out: &mut [u8]) {
+        out.copy_from_slice(self.render_agent_view(tile_size));
     }
 
     /// Minigrid's agent-POV frame (`get_pov_render`): the `V x V` view with hidden cells blank, the
-    /// agent at the bottom centre facing up, visible cells highlighted.
-    pub fn render_agent_view_into(&mut self, tile_size: usize, out: &mut [u8]) {
+    /// agent at the bottom centre facing up, visible cells highlighted. The slice lives in the
+    /// renderer's cache until the next render.
+    pub fn render_agent_view(&mut self, tile_size: usize) -> &[u8] {
         self.compute_view();
         let v = self.view_size();
         let Self { renderer, view, .. } = self;
-        renderer.draw_grid(tile_size, v, v, out, |i, j| {
+        renderer.draw_grid(tile_size, v, v, |i, j| {
             let here = (i, j) == (v / 2, v - 1);
-            (
-                code_encoding(view.shown_code(i, j)),
-                here.then_some(3),
-                view.seen(i, j),
-            )
-        });
+            (code_encoding(view.shown_code(i, j)), here.then_some(3), view.seen(i, j))
+        })
     }
 }
 
@@ -506,20 +466,10 @@ mod tests {
     fn success_on_the_last_step_terminates_and_truncates() {
         let mut g = room(5, 5);
         g.place(2, 1, WorldObj::new(ObjectType::Goal, Color::Green));
-        let cfg = EnvConfig {
-            max_steps: 1,
-            ..Default::default()
-        };
+        let cfg = EnvConfig { max_steps: 1, ..Default::default() };
         let mut env = GridEnv::new(g, (1, 1), 0, None, cfg, "").unwrap();
         let o = env.step(Action::Forward).unwrap();
-        assert_eq!(
-            o,
-            StepOutcome {
-                reward: 0.09999999999999998,
-                terminated: true,
-                truncated: true
-            }
-        );
+        assert_eq!(o, StepOutcome { reward: 0.09999999999999998, terminated: true, truncated: true });
     }
 
     #[test]
@@ -551,8 +501,7 @@ mod tests {
         assert_eq!(env.grid.obj(ball).cur_pos, None);
         env.step(Action::Pickup).unwrap();
         assert_eq!(env.carrying(), Some(ball));
-        env.grid
-            .put(2, 1, WorldObj::door(Color::Red, DoorState::Open));
+        env.grid.put(2, 1, WorldObj::door(Color::Red, DoorState::Open));
         env.step(Action::Drop).unwrap();
         assert_eq!(env.carrying(), Some(ball), "cannot drop onto a door");
     }
@@ -566,11 +515,7 @@ mod tests {
         g.place(2, 5, WorldObj::new(ObjectType::Box, Color::Blue));
         for v in [3usize, 5, 7, 9] {
             for dir in 0..4u8 {
-                let cfg = EnvConfig {
-                    agent_view_size: v,
-                    see_through_walls: true,
-                    ..Default::default()
-                };
+                let cfg = EnvConfig { agent_view_size: v, see_through_walls: true, ..Default::default() };
                 let mut env = GridEnv::new(g.clone(), (4, 3), dir, None, cfg, "").unwrap();
                 let mut obs = vec![0u8; v * v * 3];
                 env.observe_into(&mut obs);
@@ -595,10 +540,7 @@ mod tests {
     #[test]
     fn bad_arguments_are_named() {
         let g = room(5, 5);
-        let bad_view = EnvConfig {
-            agent_view_size: 4,
-            ..Default::default()
-        };
+        let bad_view = EnvConfig { agent_view_size: 4, ..Default::default() };
         let e = GridEnv::new(g.clone(), (1, 1), 0, None, bad_view, "").unwrap_err();
         assert!(e.to_string().contains("agent_view_size"));
         let e = GridEnv::new(g.clone(), (0, 0), 0, None, EnvConfig::default(), "").unwrap_err();
@@ -613,10 +555,7 @@ mod tests {
     fn unwalled_edge_is_an_error_not_a_panic() {
         let g = Grid::new(4, 4).unwrap();
         let mut env = GridEnv::new(g, (3, 1), 0, None, EnvConfig::default(), "").unwrap();
-        assert_eq!(
-            env.step(Action::Forward),
-            Err(EnvError::FrontOutOfBounds((4, 1)))
-        );
+        assert_eq!(env.step(Action::Forward), Err(EnvError::FrontOutOfBounds((4, 1))));
         assert_eq!(env.step_count, 0);
     }
 }

@@ -1,7 +1,7 @@
 //! The grid: a row-major array of cells over an arena of objects.
 
 use crate::object::{
-    code_encoding, CellCode, Color, DoorState, ObjId, ObjectType, WorldObj, EMPTY_CODE,
+    code_encoding, CellCode, Color, DoorState, ObjId, ObjectType, WorldObj, EMPTY_CODE, OUTSIDE_WALL_CODE,
 };
 use std::fmt;
 
@@ -35,25 +35,80 @@ impl fmt::Display for GridError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::TooSmall { width, height } => {
-                write!(
-                    f,
-                    "grid must be at least 3x3, got width={width} height={height}"
-                )
+                write!(f, "grid must be at least 3x3, got width={width} height={height}")
             }
             Self::OutOfBounds { what, pos } => {
                 write!(f, "{what}: position {pos:?} is outside the grid")
             }
             Self::BadEncoding { what, triple } => {
-                write!(
-                    f,
-                    "{what}: encoding {triple:?} is not a valid (type, colour, state)"
-                )
+                write!(f, "{what}: encoding {triple:?} is not a valid (type, colour, state)")
             }
         }
     }
 }
 
 impl std::error::Error for GridError {}
+
+/// Every cell's [`CellCode`] in a row-major array with a margin of `pad` outside-wall cells on each
+/// side, so views reaching up to `pad` cells past the edge need no bounds tests.
+#[derive(Clone, Debug)]
+pub struct CodeMap {
+    width: usize,
+    height: usize,
+    pad: usize,
+    pitch: usize,
+    data: Vec<CellCode>,
+}
+
+impl CodeMap {
+    fn new(width: usize, height: usize, pad: usize) -> Self {
+        let pitch = width + 2 * pad;
+        let mut data = vec![OUTSIDE_WALL_CODE; pitch * (height + 2 * pad)];
+        for y in 0..height {
+            let row = (y + pad) * pitch + pad;
+            data[row..row + width].fill(EMPTY_CODE);
+        }
+        Self { width, height, pad, pitch, data }
+    }
+
+    /// Width of the outside margin.
+    #[inline]
+    pub fn pad(&self) -> usize {
+        self.pad
+    }
+
+    /// Distance between vertically adjacent cells in [`CodeMap::data`].
+    #[inline]
+    pub fn pitch(&self) -> usize {
+        self.pitch
+    }
+
+    /// The padded array.
+    #[inline]
+    pub fn data(&self) -> &[CellCode] {
+        &self.data
+    }
+
+    /// Index of world cell `(x, y)` in [`CodeMap::data`]; valid for `-pad <= x < width + pad` (and
+    /// likewise for y).
+    #[inline]
+    pub fn index(&self, x: i64, y: i64) -> usize {
+        ((y + self.pad as i64) * self.pitch as i64 + x + self.pad as i64) as usize
+    }
+
+    /// Whether world position `(x, y)` lies inside the grid or its margin.
+    #[inline]
+    pub fn in_margin(&self, x: i64, y: i64) -> bool {
+        let p = self.pad as i64;
+        (-p..self.width as i64 + p).contains(&x) && (-p..self.height as i64 + p).contains(&y)
+    }
+
+    /// The code at world cell `(x, y)`.
+    #[inline]
+    pub fn get(&self, x: i64, y: i64) -> CellCode {
+        self.data[self.index(x, y)]
+    }
+}
 
 /// A `width x height` grid. Cell `(x, y)` is stored at `y * width + x`.
 ///
@@ -65,7 +120,7 @@ pub struct Grid {
     width: usize,
     height: usize,
     cells: Vec<Option<ObjId>>,
-    codes: Vec<CellCode>,
+    codes: CodeMap,
     codes_stale: bool,
     objects: Vec<WorldObj>,
 }
@@ -80,7 +135,7 @@ impl Grid {
             width,
             height,
             cells: vec![None; width * height],
-            codes: vec![EMPTY_CODE; width * height],
+            codes: CodeMap::new(width, height, 0),
             codes_stale: false,
             objects: Vec::new(),
         })
@@ -95,8 +150,7 @@ impl Grid {
         self.height = height;
         self.cells.clear();
         self.cells.resize(width * height, None);
-        self.codes.clear();
-        self.codes.resize(width * height, EMPTY_CODE);
+        self.codes = CodeMap::new(width, height, self.codes.pad);
         self.codes_stale = false;
         self.objects.clear();
         Ok(())
@@ -150,19 +204,36 @@ impl Grid {
     pub fn update_placed(&mut self, x: usize, y: usize, id: ObjId, f: impl FnOnce(&mut WorldObj)) {
         debug_assert_eq!(self.get(x, y), Some(id));
         f(&mut self.objects[id as usize]);
-        self.codes[y * self.width + x] = self.objects[id as usize].code();
+        let k = self.codes.index(x as i64, y as i64);
+        self.codes.data[k] = self.objects[id as usize].code();
     }
 
-    /// Every cell's [`CellCode`], row-major; rebuilt first if an object changed through `obj_mut`.
+    /// Every cell's [`CellCode`]; rebuilt first if an object changed through `obj_mut`.
     #[inline]
-    pub fn codes(&mut self) -> &[CellCode] {
+    pub fn codes(&mut self) -> &CodeMap {
         if self.codes_stale {
-            for (code, cell) in self.codes.iter_mut().zip(&self.cells) {
-                *code = cell.map_or(EMPTY_CODE, |id| self.objects[id as usize].code());
+            for y in 0..self.height {
+                for x in 0..self.width {
+                    let k = self.codes.index(x as i64, y as i64);
+                    let cell = self.cells[y * self.width + x];
+                    self.codes.data[k] = cell.map_or(EMPTY_CODE, |id| self.objects[id as usize].code());
+                }
             }
             self.codes_stale = false;
         }
         &self.codes
+    }
+
+    /// Width of the outside-wall margin around the codes.
+    pub fn code_padding(&self) -> usize {
+        self.codes.pad
+    }
+
+    /// Rebuild the codes with a margin of `pad` outside-wall cells (views need `pad >= V - 1`).
+    pub fn set_code_padding(&mut self, pad: usize) {
+        self.codes = CodeMap::new(self.width, self.height, pad);
+        self.codes_stale = true;
+        self.codes();
     }
 
     /// Number of objects in the arena (placed, carried, inside boxes or removed).
@@ -179,10 +250,7 @@ impl Grid {
     /// The object id at `(x, y)`. Panics outside the grid, as Minigrid asserts.
     #[inline]
     pub fn get(&self, x: usize, y: usize) -> Option<ObjId> {
-        assert!(
-            x < self.width && y < self.height,
-            "get({x}, {y}) outside grid"
-        );
+        assert!(x < self.width && y < self.height, "get({x}, {y}) outside grid");
         self.cells[y * self.width + x]
     }
 
@@ -195,13 +263,10 @@ impl Grid {
     /// Put `id` (or nothing) at `(x, y)`. Positions of the object are not touched, as in Minigrid.
     #[inline]
     pub fn set(&mut self, x: usize, y: usize, id: Option<ObjId>) {
-        assert!(
-            x < self.width && y < self.height,
-            "set({x}, {y}) outside grid"
-        );
+        assert!(x < self.width && y < self.height, "set({x}, {y}) outside grid");
         self.cells[y * self.width + x] = id;
-        self.codes[y * self.width + x] =
-            id.map_or(EMPTY_CODE, |id| self.objects[id as usize].code());
+        let k = self.codes.index(x as i64, y as i64);
+        self.codes.data[k] = id.map_or(EMPTY_CODE, |id| self.objects[id as usize].code());
     }
 
     /// Add `obj` to the arena and place it at `(x, y)`, setting `init_pos` and `cur_pos`.
@@ -254,11 +319,7 @@ impl Grid {
     /// Minigrid's `grid.encode()` (all visible) into `out`, laid out `[x][y][channel]`.
     /// Panics if `out` is not `width * height * 3` long.
     pub fn encode_into(&self, out: &mut [u8]) {
-        assert_eq!(
-            out.len(),
-            self.width * self.height * 3,
-            "encode_into: wrong buffer length"
-        );
+        assert_eq!(out.len(), self.width * self.height * 3, "encode_into: wrong buffer length");
         for x in 0..self.width {
             for y in 0..self.height {
                 let o = (x * self.height + y) * 3;
@@ -280,10 +341,7 @@ impl Grid {
         let mut g = Self::new(width, height)?;
         if encoding.len() != width * height * 3 {
             return Err(GridError::BadEncoding {
-                what: format!(
-                    "encoding of length {} for a {width}x{height} grid",
-                    encoding.len()
-                ),
+                what: format!("encoding of length {} for a {width}x{height} grid", encoding.len()),
                 triple: [0, 0, 0],
             });
         }
@@ -333,18 +391,12 @@ impl Grid {
 
 /// Decode one `(type, colour, state)` triple: `None` for unseen/empty/agent, an error for junk.
 pub fn decode_object(t: [u8; 3], what: &str) -> Result<Option<WorldObj>, GridError> {
-    let bad = || GridError::BadEncoding {
-        what: what.to_string(),
-        triple: t,
-    };
+    let bad = || GridError::BadEncoding { what: what.to_string(), triple: t };
     let kind = ObjectType::from_index(t[0]).ok_or_else(bad)?;
     let color = Color::from_index(t[1]).ok_or_else(bad)?;
     Ok(match kind {
         ObjectType::Unseen | ObjectType::Empty | ObjectType::Agent => None,
-        ObjectType::Door => Some(WorldObj::door(
-            color,
-            DoorState::from_index(t[2]).ok_or_else(bad)?,
-        )),
+        ObjectType::Door => Some(WorldObj::door(color, DoorState::from_index(t[2]).ok_or_else(bad)?)),
         _ if t[2] != 0 => return Err(bad()),
         _ => Some(WorldObj::new(kind, color)),
     })
@@ -377,10 +429,7 @@ mod tests {
         assert_eq!((r.width(), r.height()), (3, 4));
         // Old (0, 1) goes to new (1, 4 - 1 - 0) = (1, 3).
         assert_eq!(r.get_obj(1, 3).unwrap().kind, ObjectType::Ball);
-        assert_eq!(
-            r.rotate_left().rotate_left().rotate_left().encode(),
-            g.encode()
-        );
+        assert_eq!(r.rotate_left().rotate_left().rotate_left().encode(), g.encode());
     }
 
     #[test]

@@ -105,24 +105,11 @@ pub enum Color {
 
 impl Color {
     /// All colours in `COLOR_TO_IDX` order.
-    pub const ALL: [Color; 6] = [
-        Self::Red,
-        Self::Green,
-        Self::Blue,
-        Self::Purple,
-        Self::Yellow,
-        Self::Grey,
-    ];
+    pub const ALL: [Color; 6] = [Self::Red, Self::Green, Self::Blue, Self::Purple, Self::Yellow, Self::Grey];
 
     /// Minigrid's `COLOR_NAMES`: alphabetically sorted, the order every random colour draw indexes.
-    pub const NAMES_SORTED: [Color; 6] = [
-        Self::Blue,
-        Self::Green,
-        Self::Grey,
-        Self::Purple,
-        Self::Red,
-        Self::Yellow,
-    ];
+    pub const NAMES_SORTED: [Color; 6] =
+        [Self::Blue, Self::Green, Self::Grey, Self::Purple, Self::Red, Self::Yellow];
 
     /// Minigrid's `COLOR_TO_IDX` value.
     pub fn index(self) -> u8 {
@@ -220,20 +207,8 @@ pub struct WorldObj {
 impl WorldObj {
     /// A new object of `kind` and `color` with no position.
     pub fn new(kind: ObjectType, color: Color) -> Self {
-        let color = if kind == ObjectType::Lava {
-            Color::Red
-        } else {
-            color
-        };
-        Self {
-            kind,
-            color,
-            is_open: false,
-            is_locked: false,
-            contains: None,
-            init_pos: None,
-            cur_pos: None,
-        }
+        let color = if kind == ObjectType::Lava { Color::Red } else { color };
+        Self { kind, color, is_open: false, is_locked: false, contains: None, init_pos: None, cur_pos: None }
     }
 
     /// A door in the given state.
@@ -255,10 +230,7 @@ impl WorldObj {
 
     /// Whether the agent may pick this object up.
     pub fn can_pickup(&self) -> bool {
-        matches!(
-            self.kind,
-            ObjectType::Key | ObjectType::Ball | ObjectType::Box
-        )
+        matches!(self.kind, ObjectType::Key | ObjectType::Ball | ObjectType::Box)
     }
 
     /// Whether the agent sees past this object (walls and shut doors block sight).
@@ -281,16 +253,8 @@ impl WorldObj {
 
     /// Minigrid's `(type, colour, state)` encoding.
     pub fn encode(&self) -> [u8; 3] {
-        let state = if self.kind == ObjectType::Door {
-            self.door_state() as u8
-        } else {
-            0
-        };
-        let color = if self.kind == ObjectType::Lava {
-            0
-        } else {
-            self.color.index()
-        };
+        let state = if self.kind == ObjectType::Door { self.door_state() as u8 } else { 0 };
+        let color = if self.kind == ObjectType::Lava { 0 } else { self.color.index() };
         [self.kind.index(), color, state]
     }
 }

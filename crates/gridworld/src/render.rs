@@ -22,10 +22,7 @@ struct Canvas {
 
 impl Canvas {
     fn new(side: usize) -> Self {
-        Self {
-            side,
-            px: vec![0; side * side * 3],
-        }
+        Self { side, px: vec![0; side * side * 3] }
     }
 
     /// Paint every sub-pixel whose centre, in normalised tile coordinates, satisfies `inside`.
@@ -98,10 +95,7 @@ fn line(x0: f64, y0: f64, x1: f64, y1: f64, r: f64) -> impl Fn(f64, f64) -> bool
         }
         let pq = [x - p0[0] as f64, y - p0[1] as f64];
         let a = (pq[0] * dir[0] as f64 + pq[1] * dir[1] as f64).clamp(0.0, dist as f64);
-        let p = [
-            p0[0] as f64 + a * dir[0] as f64,
-            p0[1] as f64 + a * dir[1] as f64,
-        ];
+        let p = [p0[0] as f64 + a * dir[0] as f64, p0[1] as f64 + a * dir[1] as f64];
         let (dx, dy) = (x - p[0], y - p[1]);
         (dx * dx + dy * dy).sqrt() <= r
     }
@@ -132,12 +126,7 @@ fn triangle(a: (f64, f64), b: (f64, f64), c: (f64, f64)) -> impl Fn(f64, f64) ->
 }
 
 /// `inside` rotated by `theta` about `(cx, cy)` (Minigrid's `rotate_fn`).
-fn rotated(
-    inside: impl Fn(f64, f64) -> bool,
-    cx: f64,
-    cy: f64,
-    theta: f64,
-) -> impl Fn(f64, f64) -> bool {
+fn rotated(inside: impl Fn(f64, f64) -> bool, cx: f64, cy: f64, theta: f64) -> impl Fn(f64, f64) -> bool {
     let (c, s) = ((-theta).cos(), (-theta).sin());
     move |x, y| {
         let (dx, dy) = (x - cx, y - cy);
@@ -157,10 +146,7 @@ fn draw_object(cv: &mut Canvas, enc: [u8; 3]) {
     let c = Color::from_index(enc[1]).unwrap_or(Color::Red).rgb();
     match kind {
         ObjectType::Wall | ObjectType::Goal => cv.fill(rect(0.0, 1.0, 0.0, 1.0), c),
-        ObjectType::Floor => cv.fill(
-            rect(0.031, 1.0, 0.031, 1.0),
-            c.map(|v| (v as f64 / 2.0) as u8),
-        ),
+        ObjectType::Floor => cv.fill(rect(0.031, 1.0, 0.031, 1.0), c.map(|v| (v as f64 / 2.0) as u8)),
         ObjectType::Lava => {
             cv.fill(rect(0.0, 1.0, 0.0, 1.0), LAVA_ORANGE);
             for i in 0..3 {
@@ -255,10 +241,7 @@ impl TileCache {
     /// An empty cache for tiles of `tile_size` pixels. Panics if `tile_size` is 0.
     pub fn new(tile_size: usize) -> Self {
         assert!(tile_size > 0, "tile_size must be positive");
-        Self {
-            tile_size,
-            tiles: vec![None; NUM_KEYS],
-        }
+        Self { tile_size, tiles: vec![None; NUM_KEYS] }
     }
 
     /// Tile side in pixels.
@@ -272,11 +255,7 @@ impl TileCache {
     pub fn tile(&mut self, enc: [u8; 3], agent_dir: Option<u8>, highlight: bool) -> &[u8] {
         let ts = self.tile_size;
         self.tiles[key_index(enc, agent_dir, highlight)].get_or_insert_with(|| {
-            let obj = if enc[0] == ObjectType::Empty as u8 {
-                None
-            } else {
-                Some(enc)
-            };
+            let obj = if enc[0] == ObjectType::Empty as u8 { None } else { Some(enc) };
             render_tile(obj, agent_dir, highlight, ts).into_boxed_slice()
         })
     }
@@ -323,39 +302,31 @@ impl Renderer {
         }
     }
 
-    /// Draw a `cols x rows` grid of tiles into `out` (`rows*ts x cols*ts x 3`, row-major RGB).
-    /// `cell(i, j)` gives each cell's encoding, agent direction and highlight flag.
+    /// Draw a `cols x rows` grid of tiles; returns the frame (`rows*ts x cols*ts x 3`, row-major
+    /// RGB), which stays valid until the next draw. `cell(i, j)` gives each cell's encoding, agent
+    /// direction and highlight flag.
     pub fn draw_grid(
         &mut self,
         tile_size: usize,
         cols: usize,
         rows: usize,
-        out: &mut [u8],
         mut cell: impl FnMut(usize, usize) -> ([u8; 3], Option<u8>, bool),
-    ) {
+    ) -> &[u8] {
         let row_bytes = cols * tile_size * 3;
-        assert_eq!(
-            out.len(),
-            rows * tile_size * row_bytes,
-            "draw_grid: wrong buffer length"
-        );
-        let fi = match self
-            .frames
-            .iter()
-            .position(|f| (f.tile_size, f.cols, f.rows) == (tile_size, cols, rows))
-        {
-            Some(i) => i,
-            None => {
-                self.frames.push(FrameCache {
-                    tile_size,
-                    cols,
-                    rows,
-                    keys: vec![usize::MAX; cols * rows],
-                    pixels: vec![0; out.len()],
-                });
-                self.frames.len() - 1
-            }
-        };
+        let fi =
+            match self.frames.iter().position(|f| (f.tile_size, f.cols, f.rows) == (tile_size, cols, rows)) {
+                Some(i) => i,
+                None => {
+                    self.frames.push(FrameCache {
+                        tile_size,
+                        cols,
+                        rows,
+                        keys: vec![usize::MAX; cols * rows],
+                        pixels: vec![0; rows * tile_size * row_bytes],
+                    });
+                    self.frames.len() - 1
+                }
+            };
         let ci = self.cache_index(tile_size);
         let (frame, cache) = (&mut self.frames[fi], &mut self.caches[ci]);
         for j in 0..rows {
@@ -374,7 +345,7 @@ impl Renderer {
                 }
             }
         }
-        out.copy_from_slice(&frame.pixels);
+        &frame.pixels
     }
 }
 

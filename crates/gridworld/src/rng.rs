@@ -31,9 +31,7 @@ impl SeedSequence {
             v ^ (v >> XSHIFT)
         };
         let mix = |x: u32, y: u32| -> u32 {
-            let r = MIX_MULT_L
-                .wrapping_mul(x)
-                .wrapping_sub(MIX_MULT_R.wrapping_mul(y));
+            let r = MIX_MULT_L.wrapping_mul(x).wrapping_sub(MIX_MULT_R.wrapping_mul(y));
             r ^ (r >> XSHIFT)
         };
         let mut pool = [0u32; POOL_SIZE];
@@ -111,11 +109,7 @@ impl Pcg64 {
         let v = seq.generate_state_u64::<4>();
         let init_state = ((v[0] as u128) << 64) | v[1] as u128;
         let init_seq = ((v[2] as u128) << 64) | v[3] as u128;
-        let mut g = Self {
-            state: 0,
-            inc: (init_seq << 1) | 1,
-            buffered_u32: None,
-        };
+        let mut g = Self { state: 0, inc: (init_seq << 1) | 1, buffered_u32: None };
         g.step();
         g.state = g.state.wrapping_add(init_state);
         g.step();
@@ -124,11 +118,7 @@ impl Pcg64 {
 
     /// Rebuild from a saved `(state, inc, buffered half)` triple.
     pub fn from_parts(state: u128, inc: u128, buffered_u32: Option<u32>) -> Self {
-        Self {
-            state,
-            inc,
-            buffered_u32,
-        }
+        Self { state, inc, buffered_u32 }
     }
 
     /// The `(state, inc, buffered half)` triple, for saving and pickling.
@@ -177,16 +167,12 @@ pub struct NpRandom {
 impl NpRandom {
     /// What gymnasium's `np_random(seed)` builds for a non-negative integer seed.
     pub fn from_seed(seed: u128) -> Self {
-        Self {
-            bitgen: Pcg64::from_seed_sequence(&SeedSequence::from_u128(seed)),
-        }
+        Self { bitgen: Pcg64::from_seed_sequence(&SeedSequence::from_u128(seed)) }
     }
 
     /// Seed from an arbitrarily large non-negative integer given as little-endian 32-bit words.
     pub fn from_seed_words(words: &[u32]) -> Self {
-        Self {
-            bitgen: Pcg64::from_seed_sequence(&SeedSequence::from_words(words)),
-        }
+        Self { bitgen: Pcg64::from_seed_sequence(&SeedSequence::from_words(words)) }
     }
 
     /// The underlying bit generator.
@@ -300,10 +286,7 @@ impl NpRandom {
         let mut out = Vec::with_capacity(n);
         while out.len() < n {
             let e = self.rand_elem(&pool);
-            let first = pool
-                .iter()
-                .position(|x| *x == e)
-                .expect("drawn element is in the pool");
+            let first = pool.iter().position(|x| *x == e).expect("drawn element is in the pool");
             pool.remove(first);
             out.push(e);
         }

@@ -5,11 +5,23 @@
 //! towards `vy = 0`. Cells outside the world are grey walls. Occlusion follows
 //! [`crate::visibility`]; the agent's own cell shows the carried object (or nothing).
 
-use crate::object::{code_encoding, code_transparent, CellCode, EMPTY_CODE, OUTSIDE_WALL_CODE};
+use crate::grid::CodeMap;
+use crate::object::{code_encoding, CellCode, EMPTY_CODE};
 use crate::visibility::{process_vis_rows, MAX_ROW_BITS};
 
 /// Largest supported view side (one 64-bit mask per view row).
 pub const MAX_VIEW_SIZE: usize = MAX_ROW_BITS;
+
+/// Where a view lies in the world.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ViewPose {
+    /// World position of view cell `(0, 0)` (far left).
+    pub corner: (i64, i64),
+    /// The agent's facing vector.
+    pub forward: (i64, i64),
+    /// The vector to the agent's right.
+    pub right: (i64, i64),
+}
 
 /// Scratch buffers for one view, reused across steps so the hot path never allocates.
 #[derive(Clone, Debug)]
@@ -26,12 +38,7 @@ pub struct View {
 impl View {
     /// Buffers for a `size x size` view (`3 <= size <= MAX_VIEW_SIZE`, odd; checked by the env).
     pub fn new(size: usize) -> Self {
-        Self {
-            size,
-            codes: vec![EMPTY_CODE; size * size],
-            transparent: vec![0; size],
-            seen: vec![0; size],
-        }
+        Self { size, codes: vec![EMPTY_CODE; size * size], transparent: vec![0; size], seen: vec![0; size] }
     }
 
     /// View side.
@@ -40,60 +47,57 @@ impl View {
         self.size
     }
 
-    /// Recompute the view. `codes` is the world's row-major cell codes (`w x h`),
-    /// `corner` the world position of view cell `(0, 0)`, `f`/`r` the facing and right vectors.
-    #[allow(clippy::too_many_arguments)]
+    /// Recompute the view from the world's codes. Panics if the view reaches past the codes'
+    /// margin (the env keeps the margin at least `V - 1`).
     #[inline]
-    pub fn compute(
-        &mut self,
-        codes: &[CellCode],
-        dims: (i64, i64),
-        corner: (i64, i64),
-        f: (i64, i64),
-        r: (i64, i64),
-        carried: CellCode,
-        see_through_walls: bool,
-    ) {
+    pub fn compute(&mut self, codes: &CodeMap, pose: ViewPose, carried: CellCode, see_through_walls: bool) {
         // The default view size gets its own copy with the size a constant, so loops unroll.
         match self.size {
-            7 => self.compute_sized(7, codes, dims, corner, f, r, carried, see_through_walls),
-            v => self.compute_sized(v, codes, dims, corner, f, r, carried, see_through_walls),
+            7 => self.compute_sized(7, codes, pose, carried, see_through_walls),
+            v => self.compute_sized(v, codes, pose, carried, see_through_walls),
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn compute_sized(
         &mut self,
         v: usize,
-        codes: &[CellCode],
-        (w, h): (i64, i64),
-        corner: (i64, i64),
-        f: (i64, i64),
-        r: (i64, i64),
+        codes: &CodeMap,
+        pose: ViewPose,
         carried: CellCode,
         see_through_walls: bool,
     ) {
+        let ViewPose { corner, forward: f, right: r } = pose;
+        let data = codes.data();
+        let pitch = codes.pitch() as i64;
+        let far = (v - 1) as i64;
+        let (rx, ry, fx, fy) = (r.0 * far, r.1 * far, f.0 * far, f.1 * far);
+        // The view is a rectangle: if its four corners lie in the margin, every cell does.
+        assert!(
+            codes.in_margin(corner.0, corner.1)
+                && codes.in_margin(corner.0 + rx, corner.1 + ry)
+                && codes.in_margin(corner.0 - fx, corner.1 - fy)
+                && codes.in_margin(corner.0 + rx - fx, corner.1 + ry - fy),
+            "the view reaches past the codes' margin of {}",
+            codes.pad()
+        );
+        assert!(self.codes.len() == v * v && self.transparent.len() == v);
+        // Steps through the padded array: one view column to the right, one view row nearer.
+        let (right, nearer) = (r.1 * pitch + r.0, -(f.1 * pitch + f.0));
+        let mut row_start = codes.index(corner.0, corner.1) as i64;
         // Row by row (vy), so each row's transparency mask builds up in a register.
-        let mut row_start = corner;
         for (vy, transparent) in self.transparent.iter_mut().enumerate() {
-            let (mut x, mut y) = row_start;
             let mut mask = 0u64;
             for vx in 0..v {
-                // One unsigned compare per axis also rejects negative coordinates.
-                let inside = (x as u64) < w as u64 && (y as u64) < h as u64;
-                let code = if inside {
-                    codes[(y * w + x) as usize]
-                } else {
-                    OUTSIDE_WALL_CODE
-                };
+                // SAFETY: the cell lies inside the view rectangle, whose corners were checked to be
+                // inside the margin above, and `data` covers the whole margin.
+                let code = unsafe { *data.get_unchecked((row_start + vx as i64 * right) as usize) };
                 self.codes[vx * v + vy] = code;
-                mask |= (code_transparent(code) as u64) << vx;
-                x += r.0;
-                y += r.1;
+                // The transparency byte is exactly 0 or 1.
+                mask |= ((code >> 24) as u64) << vx;
             }
             *transparent = mask;
-            row_start = (row_start.0 - f.0, row_start.1 - f.1);
+            row_start += nearer;
         }
         if see_through_walls {
             self.seen.fill((1u64 << v) - 1);
@@ -133,6 +137,7 @@ impl View {
     fn encode_sized(&self, v: usize, out: &mut [u8]) {
         let n = v * v;
         assert_eq!(out.len(), 3 * n, "encode_into: wrong buffer length");
+        assert!(self.codes.len() == n && self.seen.len() == v);
         let masked = |k: usize| {
             let (vx, vy) = (k / v, k % v);
             // Mask instead of branching: visibility is data-dependent and mispredicts.
@@ -151,5 +156,34 @@ impl View {
             }
         }
         out[3 * (n - 1)..].copy_from_slice(&code_encoding(masked(n - 1)));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::Grid;
+
+    fn pose(corner: (i64, i64)) -> ViewPose {
+        ViewPose { corner, forward: (0, -1), right: (1, 0) }
+    }
+
+    #[test]
+    fn view_inside_the_margin_is_fine() {
+        let mut g = Grid::new(5, 5).unwrap();
+        g.set_code_padding(6);
+        let mut v = View::new(7);
+        // Agent at (0, 0) facing north: the view spans x -3..=3, y -6..=0.
+        v.compute(g.codes(), pose((-3, -6)), EMPTY_CODE, false);
+        assert!(v.seen(3, 6));
+    }
+
+    #[test]
+    #[should_panic(expected = "margin")]
+    fn view_past_the_margin_panics_instead_of_reading_out_of_bounds() {
+        let mut g = Grid::new(5, 5).unwrap();
+        g.set_code_padding(2);
+        let mut v = View::new(7);
+        v.compute(g.codes(), pose((-3, -6)), EMPTY_CODE, false);
     }
 }

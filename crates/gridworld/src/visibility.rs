@@ -98,9 +98,7 @@ mod tests {
         for v in (3..=MAX_ROW_BITS).step_by(2) {
             for trial in 0..300 {
                 let density = [0.0, 0.1, 0.3, 0.6, 0.9][trial % 5];
-                let opaque: Vec<bool> = (0..v * v)
-                    .map(|_| rng.uniform(0.0, 1.0) < density)
-                    .collect();
+                let opaque: Vec<bool> = (0..v * v).map(|_| rng.uniform(0.0, 1.0) < density).collect();
                 let mut vis = vec![false; v * v];
                 process_vis_cells(v, &opaque, &mut vis);
                 let mut rows = vec![0u64; v];

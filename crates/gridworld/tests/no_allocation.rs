@@ -31,18 +31,7 @@ fn world() -> GridEnv {
     bx.contains = Some(b);
     g.place(2, 5, bx);
     g.place(6, 6, WorldObj::new(ObjectType::Goal, Color::Green));
-    GridEnv::new(
-        g,
-        (1, 1),
-        0,
-        None,
-        EnvConfig {
-            max_steps: 10_000,
-            ..Default::default()
-        },
-        "m",
-    )
-    .unwrap()
+    GridEnv::new(g, (1, 1), 0, None, EnvConfig { max_steps: 10_000, ..Default::default() }, "m").unwrap()
 }
 
 #[test]
@@ -50,9 +39,7 @@ fn step_observe_and_render_do_not_allocate() {
     let mut obs = vec![0u8; 7 * 7 * 3];
     let mut frame = vec![0u8; 8 * 28 * 8 * 28 * 3];
     let mut pov = vec![0u8; 7 * 8 * 7 * 8 * 3];
-    let actions: Vec<Action> = (0..5000)
-        .map(|i| Action::ALL[(i * 7 + i / 3) % 7])
-        .collect();
+    let actions: Vec<Action> = (0..5000).map(|i| Action::ALL[(i * 7 + i / 3) % 7]).collect();
     // A first pass fills the tile caches with every tile this rollout shows.
     let mut warm = world();
     for &a in &actions {
@@ -61,6 +48,8 @@ fn step_observe_and_render_do_not_allocate() {
         warm.render_agent_view_into(8, &mut pov);
     }
     let mut env = world_with_caches_of(warm);
+    // A grid swapped in through the public field gets its view margin on first use.
+    env.observe_into(&mut obs);
     let before = ALLOCS.load(Ordering::Relaxed);
     for &a in &actions {
         env.step(a).unwrap();
@@ -68,20 +57,14 @@ fn step_observe_and_render_do_not_allocate() {
         env.render_into(28, true, &mut frame);
         env.render_agent_view_into(8, &mut pov);
     }
-    assert_eq!(
-        ALLOCS.load(Ordering::Relaxed) - before,
-        0,
-        "the hot path allocated"
-    );
+    assert_eq!(ALLOCS.load(Ordering::Relaxed) - before, 0, "the hot path allocated");
 }
 
 /// Reset `warmed`'s world to the initial state while keeping its renderer caches.
 fn world_with_caches_of(mut warmed: GridEnv) -> GridEnv {
     let fresh = world();
     warmed.grid = fresh.grid.clone();
-    warmed
-        .set_agent(fresh.agent_pos(), fresh.agent_dir())
-        .unwrap();
+    warmed.set_agent(fresh.agent_pos(), fresh.agent_dir()).unwrap();
     warmed.set_carrying(None).unwrap();
     warmed.step_count = 0;
     warmed

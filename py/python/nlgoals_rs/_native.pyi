@@ -68,7 +68,7 @@ class GridEnv:
     def observation(self) -> dict[str, Any]:
         """``{"image", "direction", "mission"}`` as Minigrid's ``gen_obs``."""
     def visibility(self) -> npt.NDArray[np.bool_]:
-        """Visibility mask ``(V, V, 1)`` indexed ``[vx][vy]``."""
+        """Visibility mask ``(V, V)`` indexed ``[vx][vy]``."""
     def grid_encoding(self) -> npt.NDArray[np.uint8]:
         """``grid.encode()``, ``(width, height, 3)``."""
     def full_encoding(self) -> npt.NDArray[np.uint8]:
