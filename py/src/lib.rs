@@ -3,6 +3,8 @@
 //! Conventions: every error names the argument or value at fault and becomes a Python exception;
 //! calls that do real work release the GIL; arrays go out as numpy arrays of the documented shape.
 
+use gridworld::babyai::levels::level_config;
+use gridworld::babyai::{BabyAiEnv, LevelOptions};
 use gridworld::grid::decode_object;
 use gridworld::{Action, EnvConfig, EnvError, Grid, GridEnv, NpRandom, ObjId, Pcg64};
 use numpy::ndarray::{Array1, Array2, Array3};
@@ -203,10 +205,47 @@ type MixedDraws<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>);
 /// `(rewards, terminated, truncated)` returned by `GridEnv.step_many`.
 type StepArrays<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<bool>>);
 
-/// A Minigrid world with an agent, built from an explicit state.
+/// The world behind a Python env: built from an explicit state, or a generated BabyAI level.
+#[allow(clippy::large_enum_variant)] // one per Python env object; boxing buys nothing
+enum World {
+    Plain(GridEnv),
+    Level(BabyAiEnv),
+}
+
+impl World {
+    /// One step with the right semantics (a level also runs its verifier).
+    fn step(&mut self, a: Action) -> Result<gridworld::StepOutcome, EnvError> {
+        match self {
+            World::Plain(e) => e.step(a),
+            World::Level(l) => l.step(a),
+        }
+    }
+}
+
+impl std::ops::Deref for World {
+    type Target = GridEnv;
+    fn deref(&self) -> &GridEnv {
+        match self {
+            World::Plain(e) => e,
+            World::Level(l) => &l.env,
+        }
+    }
+}
+
+impl std::ops::DerefMut for World {
+    fn deref_mut(&mut self) -> &mut GridEnv {
+        match self {
+            World::Plain(e) => e,
+            World::Level(l) => &mut l.env,
+        }
+    }
+}
+
+/// A Minigrid world with an agent: built from an explicit state (`GridEnv.from_encoding`) or a
+/// BabyAI level (`nlgoals_rs.make`).
 #[pyclass(module = "nlgoals_rs", name = "GridEnv")]
 struct PyGridEnv {
-    inner: GridEnv,
+    inner: World,
 }
 
 /// Decode a triple into an arena object, with its optional box contents.
@@ -331,8 +370,8 @@ impl PyGridEnv {
             }
         }
         let config = EnvConfig { max_steps, agent_view_size, see_through_walls };
-        let inner = GridEnv::new(grid, agent_pos, agent_dir, carried, config, mission).map_err(env_err)?;
-        Ok(Self { inner })
+        let env = GridEnv::new(grid, agent_pos, agent_dir, carried, config, mission).map_err(env_err)?;
+        Ok(Self { inner: World::Plain(env) })
     }
 
     /// Take one action; returns `(obs, reward, terminated, truncated, info)` like Gymnasium.
@@ -480,6 +519,49 @@ impl PyGridEnv {
         Ok(())
     }
 
+    /// Generate a new episode (levels only). `seed` restarts the random stream like gymnasium's
+    /// `reset(seed=...)`; without it the stream continues. Returns `(obs, info)`.
+    #[pyo3(signature = (seed=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let words = seed.map(seed_words).transpose()?;
+        let World::Level(level) = &mut self.inner else {
+            return Err(PyValueError::new_err(
+                "reset: this env was built from an explicit state and has no level to generate",
+            ));
+        };
+        let v = level.env.view_size();
+        let mut img = Array3::<u8>::zeros((v, v, 3));
+        let buf = img.as_slice_mut().expect("fresh array is contiguous");
+        py.detach(|| level.reset(words.as_deref(), Some(buf)));
+        let d = PyDict::new(py);
+        d.set_item("image", img.into_pyarray(py))?;
+        d.set_item("direction", self.inner.agent_dir())?;
+        d.set_item("mission", &self.inner.mission)?;
+        (d, PyDict::new(py)).into_pyobject(py)
+    }
+
+    /// The level id, or None for an env built from an explicit state.
+    #[getter]
+    fn level_id(&self) -> Option<&'static str> {
+        match &self.inner {
+            World::Level(l) => Some(l.config.id),
+            World::Plain(_) => None,
+        }
+    }
+
+    /// Generation attempts rejected during the last reset (Minigrid prints one line for each).
+    #[getter]
+    fn rejections(&self) -> u32 {
+        match &self.inner {
+            World::Level(l) => l.rejections,
+            World::Plain(_) => 0,
+        }
+    }
+
     /// Agent position `(x, y)`.
     #[getter]
     fn agent_pos(&self) -> (i64, i64) {
@@ -617,12 +699,41 @@ fn render_tile<'py>(
     Ok(Array3::from_shape_vec((tile_size, tile_size, 3), px).expect("shape").into_pyarray(py))
 }
 
+/// Create a BabyAI level by its Minigrid id (e.g. `"BabyAI-GoToLocal-v0"`), reset with `seed`.
+#[pyfunction]
+#[pyo3(signature = (level_id, seed=None, max_steps=None, agent_view_size=7, done_actions=false))]
+fn make(
+    py: Python<'_>,
+    level_id: &str,
+    seed: Option<&Bound<'_, PyAny>>,
+    max_steps: Option<u32>,
+    agent_view_size: usize,
+    done_actions: bool,
+) -> PyResult<PyGridEnv> {
+    let config = level_config(level_id).ok_or_else(|| {
+        PyValueError::new_err(format!("unknown level id {level_id:?}; see nlgoals_rs.level_ids()"))
+    })?;
+    let options = LevelOptions { max_steps, agent_view_size, done_actions };
+    let mut level = BabyAiEnv::new(config, options).map_err(env_err)?;
+    let words = seed.map(seed_words).transpose()?;
+    py.detach(|| level.reset(words.as_deref(), None));
+    Ok(PyGridEnv { inner: World::Level(level) })
+}
+
+/// Every BabyAI level id, in Minigrid's registration order.
+#[pyfunction]
+fn level_ids() -> Vec<&'static str> {
+    gridworld::babyai::levels::level_ids()
+}
+
 /// The native module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRng>()?;
     m.add_class::<PyGridEnv>()?;
     m.add_function(wrap_pyfunction!(render_tile, m)?)?;
+    m.add_function(wrap_pyfunction!(make, m)?)?;
+    m.add_function(wrap_pyfunction!(level_ids, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

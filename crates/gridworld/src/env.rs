@@ -205,6 +205,24 @@ impl GridEnv {
         Ok(())
     }
 
+    /// Replace the world with a freshly generated one (agent not carrying, step count 0), keeping
+    /// every buffer; returns the previous grid so its allocation can be reused.
+    pub fn install(&mut self, grid: Grid, agent_pos: (i64, i64), agent_dir: u8) -> Result<Grid, EnvError> {
+        let old = std::mem::replace(&mut self.grid, grid);
+        if let Err(e) = self.set_agent(agent_pos, agent_dir) {
+            self.grid = old;
+            return Err(e);
+        }
+        self.carrying = None;
+        self.step_count = 0;
+        Ok(old)
+    }
+
+    /// Put `id` in the agent's hands without touching its positions (Minigrid's `env.carrying = obj`).
+    pub fn force_carrying(&mut self, id: Option<ObjId>) {
+        self.carrying = id;
+    }
+
     /// Agent position `(x, y)`.
     #[inline]
     pub fn agent_pos(&self) -> (i64, i64) {

@@ -5,6 +5,7 @@
 //! Layout: [`object`] (types, colours, index tables) → [`grid`] (cells over an object arena) →
 //! [`env`] (agent, stepping, observations, frames) with [`render`] (tiles) and [`rng`] (numpy).
 
+pub mod babyai;
 pub mod env;
 pub mod grid;
 pub mod object;

@@ -36,8 +36,10 @@ pub struct View {
 }
 
 impl View {
-    /// Buffers for a `size x size` view (`3 <= size <= MAX_VIEW_SIZE`, odd; checked by the env).
+    /// Buffers for a `size x size` view. Panics unless `size` is odd and in `3..=MAX_VIEW_SIZE`
+    /// (`GridEnv` checks this and returns an error first).
     pub fn new(size: usize) -> Self {
+        assert!(size % 2 == 1 && (3..=MAX_VIEW_SIZE).contains(&size), "invalid view size {size}");
         Self { size, codes: vec![EMPTY_CODE; size * size], transparent: vec![0; size], seen: vec![0; size] }
     }
 

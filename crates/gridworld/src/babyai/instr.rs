@@ -1,0 +1,509 @@
+//! The Baby Language: object descriptions, instructions, their surface strings and the verifier,
+//! with Minigrid's semantics (including its stale-position and re-verification quirks).
+
+use crate::env::{Action, DIR_TO_VEC};
+use crate::grid::Grid;
+use crate::object::{Color, ObjId, ObjectType};
+
+/// A location relative to the agent's pose when the instruction was resolved.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Loc {
+    /// "on your left"
+    Left,
+    /// "on your right"
+    Right,
+    /// "in front of you"
+    Front,
+    /// "behind you"
+    Behind,
+}
+
+impl Loc {
+    /// Minigrid's `LOC_NAMES` order, which random draws index.
+    pub const ALL: [Loc; 4] = [Loc::Left, Loc::Right, Loc::Front, Loc::Behind];
+
+    /// The name used in Minigrid (`"left"`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Loc::Left => "left",
+            Loc::Right => "right",
+            Loc::Front => "front",
+            Loc::Behind => "behind",
+        }
+    }
+}
+
+/// What description matching needs to know about the world.
+#[derive(Clone, Copy, Debug)]
+pub struct Scene<'a> {
+    /// The grid.
+    pub grid: &'a Grid,
+    /// Agent position.
+    pub agent_pos: (i64, i64),
+    /// Agent direction.
+    pub agent_dir: u8,
+    /// The agent's room rectangle `(top, size)` (walls included).
+    pub agent_room: ((i64, i64), i64),
+}
+
+/// A description of a set of objects: optional type, colour and location.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ObjDesc {
+    /// Object type, or any type (walls included, as in Minigrid).
+    pub kind: Option<ObjectType>,
+    /// Colour, or any colour.
+    pub color: Option<Color>,
+    /// Location relative to the agent's start pose, within its start room.
+    pub loc: Option<Loc>,
+    /// Matched objects, in scan order at resolution time.
+    pub obj_set: Vec<ObjId>,
+    /// Positions of matched objects, rebuilt in scan order (not aligned with `obj_set` after moves).
+    pub obj_poss: Vec<(i64, i64)>,
+}
+
+impl ObjDesc {
+    /// A description with no matches resolved yet.
+    pub fn new(kind: Option<ObjectType>, color: Option<Color>, loc: Option<Loc>) -> Self {
+        Self { kind, color, loc, obj_set: Vec::new(), obj_poss: Vec::new() }
+    }
+
+    /// Minigrid's `find_matching_objs`: scan columns then rows. With `use_location` the set is
+    /// rebuilt (locations applied); without, only already matched objects are re-located.
+    pub fn find_matching_objs(&mut self, scene: &Scene<'_>, use_location: bool) {
+        if use_location {
+            self.obj_set.clear();
+        }
+        self.obj_poss.clear();
+        let g = scene.grid;
+        let (ax, ay) = scene.agent_pos;
+        let d1 = DIR_TO_VEC[scene.agent_dir as usize];
+        let d2 = (-d1.1, d1.0);
+        let ((rx, ry), rs) = scene.agent_room;
+        for x in 0..g.width() {
+            for y in 0..g.height() {
+                let Some(id) = g.get(x, y) else { continue };
+                if !use_location && !self.obj_set.contains(&id) {
+                    continue;
+                }
+                let o = g.obj(id);
+                if self.kind.is_some_and(|k| k != o.kind) || self.color.is_some_and(|c| c != o.color) {
+                    continue;
+                }
+                let (x, y) = (x as i64, y as i64);
+                if use_location {
+                    if let Some(loc) = self.loc {
+                        if !(x >= rx && y >= ry && x < rx + rs && y < ry + rs) {
+                            continue;
+                        }
+                        let v = (x - ax, y - ay);
+                        let (side, ahead) = (v.0 * d2.0 + v.1 * d2.1, v.0 * d1.0 + v.1 * d1.1);
+                        let ok = match loc {
+                            Loc::Left => side < 0,
+                            Loc::Right => side > 0,
+                            Loc::Front => ahead > 0,
+                            Loc::Behind => ahead < 0,
+                        };
+                        if !ok {
+                            continue;
+                        }
+                    }
+                    self.obj_set.push(id);
+                }
+                self.obj_poss.push((x, y));
+            }
+        }
+    }
+
+    /// Minigrid's `surface`: resolves (with locations) and names the description. Errors if nothing
+    /// matches (Minigrid asserts).
+    pub fn surface(&mut self, scene: &Scene<'_>) -> Result<String, String> {
+        self.find_matching_objs(scene, true);
+        if self.obj_set.is_empty() {
+            return Err(format!("no object matching description {self:?}"));
+        }
+        let mut s = self.kind.map_or("object".to_string(), |k| k.name().to_string());
+        if let Some(c) = self.color {
+            s = format!("{} {s}", c.name());
+        }
+        match self.loc {
+            Some(Loc::Front) => s.push_str(" in front of you"),
+            Some(Loc::Behind) => s.push_str(" behind you"),
+            Some(l) => s = format!("{s} on your {}", l.name()),
+            None => {}
+        }
+        Ok(if self.obj_set.len() > 1 { format!("a {s}") } else { format!("the {s}") })
+    }
+}
+
+/// The verifier's verdict for one step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Status {
+    /// The instruction is complete.
+    Success,
+    /// The instruction can no longer be completed.
+    Failure,
+    /// Neither yet.
+    Continue,
+}
+
+/// What the verifier sees after an action.
+#[derive(Clone, Copy, Debug)]
+pub struct VerifyCtx<'a> {
+    /// The grid after the action.
+    pub grid: &'a Grid,
+    /// The cell in front of the agent after the action.
+    pub front: (i64, i64),
+    /// The carried object after the action.
+    pub carrying: Option<ObjId>,
+    /// Minigrid's `BABYAI_DONE_ACTIONS` mode, as an explicit option.
+    pub done_actions: bool,
+}
+
+/// An instruction tree.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Instr {
+    /// "go to D": the agent faces an object of D.
+    GoTo {
+        /// Target description.
+        desc: ObjDesc,
+        /// Done-action mode: whether the last non-done verification succeeded.
+        last_match: bool,
+    },
+    /// "open D": toggle a door of D open.
+    Open {
+        /// Door description.
+        desc: ObjDesc,
+        /// Fail on toggling any other door.
+        strict: bool,
+        /// Done-action mode memory.
+        last_match: bool,
+    },
+    /// "pick up D".
+    Pickup {
+        /// Target description.
+        desc: ObjDesc,
+        /// Fail on picking up anything else.
+        strict: bool,
+        /// What was carried before the last verified step.
+        pre_carrying: Option<ObjId>,
+        /// Done-action mode memory.
+        last_match: bool,
+    },
+    /// "put M next to F".
+    PutNext {
+        /// The object to move.
+        mov: ObjDesc,
+        /// The object to put it next to.
+        fixed: ObjDesc,
+        /// Fail on any pickup while carrying (never succeeds; unused by registered levels).
+        strict: bool,
+        /// What was carried before the last verified step.
+        pre_carrying: Option<ObjId>,
+        /// Done-action mode memory.
+        last_match: bool,
+    },
+    /// "A and B", in either order.
+    And(Box<Instr>, Box<Instr>, Option<Status>, Option<Status>),
+    /// "A, then B".
+    Before(Box<Instr>, Box<Instr>, bool, Option<Status>, Option<Status>),
+    /// "A after you B" (B first).
+    After(Box<Instr>, Box<Instr>, bool, Option<Status>, Option<Status>),
+}
+
+impl Instr {
+    /// `GoTo(desc)`.
+    pub fn goto(desc: ObjDesc) -> Self {
+        Self::GoTo { desc, last_match: false }
+    }
+
+    /// `Open(desc, strict)`.
+    pub fn open(desc: ObjDesc, strict: bool) -> Self {
+        Self::Open { desc, strict, last_match: false }
+    }
+
+    /// `Pickup(desc, strict)`.
+    pub fn pickup(desc: ObjDesc, strict: bool) -> Self {
+        Self::Pickup { desc, strict, pre_carrying: None, last_match: false }
+    }
+
+    /// `PutNext(mov, fixed, strict)`.
+    pub fn put_next(mov: ObjDesc, fixed: ObjDesc, strict: bool) -> Self {
+        Self::PutNext { mov, fixed, strict, pre_carrying: None, last_match: false }
+    }
+
+    /// `And(a, b)`.
+    pub fn and(a: Instr, b: Instr) -> Self {
+        Self::And(Box::new(a), Box::new(b), None, None)
+    }
+
+    /// `Before(a, b, strict)`.
+    pub fn before(a: Instr, b: Instr, strict: bool) -> Self {
+        Self::Before(Box::new(a), Box::new(b), strict, None, None)
+    }
+
+    /// `After(a, b, strict)`.
+    pub fn after(a: Instr, b: Instr, strict: bool) -> Self {
+        Self::After(Box::new(a), Box::new(b), strict, None, None)
+    }
+
+    /// Whether this is a single action (not And/Before/After).
+    pub fn is_action(&self) -> bool {
+        !matches!(self, Self::And(..) | Self::Before(..) | Self::After(..))
+    }
+
+    /// Navigations needed, for the automatic `max_steps`: PutNext 2, other actions 1, sequences add.
+    pub fn num_navs(&self) -> u32 {
+        match self {
+            Self::PutNext { .. } => 2,
+            Self::And(a, b, ..) | Self::Before(a, b, ..) | Self::After(a, b, ..) => {
+                a.num_navs() + b.num_navs()
+            }
+            _ => 1,
+        }
+    }
+
+    /// Apply `f` to every description, depth first, in Minigrid's order.
+    pub fn for_each_desc(&mut self, f: &mut impl FnMut(&mut ObjDesc)) {
+        match self {
+            Self::GoTo { desc, .. } | Self::Open { desc, .. } | Self::Pickup { desc, .. } => f(desc),
+            Self::PutNext { mov, fixed, .. } => {
+                f(mov);
+                f(fixed);
+            }
+            Self::And(a, b, ..) | Self::Before(a, b, ..) | Self::After(a, b, ..) => {
+                a.for_each_desc(f);
+                b.for_each_desc(f);
+            }
+        }
+    }
+
+    /// Minigrid's `surface`.
+    pub fn surface(&mut self, scene: &Scene<'_>) -> Result<String, String> {
+        Ok(match self {
+            Self::GoTo { desc, .. } => format!("go to {}", desc.surface(scene)?),
+            Self::Open { desc, .. } => format!("open {}", desc.surface(scene)?),
+            Self::Pickup { desc, .. } => format!("pick up {}", desc.surface(scene)?),
+            Self::PutNext { mov, fixed, .. } => {
+                let m = mov.surface(scene)?;
+                format!("put {m} next to {}", fixed.surface(scene)?)
+            }
+            Self::And(a, b, ..) => {
+                let a = a.surface(scene)?;
+                format!("{a} and {}", b.surface(scene)?)
+            }
+            Self::Before(a, b, ..) => {
+                let a = a.surface(scene)?;
+                format!("{a}, then {}", b.surface(scene)?)
+            }
+            Self::After(a, b, ..) => {
+                let a = a.surface(scene)?;
+                format!("{a} after you {}", b.surface(scene)?)
+            }
+        })
+    }
+
+    /// Minigrid's `reset_verifier`: resolve descriptions with locations, clear progress.
+    pub fn reset_verifier(&mut self, scene: &Scene<'_>) {
+        match self {
+            Self::GoTo { desc, last_match } | Self::Open { desc, last_match, .. } => {
+                *last_match = false;
+                desc.find_matching_objs(scene, true);
+            }
+            Self::Pickup { desc, pre_carrying, last_match, .. } => {
+                *pre_carrying = None;
+                *last_match = false;
+                desc.find_matching_objs(scene, true);
+            }
+            Self::PutNext { mov, fixed, pre_carrying, last_match, .. } => {
+                *pre_carrying = None;
+                *last_match = false;
+                mov.find_matching_objs(scene, true);
+                fixed.find_matching_objs(scene, true);
+            }
+            Self::And(a, b, ad, bd) | Self::Before(a, b, _, ad, bd) | Self::After(a, b, _, ad, bd) => {
+                a.reset_verifier(scene);
+                b.reset_verifier(scene);
+                *ad = None;
+                *bd = None;
+            }
+        }
+    }
+
+    /// Minigrid's `update_objs_poss` (after every drop): re-locate matched objects.
+    pub fn update_objs_poss(&mut self, scene: &Scene<'_>) {
+        self.for_each_desc(&mut |d| d.find_matching_objs(scene, false));
+    }
+
+    /// PutNext's `objs_next`: whether a move object already stands next to a fixed position.
+    pub fn objs_next(grid: &Grid, mov: &ObjDesc, fixed: &ObjDesc) -> bool {
+        mov.obj_set.iter().any(|&a| {
+            grid.obj(a).cur_pos.is_some_and(|(ax, ay)| {
+                fixed.obj_poss.iter().any(|&(bx, by)| (ax as i64 - bx).abs() + (ay as i64 - by).abs() == 1)
+            })
+        })
+    }
+
+    /// One verification after `action` (Minigrid's `verify`). `None` stands for Minigrid returning
+    /// nothing (done-action mode, non-done step), which callers treat as "continue".
+    pub fn verify(&mut self, action: Action, ctx: &VerifyCtx<'_>) -> Option<Status> {
+        if self.is_action() && ctx.done_actions {
+            let last = self.last_match_mut().expect("action instruction");
+            if action == Action::Done {
+                return Some(if *last { Status::Success } else { Status::Failure });
+            }
+            let res = self.verify_action(action, ctx);
+            *self.last_match_mut().expect("action instruction") = res == Status::Success;
+            return None;
+        }
+        match self {
+            Self::And(a, b, ad, bd) => {
+                if *ad != Some(Status::Success) {
+                    *ad = a.verify(action, ctx);
+                }
+                if *bd != Some(Status::Success) {
+                    *bd = b.verify(action, ctx);
+                }
+                if ctx.done_actions
+                    && action == Action::Done
+                    && *ad == Some(Status::Failure)
+                    && *bd == Some(Status::Failure)
+                {
+                    return Some(Status::Failure);
+                }
+                Some(if *ad == Some(Status::Success) && *bd == Some(Status::Success) {
+                    Status::Success
+                } else {
+                    Status::Continue
+                })
+            }
+            Self::Before(a, b, strict, ad, bd) => {
+                if *ad == Some(Status::Success) {
+                    *bd = b.verify(action, ctx);
+                    match *bd {
+                        Some(Status::Failure) => return Some(Status::Failure),
+                        Some(Status::Success) => return Some(Status::Success),
+                        _ => {}
+                    }
+                } else {
+                    *ad = a.verify(action, ctx);
+                    match *ad {
+                        Some(Status::Failure) => return Some(Status::Failure),
+                        // Minigrid re-verifies at once: B sees the same action on the same step.
+                        Some(Status::Success) => return self.verify(action, ctx),
+                        _ => {}
+                    }
+                    if *strict && b.verify(action, ctx) == Some(Status::Success) {
+                        return Some(Status::Failure);
+                    }
+                }
+                Some(Status::Continue)
+            }
+            Self::After(a, b, strict, ad, bd) => {
+                if *bd == Some(Status::Success) {
+                    *ad = a.verify(action, ctx);
+                    match *ad {
+                        Some(Status::Success) => return Some(Status::Success),
+                        Some(Status::Failure) => return Some(Status::Failure),
+                        _ => {}
+                    }
+                } else {
+                    *bd = b.verify(action, ctx);
+                    match *bd {
+                        Some(Status::Failure) => return Some(Status::Failure),
+                        Some(Status::Success) => return self.verify(action, ctx),
+                        _ => {}
+                    }
+                    if *strict && a.verify(action, ctx) == Some(Status::Success) {
+                        return Some(Status::Failure);
+                    }
+                }
+                Some(Status::Continue)
+            }
+            _ => Some(self.verify_action(action, ctx)),
+        }
+    }
+
+    fn last_match_mut(&mut self) -> Option<&mut bool> {
+        match self {
+            Self::GoTo { last_match, .. }
+            | Self::Open { last_match, .. }
+            | Self::Pickup { last_match, .. }
+            | Self::PutNext { last_match, .. } => Some(last_match),
+            _ => None,
+        }
+    }
+
+    /// The per-action check of a single action instruction.
+    fn verify_action(&mut self, action: Action, ctx: &VerifyCtx<'_>) -> Status {
+        let g = ctx.grid;
+        let front_cell = if g.in_bounds(ctx.front.0, ctx.front.1) {
+            g.get(ctx.front.0 as usize, ctx.front.1 as usize)
+        } else {
+            None
+        };
+        match self {
+            Self::GoTo { desc, .. } => {
+                // Any action counts, and positions may be stale between drops (Minigrid).
+                if desc.obj_poss.contains(&ctx.front) {
+                    Status::Success
+                } else {
+                    Status::Continue
+                }
+            }
+            Self::Open { desc, strict, .. } => {
+                if action != Action::Toggle {
+                    return Status::Continue;
+                }
+                if let Some(f) = front_cell {
+                    if desc.obj_set.contains(&f) && g.obj(f).is_open {
+                        return Status::Success;
+                    }
+                    if *strict && g.obj(f).kind == ObjectType::Door {
+                        return Status::Failure;
+                    }
+                }
+                Status::Continue
+            }
+            Self::Pickup { desc, strict, pre_carrying, .. } => {
+                let prev = *pre_carrying;
+                *pre_carrying = ctx.carrying;
+                if action != Action::Pickup {
+                    return Status::Continue;
+                }
+                if prev.is_none() && ctx.carrying.is_some_and(|c| desc.obj_set.contains(&c)) {
+                    return Status::Success;
+                }
+                if *strict && ctx.carrying.is_some() {
+                    return Status::Failure;
+                }
+                Status::Continue
+            }
+            Self::PutNext { mov, fixed, strict, pre_carrying, .. } => {
+                let prev = *pre_carrying;
+                *pre_carrying = ctx.carrying;
+                if *strict && action == Action::Pickup && ctx.carrying.is_some() {
+                    return Status::Failure;
+                }
+                if action != Action::Drop {
+                    return Status::Continue;
+                }
+                for &a in &mov.obj_set {
+                    if prev != Some(a) {
+                        continue;
+                    }
+                    if let Some((ax, ay)) = g.obj(a).cur_pos {
+                        if fixed
+                            .obj_poss
+                            .iter()
+                            .any(|&(bx, by)| (ax as i64 - bx).abs() + (ay as i64 - by).abs() == 1)
+                        {
+                            return Status::Success;
+                        }
+                    }
+                }
+                Status::Continue
+            }
+            _ => unreachable!("verify_action on a sequence"),
+        }
+    }
+}

@@ -1,0 +1,161 @@
+//! BabyAI: rooms, the Baby Language and its verifier, and every registered level, generating the
+//! same world as Minigrid for the same seed.
+
+pub mod instr;
+pub mod levels;
+pub mod roomgrid;
+
+use crate::env::{Action, EnvConfig, EnvError, GridEnv, StepOutcome};
+use crate::grid::Grid;
+use crate::rng::NpRandom;
+use instr::{Instr, Scene, Status, VerifyCtx};
+use levels::{gen_mission, validate_instrs, LevelConfig, LevelKind, PersistentState};
+use roomgrid::Gen;
+
+/// Options a level is created with (Minigrid's constructor keyword arguments).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LevelOptions {
+    /// Fix the step limit instead of the level's own rule.
+    pub max_steps: Option<u32>,
+    /// Egocentric view side.
+    pub agent_view_size: usize,
+    /// Minigrid's `BABYAI_DONE_ACTIONS` verifier mode, explicitly.
+    pub done_actions: bool,
+}
+
+impl Default for LevelOptions {
+    fn default() -> Self {
+        Self { max_steps: None, agent_view_size: 7, done_actions: false }
+    }
+}
+
+/// Scene for description matching: the agent's room comes from the level's layout.
+fn scene_of<'a>(env: &'a GridEnv, c: &LevelConfig) -> Scene<'a> {
+    let rs = c.room_size;
+    let (x, y) = env.agent_pos();
+    let i = (x / (rs - 1)).min(c.num_cols as i64 - 1);
+    let j = (y / (rs - 1)).min(c.num_rows as i64 - 1);
+    Scene {
+        grid: &env.grid,
+        agent_pos: (x, y),
+        agent_dir: env.agent_dir(),
+        agent_room: ((i * (rs - 1), j * (rs - 1)), rs),
+    }
+}
+
+/// A BabyAI level (Minigrid's `RoomGridLevel`): generation on reset, verifier on step.
+#[derive(Clone, Debug)]
+pub struct BabyAiEnv {
+    /// The world, the agent and the env's random stream.
+    pub env: GridEnv,
+    /// The level being played.
+    pub config: LevelConfig,
+    /// The current instruction.
+    pub instrs: Instr,
+    options: LevelOptions,
+    persistent: PersistentState,
+    spare: Option<Grid>,
+    /// Rejected generation attempts during the last reset (Minigrid prints one line per attempt).
+    pub rejections: u32,
+}
+
+impl BabyAiEnv {
+    /// A level, not yet reset.
+    pub fn new(config: LevelConfig, options: LevelOptions) -> Result<Self, EnvError> {
+        let grid = Grid::new(3, 3)?;
+        let cfg =
+            EnvConfig { max_steps: 1, agent_view_size: options.agent_view_size, see_through_walls: false };
+        let env = GridEnv::new(grid, (1, 1), 0, None, cfg, "")?;
+        if options.max_steps == Some(0) {
+            return Err(EnvError::InvalidArgument { name: "max_steps", reason: "must be >= 1".into() });
+        }
+        let placeholder = instr::Instr::goto(instr::ObjDesc::new(None, None, None));
+        Ok(Self {
+            env,
+            config,
+            instrs: placeholder,
+            options,
+            persistent: PersistentState::default(),
+            spare: Some(Grid::new(3, 3)?),
+            rejections: 0,
+        })
+    }
+
+    /// The options the level was created with.
+    pub fn options(&self) -> &LevelOptions {
+        &self.options
+    }
+
+    /// Reseed (gymnasium semantics: `Some(seed)` restarts the stream, `None` continues it), then
+    /// generate a level exactly as Minigrid would. `obs_out` (`V x V x 3`) receives the observation
+    /// Minigrid's `reset` returns, which for PutNext*Carrying predates the object being picked up.
+    pub fn reset(&mut self, seed: Option<&[u32]>, obs_out: Option<&mut [u8]>) {
+        if let Some(words) = seed {
+            self.env.rng = NpRandom::from_seed_words(words);
+        }
+        let c = &self.config;
+        let unblocking = matches!(&c.kind, LevelKind::LevelGen(p) if p.unblocking);
+        self.rejections = 0;
+        let mut grid = self.spare.take().unwrap_or_else(|| Grid::new(3, 3).expect("3x3"));
+        let (grid, pos, dir, mut instr) = loop {
+            let mut g = Gen::new(grid, c.room_size, c.num_rows, c.num_cols, &mut self.env.rng);
+            let attempt = gen_mission(&mut g, &c.kind, &mut self.persistent)
+                .and_then(|mut i| validate_instrs(&g, &mut i, unblocking).map(|_| i));
+            match attempt {
+                Ok(i) => break (g.grid, g.agent_pos, g.agent_dir, i),
+                Err(_) => {
+                    self.rejections += 1;
+                    grid = g.grid;
+                }
+            }
+        };
+        let old = self.env.install(grid, pos, dir).expect("generated agent pose is valid");
+        self.spare = Some(old);
+        let scene = scene_of(&self.env, &self.config);
+        let mission = instr.surface(&scene).expect("generated instructions match objects");
+        instr.reset_verifier(&scene);
+        self.instrs = instr;
+        self.env.mission = mission;
+        let max_steps = self.options.max_steps.or(c.max_steps).unwrap_or_else(|| {
+            let rs = c.room_size as u32;
+            self.instrs.num_navs() * rs * rs * (c.num_rows * c.num_cols) as u32
+        });
+        self.env.set_max_steps(max_steps).expect("max_steps >= 1");
+        if let Some(out) = obs_out {
+            self.env.observe_into(out);
+        }
+        if let Some(id) = self.persistent.carry_after_reset.take() {
+            // PutNext*Carrying: after reset the object leaves the floor for the agent's hands; its
+            // positions stay stale, and the verifier was reset before (Minigrid).
+            let (x, y) = self.env.grid.obj(id).init_pos.expect("placed object");
+            self.env.grid.set(x as usize, y as usize, None);
+            self.env.force_carrying(Some(id));
+        }
+    }
+
+    /// One step: Minigrid's step, then object positions refreshed after a drop, then the verifier.
+    pub fn step(&mut self, action: Action) -> Result<StepOutcome, EnvError> {
+        let mut out = self.env.step(action)?;
+        if action == Action::Drop {
+            self.instrs.update_objs_poss(&scene_of(&self.env, &self.config));
+        }
+        let ctx = VerifyCtx {
+            grid: &self.env.grid,
+            front: self.env.front_pos(),
+            carrying: self.env.carrying(),
+            done_actions: self.options.done_actions,
+        };
+        match self.instrs.verify(action, &ctx) {
+            Some(Status::Success) => {
+                out.terminated = true;
+                out.reward = self.env.success_reward();
+            }
+            Some(Status::Failure) => {
+                out.terminated = true;
+                out.reward = 0.0;
+            }
+            _ => {}
+        }
+        Ok(out)
+    }
+}
