@@ -14,7 +14,7 @@ import pytest
 
 import nlgoals_rs
 
-LEVELS = nlgoals_rs.level_ids()
+LEVELS = nlgoals_rs.level_ids("minigrid")
 SEEDS = range(1000)
 SLOW_SEEDS = range(1000, 5000)
 ROLLOUT_SEEDS = range(5)

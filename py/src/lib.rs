@@ -3,6 +3,7 @@
 //! Conventions: every error names the argument or value at fault and becomes a Python exception;
 //! calls that do real work release the GIL; arrays go out as numpy arrays of the documented shape.
 
+use gridworld::babyai::confound::Confound;
 use gridworld::babyai::levels::level_config;
 use gridworld::babyai::{BabyAiEnv, LevelOptions};
 use gridworld::grid::decode_object;
@@ -536,7 +537,7 @@ impl PyGridEnv {
         let v = level.env.view_size();
         let mut img = Array3::<u8>::zeros((v, v, 3));
         let buf = img.as_slice_mut().expect("fresh array is contiguous");
-        py.detach(|| level.reset(words.as_deref(), Some(buf)));
+        py.detach(|| level.reset(words.as_deref(), Some(buf))).map_err(env_err)?;
         let d = PyDict::new(py);
         d.set_item("image", img.into_pyarray(py))?;
         d.set_item("direction", self.inner.agent_dir())?;
@@ -701,7 +702,9 @@ fn render_tile<'py>(
 
 /// Create a BabyAI level by its Minigrid id (e.g. `"BabyAI-GoToLocal-v0"`), reset with `seed`.
 #[pyfunction]
-#[pyo3(signature = (level_id, seed=None, max_steps=None, agent_view_size=7, done_actions=false))]
+#[pyo3(signature = (level_id, seed=None, max_steps=None, agent_view_size=7, done_actions=false,
+                    confound=None, decorrelate=false))]
+#[allow(clippy::too_many_arguments)]
 fn make(
     py: Python<'_>,
     level_id: &str,
@@ -709,21 +712,49 @@ fn make(
     max_steps: Option<u32>,
     agent_view_size: usize,
     done_actions: bool,
+    confound: Option<Vec<(String, String)>>,
+    decorrelate: bool,
 ) -> PyResult<PyGridEnv> {
     let config = level_config(level_id).ok_or_else(|| {
         PyValueError::new_err(format!("unknown level id {level_id:?}; see nlgoals_rs.level_ids()"))
     })?;
-    let options = LevelOptions { max_steps, agent_view_size, done_actions };
+    let mut pairs = Vec::new();
+    for (k, (t, c)) in confound.unwrap_or_default().iter().enumerate() {
+        let kind = gridworld::ObjectType::from_name(t)
+            .ok_or_else(|| PyValueError::new_err(format!("confound[{k}]: unknown object type {t:?}")))?;
+        let color = gridworld::Color::from_name(c)
+            .ok_or_else(|| PyValueError::new_err(format!("confound[{k}]: unknown colour {c:?}")))?;
+        pairs.push((kind, color));
+    }
+    if decorrelate && pairs.is_empty() {
+        return Err(PyValueError::new_err("decorrelate=True needs confound pairs to break"));
+    }
+    let confound = Confound::new(pairs, decorrelate).map_err(PyValueError::new_err)?;
+    let options = LevelOptions { max_steps, agent_view_size, done_actions, confound };
     let mut level = BabyAiEnv::new(config, options).map_err(env_err)?;
     let words = seed.map(seed_words).transpose()?;
-    py.detach(|| level.reset(words.as_deref(), None));
+    py.detach(|| level.reset(words.as_deref(), None)).map_err(env_err)?;
     Ok(PyGridEnv { inner: World::Level(level) })
 }
 
-/// Every BabyAI level id, in Minigrid's registration order.
+/// Level ids, Minigrid's 96 in registration order, then the extensions. `origin` keeps only
+/// `"minigrid"`, `"babyai"` (ICLR-19 levels Minigrid never ported) or `"thesis"` (`Custom-*`).
 #[pyfunction]
-fn level_ids() -> Vec<&'static str> {
-    gridworld::babyai::levels::level_ids()
+#[pyo3(signature = (origin=None))]
+fn level_ids(origin: Option<&str>) -> PyResult<Vec<&'static str>> {
+    use gridworld::babyai::levels::{all_levels, Origin};
+    let want = match origin {
+        None => None,
+        Some("minigrid") => Some(Origin::Minigrid),
+        Some("babyai") => Some(Origin::Babyai),
+        Some("thesis") => Some(Origin::Thesis),
+        Some(o) => {
+            return Err(PyValueError::new_err(format!(
+                "origin must be 'minigrid', 'babyai', 'thesis' or None, got {o:?}"
+            )))
+        }
+    };
+    Ok(all_levels().into_iter().filter(|c| want.is_none_or(|w| c.origin == w)).map(|c| c.id).collect())
 }
 
 /// The native module.

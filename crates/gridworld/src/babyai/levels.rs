@@ -52,38 +52,97 @@ pub enum InstrKind {
 #[derive(Clone, Debug, PartialEq)]
 #[allow(missing_docs)]
 pub enum LevelKind {
-    GoToRedBallGrey { num_dists: usize },
-    GoToRedBall { num_dists: usize },
+    GoToRedBallGrey {
+        num_dists: usize,
+    },
+    GoToRedBall {
+        num_dists: usize,
+    },
     GoToObj,
-    GoToLocal { num_dists: usize },
-    GoTo { num_dists: usize, doors_open: bool },
+    GoToLocal {
+        num_dists: usize,
+    },
+    GoTo {
+        num_dists: usize,
+        doors_open: bool,
+    },
     GoToImpUnlock,
-    GoToRedBlueBall { num_dists: usize },
+    GoToRedBlueBall {
+        num_dists: usize,
+    },
     GoToDoor,
     GoToObjDoor,
     Open,
     OpenRedDoor,
-    OpenDoor { debug: bool, select_by: Option<SelectBy> },
-    OpenTwoDoors { first: Option<Color>, second: Option<Color>, strict: bool },
-    OpenDoorsOrder { num_doors: usize, debug: bool },
+    OpenDoor {
+        debug: bool,
+        select_by: Option<SelectBy>,
+    },
+    OpenTwoDoors {
+        first: Option<Color>,
+        second: Option<Color>,
+        strict: bool,
+    },
+    OpenDoorsOrder {
+        num_doors: usize,
+        debug: bool,
+    },
     Pickup,
     UnblockPickup,
-    PickupDist { debug: bool },
+    PickupDist {
+        debug: bool,
+    },
     PickupAbove,
-    PutNextLocal { num_objs: usize },
-    PutNext { objs_per_room: usize, start_carrying: bool },
+    PutNextLocal {
+        num_objs: usize,
+    },
+    PutNext {
+        objs_per_room: usize,
+        start_carrying: bool,
+    },
     Unlock,
-    UnlockLocal { distractors: bool },
+    UnlockLocal {
+        distractors: bool,
+    },
     KeyInBox,
-    UnlockPickup { distractors: bool },
+    UnlockPickup {
+        distractors: bool,
+    },
     BlockedUnlockPickup,
     UnlockToUnlock,
     ActionObjDoor,
     FindObj,
     KeyCorridor,
     OneRoom,
-    MoveTwoAcross { objs_per_room: usize },
+    MoveTwoAcross {
+        objs_per_room: usize,
+    },
     LevelGen(LevelGenParams),
+    /// babyai's ICLR-19 `PutNext` (3x3 maze), which Minigrid never ported.
+    PutNextMaze,
+    /// Thesis: "go to the {type}" among `num_dists` distractors (red/green/blue palette).
+    CustomGoToObj {
+        obj_type: Option<ObjectType>,
+        only_one: bool,
+        num_dists: Option<usize>,
+    },
+    /// Thesis: "go to the {colour} object" among `num_dists` distractors.
+    CustomGoToColor {
+        obj_color: Option<Color>,
+        only_one: bool,
+        num_dists: Option<usize>,
+    },
+}
+
+/// Where a level comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Origin {
+    /// Registered by Minigrid 3.1 (and checked seed for seed against it).
+    Minigrid,
+    /// mila-iqia/babyai's ICLR-19 level list, not ported to Minigrid.
+    Babyai,
+    /// The thesis' own levels (`Custom-*`).
+    Thesis,
 }
 
 /// How OpenDoor picks its description.
@@ -110,6 +169,8 @@ pub struct LevelConfig {
     pub max_steps: Option<u32>,
     /// The generator.
     pub kind: LevelKind,
+    /// Where the level comes from.
+    pub origin: Origin,
 }
 
 fn levelgen(
@@ -151,7 +212,22 @@ pub fn all_levels() -> Vec<LevelConfig> {
     use LevelKind as K;
     let mut v = Vec::new();
     let mut add = |id: &'static str, rs: i64, rows: usize, cols: usize, max: Option<u32>, kind: LevelKind| {
-        v.push(LevelConfig { id, room_size: rs, num_rows: rows, num_cols: cols, max_steps: max, kind })
+        let origin = if id.starts_with("Custom-") {
+            Origin::Thesis
+        } else if id == "BabyAI-PutNext-v0" {
+            Origin::Babyai
+        } else {
+            Origin::Minigrid
+        };
+        v.push(LevelConfig {
+            id,
+            room_size: rs,
+            num_rows: rows,
+            num_cols: cols,
+            max_steps: max,
+            kind,
+            origin,
+        })
     };
     add("BabyAI-GoToRedBallGrey-v0", 8, 1, 1, None, K::GoToRedBallGrey { num_dists: 7 });
     add("BabyAI-GoToRedBall-v0", 8, 1, 1, None, K::GoToRedBall { num_dists: 7 });
@@ -337,8 +413,40 @@ pub fn all_levels() -> Vec<LevelConfig> {
         None,
         levelgen(18, 0.0, true, true, false, &ALL_ACTIONS, &ALL_INSTRS),
     );
+    // Extensions: babyai's maze PutNext, then the thesis levels (8x8 room, 3 distractors, only one
+    // object of the goal's type/colour; thesis Table 4.5).
+    add("BabyAI-PutNext-v0", 8, 3, 3, None, K::PutNextMaze);
+    let obj = |t| K::CustomGoToObj { obj_type: Some(t), only_one: true, num_dists: Some(3) };
+    let col = |c| K::CustomGoToColor { obj_color: Some(c), only_one: true, num_dists: Some(3) };
+    add("Custom-GoToObjK-v0", 8, 1, 1, None, obj(ObjectType::Key));
+    add("Custom-GoToObjBx-v0", 8, 1, 1, None, obj(ObjectType::Box));
+    add("Custom-GoToObjBl-v0", 8, 1, 1, None, obj(ObjectType::Ball));
+    add("Custom-GoToColorR-v0", 8, 1, 1, None, col(Color::Red));
+    add("Custom-GoToColorG-v0", 8, 1, 1, None, col(Color::Green));
+    add("Custom-GoToColorB-v0", 8, 1, 1, None, col(Color::Blue));
+    add(
+        "Custom-GoToObj-v0",
+        8,
+        1,
+        1,
+        None,
+        K::CustomGoToObj { obj_type: None, only_one: false, num_dists: None },
+    );
+    add(
+        "Custom-GoToColor-v0",
+        8,
+        1,
+        1,
+        None,
+        K::CustomGoToColor { obj_color: None, only_one: false, num_dists: None },
+    );
     v
 }
+
+/// The thesis levels' palette, sorted like Minigrid's `COLOR_NAMES` (random draws index it).
+pub const THESIS_COLORS: [Color; 3] = [Color::Blue, Color::Green, Color::Red];
+/// The thesis levels' object types, sorted.
+pub const THESIS_TYPES: [ObjectType; 3] = [ObjectType::Ball, ObjectType::Box, ObjectType::Key];
 
 /// State that Minigrid keeps on the env object across episodes and rejected attempts.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -717,6 +825,50 @@ pub fn gen_mission(g: &mut Gen<'_>, kind: &LevelKind, st: &mut PersistentState) 
             )
         }
         K::LevelGen(p) => levelgen_mission(g, p, st)?,
+        K::PutNextMaze => {
+            g.place_agent(None, None)?;
+            g.connect_all(&Color::NAMES_SORTED, 5000)?;
+            let objs = g.add_distractors(None, None, 18, false)?;
+            g.check_objs_reachable()?;
+            let pair = g.rng.rand_subset(&objs, 2);
+            Instr::put_next(desc_of(g, pair[0]), desc_of(g, pair[1]), false)
+        }
+        K::CustomGoToObj { obj_type, only_one, num_dists } => {
+            g.place_agent(None, None)?;
+            let goal_type = obj_type.unwrap_or_else(|| g.rng.rand_elem(&THESIS_TYPES));
+            let n = num_dists.unwrap_or_else(|| g.rng.rand_int(0, 8) as usize);
+            let drawn = g.rng.rand_elem(&THESIS_COLORS);
+            let goal_color = g.confound.fix_color(goal_type, drawn, &THESIS_COLORS, g.rng);
+            g.add_object(0, 0, Some(goal_type), Some(goal_color))?;
+            let types: Vec<ObjectType> =
+                THESIS_TYPES.iter().copied().filter(|&t| !(*only_one && t == goal_type)).collect();
+            for _ in 0..n {
+                let t = g.rng.rand_elem(&types);
+                let drawn = g.rng.rand_elem(&THESIS_COLORS);
+                let c = g.confound.fix_color(t, drawn, &THESIS_COLORS, g.rng);
+                g.add_object(0, 0, Some(t), Some(c))?;
+            }
+            g.check_objs_reachable()?;
+            Instr::goto(ObjDesc::new(Some(goal_type), None, None))
+        }
+        K::CustomGoToColor { obj_color, only_one, num_dists } => {
+            g.place_agent(None, None)?;
+            let goal_color = obj_color.unwrap_or_else(|| g.rng.rand_elem(&THESIS_COLORS));
+            let n = num_dists.unwrap_or_else(|| g.rng.rand_int(0, 8) as usize);
+            let drawn = g.rng.rand_elem(&THESIS_TYPES);
+            let goal_type = g.confound.fix_type(goal_color, drawn, &THESIS_TYPES, g.rng);
+            g.add_object(0, 0, Some(goal_type), Some(goal_color))?;
+            let colors: Vec<Color> =
+                THESIS_COLORS.iter().copied().filter(|&c| !(*only_one && c == goal_color)).collect();
+            for _ in 0..n {
+                let c = g.rng.rand_elem(&colors);
+                let drawn = g.rng.rand_elem(&THESIS_TYPES);
+                let t = g.confound.fix_type(c, drawn, &THESIS_TYPES, g.rng);
+                g.add_object(0, 0, Some(t), Some(c))?;
+            }
+            g.check_objs_reachable()?;
+            Instr::goto(ObjDesc::new(None, Some(goal_color), None))
+        }
     })
 }
 

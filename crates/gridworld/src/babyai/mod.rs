@@ -1,6 +1,7 @@
 //! BabyAI: rooms, the Baby Language and its verifier, and every registered level, generating the
 //! same world as Minigrid for the same seed.
 
+pub mod confound;
 pub mod instr;
 pub mod levels;
 pub mod roomgrid;
@@ -8,9 +9,13 @@ pub mod roomgrid;
 use crate::env::{Action, EnvConfig, EnvError, GridEnv, StepOutcome};
 use crate::grid::Grid;
 use crate::rng::NpRandom;
+use confound::Confound;
 use instr::{Instr, Scene, Status, VerifyCtx};
 use levels::{gen_mission, validate_instrs, LevelConfig, LevelKind, PersistentState};
 use roomgrid::Gen;
+
+/// Generation attempts after which `reset` gives up (Minigrid would loop forever).
+pub const MAX_ATTEMPTS: u32 = 100_000;
 
 /// Options a level is created with (Minigrid's constructor keyword arguments).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -21,11 +26,13 @@ pub struct LevelOptions {
     pub agent_view_size: usize,
     /// Minigrid's `BABYAI_DONE_ACTIONS` verifier mode, explicitly.
     pub done_actions: bool,
+    /// A spurious correlation imposed at generation (empty: Minigrid's levels unchanged).
+    pub confound: Confound,
 }
 
 impl Default for LevelOptions {
     fn default() -> Self {
-        Self { max_steps: None, agent_view_size: 7, done_actions: false }
+        Self { max_steps: None, agent_view_size: 7, done_actions: false, confound: Confound::default() }
     }
 }
 
@@ -89,7 +96,9 @@ impl BabyAiEnv {
     /// Reseed (gymnasium semantics: `Some(seed)` restarts the stream, `None` continues it), then
     /// generate a level exactly as Minigrid would. `obs_out` (`V x V x 3`) receives the observation
     /// Minigrid's `reset` returns, which for PutNext*Carrying predates the object being picked up.
-    pub fn reset(&mut self, seed: Option<&[u32]>, obs_out: Option<&mut [u8]>) {
+    /// Errors only if generation keeps failing ([`MAX_ATTEMPTS`] rejected attempts in a row), which
+    /// a contradictory confound can cause; stock levels never get near it.
+    pub fn reset(&mut self, seed: Option<&[u32]>, obs_out: Option<&mut [u8]>) -> Result<(), EnvError> {
         if let Some(words) = seed {
             self.env.rng = NpRandom::from_seed_words(words);
         }
@@ -98,13 +107,25 @@ impl BabyAiEnv {
         self.rejections = 0;
         let mut grid = self.spare.take().unwrap_or_else(|| Grid::new(3, 3).expect("3x3"));
         let (grid, pos, dir, mut instr) = loop {
-            let mut g = Gen::new(grid, c.room_size, c.num_rows, c.num_cols, &mut self.env.rng);
+            let confound = &self.options.confound;
+            let mut g = Gen::new(grid, c.room_size, c.num_rows, c.num_cols, &mut self.env.rng, confound);
             let attempt = gen_mission(&mut g, &c.kind, &mut self.persistent)
+                .and_then(|i| confound.check_scene(&g.grid).map(|_| i))
                 .and_then(|mut i| validate_instrs(&g, &mut i, unblocking).map(|_| i));
             match attempt {
                 Ok(i) => break (g.grid, g.agent_pos, g.agent_dir, i),
-                Err(_) => {
+                Err(e) => {
                     self.rejections += 1;
+                    if self.rejections >= MAX_ATTEMPTS {
+                        self.spare = Some(g.grid);
+                        return Err(EnvError::InvalidArgument {
+                            name: "level",
+                            reason: format!(
+                                "{}: generation failed {MAX_ATTEMPTS} times in a row (last: {e}); is the confound satisfiable?",
+                                c.id
+                            ),
+                        });
+                    }
                     grid = g.grid;
                 }
             }
@@ -131,6 +152,7 @@ impl BabyAiEnv {
             self.env.grid.set(x as usize, y as usize, None);
             self.env.force_carrying(Some(id));
         }
+        Ok(())
     }
 
     /// One step: Minigrid's step, then object positions refreshed after a drop, then the verifier.

@@ -1,6 +1,7 @@
 //! Minigrid's `RoomGrid`: a grid of square rooms sharing walls, and the placement primitives that
 //! level generators call, each drawing from the RNG in exactly Minigrid's order.
 
+use super::confound::Confound;
 use crate::grid::Grid;
 use crate::object::{Color, ObjId, ObjectType, WorldObj};
 use crate::rng::NpRandom;
@@ -90,6 +91,8 @@ pub struct Gen<'a> {
     pub rooms: Vec<Room>,
     /// The env's random stream.
     pub rng: &'a mut NpRandom,
+    /// A spurious correlation to impose on drawn colours (empty: Minigrid's behaviour).
+    pub confound: &'a Confound,
 }
 
 /// The object kinds `add_object` and `add_distractors` draw from, in Minigrid's list order.
@@ -104,6 +107,7 @@ impl<'a> Gen<'a> {
         num_rows: usize,
         num_cols: usize,
         rng: &'a mut NpRandom,
+        confound: &'a Confound,
     ) -> Self {
         let rs = room_size;
         let width = (rs - 1) as usize * num_cols + 1;
@@ -125,8 +129,17 @@ impl<'a> Gen<'a> {
                 });
             }
         }
-        let mut g =
-            Self { grid, agent_pos: (-1, -1), agent_dir: 0, room_size: rs, num_rows, num_cols, rooms, rng };
+        let mut g = Self {
+            grid,
+            agent_pos: (-1, -1),
+            agent_dir: 0,
+            room_size: rs,
+            num_rows,
+            num_cols,
+            rooms,
+            rng,
+            confound,
+        };
         for j in 0..num_rows {
             for i in 0..num_cols {
                 let top = g.room(i, j).top;
@@ -244,8 +257,14 @@ impl<'a> Gen<'a> {
         kind: Option<ObjectType>,
         color: Option<Color>,
     ) -> GenResult<(ObjId, (i64, i64))> {
-        let kind = kind.unwrap_or_else(|| self.rng.rand_elem(&DISTRACTOR_KINDS));
-        let color = color.unwrap_or_else(|| self.rng.rand_color());
+        let (kind_drawn, color_drawn) = (kind.is_none(), color.is_none());
+        let mut kind = kind.unwrap_or_else(|| self.rng.rand_elem(&DISTRACTOR_KINDS));
+        let mut color = color.unwrap_or_else(|| self.rng.rand_color());
+        if color_drawn {
+            color = self.confound.fix_color(kind, color, &Color::NAMES_SORTED, self.rng);
+        } else if kind_drawn {
+            kind = self.confound.fix_type(color, kind, &DISTRACTOR_KINDS, self.rng);
+        }
         self.place_in_room(i, j, WorldObj::new(kind, color))
     }
 
@@ -267,7 +286,10 @@ impl<'a> Gen<'a> {
                 break k;
             }
         });
-        let color = color.unwrap_or_else(|| self.rng.rand_color());
+        let color = color.unwrap_or_else(|| {
+            let c = self.rng.rand_color();
+            self.confound.fix_color(ObjectType::Door, c, &Color::NAMES_SORTED, self.rng)
+        });
         let locked = locked.unwrap_or_else(|| self.rng.rand_bool());
         assert_eq!(self.room(i, j).doors[side], DoorSlot::Wall, "door already exists");
         let pos = self.room(i, j).door_pos[side].expect("a door position on a side with a neighbour");
@@ -352,6 +374,7 @@ impl<'a> Gen<'a> {
                 continue;
             }
             let color = self.rng.rand_elem(door_colors);
+            let color = self.confound.fix_color(ObjectType::Door, color, door_colors, self.rng);
             added.push(self.add_door(i, j, Some(k), Some(color), Some(false)).0);
         }
         Ok(added)
@@ -399,6 +422,7 @@ impl<'a> Gen<'a> {
         while dists.len() < n {
             let color = self.rng.rand_elem(&Color::NAMES_SORTED);
             let kind = self.rng.rand_elem(&DISTRACTOR_KINDS);
+            let color = self.confound.fix_color(kind, color, &Color::NAMES_SORTED, self.rng);
             if all_unique && existing.contains(&(kind, color)) {
                 continue;
             }
