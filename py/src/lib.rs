@@ -5,13 +5,14 @@
 
 use gridworld::babyai::confound::Confound;
 use gridworld::babyai::levels::level_config;
+use gridworld::babyai::vec_env::{StepBuffers, VecEnv};
 use gridworld::babyai::{BabyAiEnv, LevelOptions};
 use gridworld::grid::decode_object;
 use gridworld::{Action, EnvConfig, EnvError, Grid, GridEnv, NpRandom, ObjId, Pcg64};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArrayDyn, PyReadwriteArray4,
-    PyUntypedArrayMethods,
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyArrayMethods, PyReadonlyArray1,
+    PyReadonlyArrayDyn, PyReadwriteArray4, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyIndexError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
@@ -545,6 +546,39 @@ impl PyGridEnv {
         (d, PyDict::new(py)).into_pyobject(py)
     }
 
+    /// The env's random stream as `(state, inc, buffered 32-bit half or None)` (see `Rng.get_state`).
+    #[getter(rng_state)]
+    fn get_rng_state(&self) -> (u128, u128, Option<u32>) {
+        self.inner.rng.bitgen().parts()
+    }
+
+    /// Restore the random stream from a `rng_state` value.
+    #[setter(rng_state)]
+    fn set_rng_state(&mut self, state: (u128, u128, Option<u32>)) {
+        self.inner.rng = NpRandom::from_bitgen(Pcg64::from_parts(state.0, state.1, state.2));
+    }
+
+    /// What a level remembers across episodes (LevelGen's `locked_room` as `(i, j)` or None).
+    #[getter(level_memory)]
+    fn get_level_memory(&self) -> Option<(usize, usize)> {
+        match &self.inner {
+            World::Level(l) => l.memory(),
+            World::Plain(_) => None,
+        }
+    }
+
+    /// Restore `level_memory`.
+    #[setter(level_memory)]
+    fn set_level_memory(&mut self, memory: Option<(usize, usize)>) -> PyResult<()> {
+        match &mut self.inner {
+            World::Level(l) => {
+                l.set_memory(memory);
+                Ok(())
+            }
+            World::Plain(_) => Err(PyValueError::new_err("level_memory: this env has no level")),
+        }
+    }
+
     /// The level id, or None for an env built from an explicit state.
     #[getter]
     fn level_id(&self) -> Option<&'static str> {
@@ -715,21 +749,8 @@ fn make(
     confound: Option<Vec<(String, String)>>,
     decorrelate: bool,
 ) -> PyResult<PyGridEnv> {
-    let config = level_config(level_id).ok_or_else(|| {
-        PyValueError::new_err(format!("unknown level id {level_id:?}; see nlgoals_rs.level_ids()"))
-    })?;
-    let mut pairs = Vec::new();
-    for (k, (t, c)) in confound.unwrap_or_default().iter().enumerate() {
-        let kind = gridworld::ObjectType::from_name(t)
-            .ok_or_else(|| PyValueError::new_err(format!("confound[{k}]: unknown object type {t:?}")))?;
-        let color = gridworld::Color::from_name(c)
-            .ok_or_else(|| PyValueError::new_err(format!("confound[{k}]: unknown colour {c:?}")))?;
-        pairs.push((kind, color));
-    }
-    if decorrelate && pairs.is_empty() {
-        return Err(PyValueError::new_err("decorrelate=True needs confound pairs to break"));
-    }
-    let confound = Confound::new(pairs, decorrelate).map_err(PyValueError::new_err)?;
+    let config = level_config_named(level_id)?;
+    let confound = parse_confound(confound, decorrelate)?;
     let options = LevelOptions { max_steps, agent_view_size, done_actions, confound };
     let mut level = BabyAiEnv::new(config, options).map_err(env_err)?;
     let words = seed.map(seed_words).transpose()?;
@@ -757,11 +778,190 @@ fn level_ids(origin: Option<&str>) -> PyResult<Vec<&'static str>> {
     Ok(all_levels().into_iter().filter(|c| want.is_none_or(|w| c.origin == w)).map(|c| c.id).collect())
 }
 
+/// Parse `confound=[(type, colour), ...]` and `decorrelate` into a [`Confound`].
+fn parse_confound(confound: Option<Vec<(String, String)>>, decorrelate: bool) -> PyResult<Confound> {
+    let mut pairs = Vec::new();
+    for (k, (t, c)) in confound.unwrap_or_default().iter().enumerate() {
+        let kind = gridworld::ObjectType::from_name(t)
+            .ok_or_else(|| PyValueError::new_err(format!("confound[{k}]: unknown object type {t:?}")))?;
+        let color = gridworld::Color::from_name(c)
+            .ok_or_else(|| PyValueError::new_err(format!("confound[{k}]: unknown colour {c:?}")))?;
+        pairs.push((kind, color));
+    }
+    if decorrelate && pairs.is_empty() {
+        return Err(PyValueError::new_err("decorrelate=True needs confound pairs to break"));
+    }
+    Confound::new(pairs, decorrelate).map_err(PyValueError::new_err)
+}
+
+fn level_config_named(level_id: &str) -> PyResult<gridworld::babyai::levels::LevelConfig> {
+    level_config(level_id).ok_or_else(|| {
+        PyValueError::new_err(format!("unknown level id {level_id:?}; see nlgoals_rs.level_ids()"))
+    })
+}
+
+/// A non-negative int seed below 2**128.
+fn seed_u128(seed: &Bound<'_, PyAny>) -> PyResult<u128> {
+    let words = seed_words(seed)?;
+    if words.len() > 4 {
+        return Err(PyValueError::new_err(format!("VecEnv seeds must be below 2**128, got {seed}")));
+    }
+    Ok(words.iter().rev().fold(0u128, |acc, &w| (acc << 32) | w as u128))
+}
+
+/// `num_envs` copies of a BabyAI level stepped together in Rust across cores.
+///
+/// Auto-reset is gymnasium's *same-step* mode: when an episode ends, the env resets within the
+/// same `step`; the returned observation is the new episode's first and the final one is in
+/// `info["final_obs"]` (rows flagged by `info["_final_obs"]`). Env `i` is seeded `seed + i`.
+/// The returned arrays are owned by the VecEnv and overwritten by the next call: copy to keep.
+#[pyclass(module = "nlgoals_rs", name = "VecEnv")]
+struct PyVecEnv {
+    inner: VecEnv,
+    obs: Py<PyArray4<u8>>,
+    final_obs: Py<PyArray4<u8>>,
+    directions: Py<PyArray1<i64>>,
+    rewards: Py<PyArray1<f64>>,
+    terminated: Py<PyArray1<bool>>,
+    truncated: Py<PyArray1<bool>>,
+}
+
+#[pymethods]
+impl PyVecEnv {
+    #[new]
+    #[pyo3(signature = (level_id, num_envs, seed=None, max_steps=None, agent_view_size=7, done_actions=false,
+                        confound=None, decorrelate=false))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        level_id: &str,
+        num_envs: usize,
+        seed: Option<&Bound<'_, PyAny>>,
+        max_steps: Option<u32>,
+        agent_view_size: usize,
+        done_actions: bool,
+        confound: Option<Vec<(String, String)>>,
+        decorrelate: bool,
+    ) -> PyResult<Self> {
+        let config = level_config_named(level_id)?;
+        let confound = parse_confound(confound, decorrelate)?;
+        let options = LevelOptions { max_steps, agent_view_size, done_actions, confound };
+        let seed = seed.map(seed_u128).transpose()?;
+        let inner = py.detach(|| VecEnv::new(config, options, num_envs, seed)).map_err(env_err)?;
+        let v = agent_view_size;
+        Ok(Self {
+            inner,
+            obs: PyArray4::zeros(py, [num_envs, v, v, 3], false).unbind(),
+            final_obs: PyArray4::zeros(py, [num_envs, v, v, 3], false).unbind(),
+            directions: PyArray1::zeros(py, [num_envs], false).unbind(),
+            rewards: PyArray1::zeros(py, [num_envs], false).unbind(),
+            terminated: PyArray1::zeros(py, [num_envs], false).unbind(),
+            truncated: PyArray1::zeros(py, [num_envs], false).unbind(),
+        })
+    }
+
+    /// Number of envs.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.inner.len()
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    /// Current missions, one per env.
+    fn missions(&self) -> Vec<String> {
+        self.inner.envs().iter().map(|e| e.env.mission.clone()).collect()
+    }
+
+    /// Reset every env (env `i` with `seed + i`); returns `(obs, info)`.
+    #[pyo3(signature = (seed=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let seed = seed.map(seed_u128).transpose()?;
+        {
+            let mut obs = self.obs.bind(py).readwrite();
+            let buf = obs.as_slice_mut().map_err(|_| PyValueError::new_err("obs buffer not contiguous"))?;
+            let inner = &mut self.inner;
+            py.detach(|| inner.reset(seed, Some(buf))).map_err(env_err)?;
+        }
+        {
+            let mut d = self.directions.bind(py).readwrite();
+            for (slot, e) in d.as_slice_mut().expect("contiguous").iter_mut().zip(self.inner.envs()) {
+                *slot = e.env.agent_dir() as i64;
+            }
+        }
+        let obs = self.obs_dict(py)?;
+        (obs, PyDict::new(py)).into_pyobject(py)
+    }
+
+    /// Step env `i` with `actions[i]`; returns `(obs, rewards, terminated, truncated, info)`.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray1<'py, i64>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let acts = actions.as_slice()?;
+        if acts.len() != self.inner.len() {
+            return Err(PyValueError::new_err(format!(
+                "actions has length {}, expected num_envs = {}",
+                acts.len(),
+                self.inner.len()
+            )));
+        }
+        {
+            let mut obs = self.obs.bind(py).readwrite();
+            let mut fin = self.final_obs.bind(py).readwrite();
+            let mut d = self.directions.bind(py).readwrite();
+            let mut r = self.rewards.bind(py).readwrite();
+            let mut te = self.terminated.bind(py).readwrite();
+            let mut tr = self.truncated.bind(py).readwrite();
+            let bufs = StepBuffers {
+                obs: obs.as_slice_mut().expect("contiguous"),
+                directions: d.as_slice_mut().expect("contiguous"),
+                rewards: r.as_slice_mut().expect("contiguous"),
+                terminated: te.as_slice_mut().expect("contiguous"),
+                truncated: tr.as_slice_mut().expect("contiguous"),
+                final_obs: fin.as_slice_mut().expect("contiguous"),
+            };
+            let inner = &mut self.inner;
+            py.detach(|| inner.step(acts, bufs))
+                .map_err(|(i, e)| PyValueError::new_err(format!("env {i} (actions[{i}]): {e}")))?;
+        }
+        let obs = self.obs_dict(py)?;
+        let info = PyDict::new(py);
+        let ended: Vec<bool> = {
+            let te = self.terminated.bind(py).readonly();
+            let tr = self.truncated.bind(py).readonly();
+            te.as_slice()?.iter().zip(tr.as_slice()?).map(|(a, b)| *a || *b).collect()
+        };
+        info.set_item("final_obs", self.final_obs.bind(py))?;
+        info.set_item("_final_obs", ended.into_pyarray(py))?;
+        (obs, self.rewards.bind(py), self.terminated.bind(py), self.truncated.bind(py), info)
+            .into_pyobject(py)
+    }
+}
+
+impl PyVecEnv {
+    fn obs_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        d.set_item("image", self.obs.bind(py))?;
+        d.set_item("direction", self.directions.bind(py))?;
+        d.set_item("mission", self.missions())?;
+        Ok(d)
+    }
+}
+
 /// The native module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRng>()?;
     m.add_class::<PyGridEnv>()?;
+    m.add_class::<PyVecEnv>()?;
     m.add_function(wrap_pyfunction!(render_tile, m)?)?;
     m.add_function(wrap_pyfunction!(make, m)?)?;
     m.add_function(wrap_pyfunction!(level_ids, m)?)?;

@@ -4,7 +4,7 @@ Positions are ``(x, y)`` with y growing down; encodings are Minigrid's ``(type, 
 triples laid out ``[x][y][channel]``. See ``GridEnv`` and ``Rng``.
 """
 
-from ._native import GridEnv, Rng, __version__, level_ids, make, render_tile
+from ._native import GridEnv, Rng, VecEnv, __version__, level_ids, make, render_tile
 
 #: Minigrid's ``OBJECT_TO_IDX``.
 OBJECT_TO_IDX = {
@@ -37,8 +37,16 @@ __all__ = [
     "STATE_TO_IDX",
     "GridEnv",
     "Rng",
+    "VecEnv",
     "__version__",
     "level_ids",
     "make",
     "render_tile",
 ]
+
+try:  # Gymnasium is optional: register `nlgoals/<level id>` when it is installed.
+    from . import gymnasium_env as _gymnasium_env
+except ImportError:  # pragma: no cover - exercised only without gymnasium
+    pass
+else:
+    _gymnasium_env.register_all()

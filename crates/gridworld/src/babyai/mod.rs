@@ -5,6 +5,7 @@ pub mod confound;
 pub mod instr;
 pub mod levels;
 pub mod roomgrid;
+pub mod vec_env;
 
 use crate::env::{Action, EnvConfig, EnvError, GridEnv, StepOutcome};
 use crate::grid::Grid;
@@ -86,6 +87,16 @@ impl BabyAiEnv {
             spare: Some(Grid::new(3, 3)?),
             rejections: 0,
         })
+    }
+
+    /// What the level remembers across episodes: LevelGen's never-cleared `locked_room`.
+    pub fn memory(&self) -> Option<(usize, usize)> {
+        self.persistent.locked_room
+    }
+
+    /// Restore [`BabyAiEnv::memory`] (for pickling).
+    pub fn set_memory(&mut self, locked_room: Option<(usize, usize)>) {
+        self.persistent.locked_room = locked_room;
     }
 
     /// The options the level was created with.

@@ -1,0 +1,148 @@
+//! Many levels stepped together across cores (rayon), writing into caller-owned buffers, with
+//! gymnasium's *same-step* auto-reset: an env whose episode ends is reset within the same `step`,
+//! its final observation is written to a separate buffer, and the returned observation is the new
+//! episode's first.
+
+use super::{BabyAiEnv, LevelOptions};
+use crate::babyai::levels::LevelConfig;
+use crate::env::{Action, EnvError};
+use rayon::prelude::*;
+
+/// Little-endian 32-bit words of `seed + offset` (seeds up to 128 bits).
+fn seed_words(seed: u128, offset: usize) -> Vec<u32> {
+    let s = seed.wrapping_add(offset as u128);
+    let mut words: Vec<u32> = (0..4).map(|k| (s >> (32 * k)) as u32).collect();
+    while words.len() > 1 && words.last() == Some(&0) {
+        words.pop();
+    }
+    words
+}
+
+/// `num_envs` copies of one level.
+#[derive(Clone, Debug)]
+pub struct VecEnv {
+    envs: Vec<BabyAiEnv>,
+    view: usize,
+}
+
+/// Per-env output buffers of one `step`, each of length `num_envs` (images `num_envs * V * V * 3`).
+#[derive(Debug)]
+pub struct StepBuffers<'a> {
+    /// Observation images after the step (the new episode's first where one ended).
+    pub obs: &'a mut [u8],
+    /// Agent directions, matching `obs`.
+    pub directions: &'a mut [i64],
+    /// Rewards of the step.
+    pub rewards: &'a mut [f64],
+    /// Episode ended by success, failure or a goal/lava tile.
+    pub terminated: &'a mut [bool],
+    /// Episode ended by the step limit.
+    pub truncated: &'a mut [bool],
+    /// Final observation of episodes that ended (left untouched elsewhere).
+    pub final_obs: &'a mut [u8],
+}
+
+impl VecEnv {
+    /// `num_envs` levels; env `i` is reset with `seed + i` (gymnasium's vector seeding), or from
+    /// the default stream if `seed` is `None`.
+    pub fn new(
+        config: LevelConfig,
+        options: LevelOptions,
+        num_envs: usize,
+        seed: Option<u128>,
+    ) -> Result<Self, EnvError> {
+        if num_envs == 0 {
+            return Err(EnvError::InvalidArgument { name: "num_envs", reason: "must be >= 1".into() });
+        }
+        let view = options.agent_view_size;
+        let proto = BabyAiEnv::new(config, options)?;
+        let mut v = Self { envs: vec![proto; num_envs], view };
+        v.reset(seed, None)?;
+        Ok(v)
+    }
+
+    /// Number of envs.
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Whether there are no envs (never: `new` needs at least one).
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+
+    /// The envs, for reading state (missions, poses).
+    pub fn envs(&self) -> &[BabyAiEnv] {
+        &self.envs
+    }
+
+    /// The envs, mutably (e.g. for an expert to act on).
+    pub fn envs_mut(&mut self) -> &mut [BabyAiEnv] {
+        &mut self.envs
+    }
+
+    /// Reset every env (env `i` with `seed + i` if a seed is given), in parallel; observations go
+    /// to `obs` (`num_envs * V * V * 3`) if given.
+    pub fn reset(&mut self, seed: Option<u128>, obs: Option<&mut [u8]>) -> Result<(), EnvError> {
+        let n = self.view * self.view * 3;
+        let reset_one = |(i, env): (usize, &mut BabyAiEnv), out: Option<&mut [u8]>| {
+            let words = seed.map(|s| seed_words(s, i));
+            env.reset(words.as_deref(), out)
+        };
+        match obs {
+            Some(obs) => {
+                assert_eq!(obs.len(), n * self.envs.len(), "reset: wrong obs buffer length");
+                self.envs
+                    .par_iter_mut()
+                    .enumerate()
+                    .zip(obs.par_chunks_mut(n))
+                    .map(|(e, o)| reset_one(e, Some(o)))
+                    .collect::<Result<(), _>>()
+            }
+            None => {
+                self.envs.par_iter_mut().enumerate().map(|e| reset_one(e, None)).collect::<Result<(), _>>()
+            }
+        }
+    }
+
+    /// Step env `i` with `actions[i]`, all in parallel; ended episodes reset in the same step.
+    /// Errors name the first env whose action was invalid; buffers may then be partly written.
+    pub fn step(&mut self, actions: &[i64], out: StepBuffers<'_>) -> Result<(), (usize, EnvError)> {
+        let k = self.envs.len();
+        let n = self.view * self.view * 3;
+        assert!(
+            actions.len() == k
+                && out.obs.len() == n * k
+                && out.final_obs.len() == n * k
+                && out.directions.len() == k
+                && out.rewards.len() == k
+                && out.terminated.len() == k
+                && out.truncated.len() == k,
+            "step: buffer lengths must match num_envs"
+        );
+        let StepBuffers { obs, directions, rewards, terminated, truncated, final_obs } = out;
+        self.envs
+            .par_iter_mut()
+            .zip(actions.par_iter())
+            .zip(obs.par_chunks_mut(n))
+            .zip(final_obs.par_chunks_mut(n))
+            .zip(directions.par_iter_mut())
+            .zip(rewards.par_iter_mut())
+            .zip(terminated.par_iter_mut())
+            .zip(truncated.par_iter_mut())
+            .enumerate()
+            .map(|(i, (((((((env, &a), o), fo), d), r), te), tr))| {
+                let act = Action::from_index(a).ok_or((i, EnvError::UnknownAction(a)))?;
+                let res = env.step(act).map_err(|e| (i, e))?;
+                (*r, *te, *tr) = (res.reward, res.terminated, res.truncated);
+                env.env.observe_into(o);
+                if res.terminated || res.truncated {
+                    fo.copy_from_slice(o);
+                    env.reset(None, Some(o)).map_err(|e| (i, e))?;
+                }
+                *d = env.env.agent_dir() as i64;
+                Ok(())
+            })
+            .collect()
+    }
+}
