@@ -42,8 +42,9 @@ def test_spaces_match_minigrid():
 def test_env_determinism_rollout(env_id):
     # Minigrid's test_env_determinism_rollout: two envs, seed 0, 50 random actions, reset on done.
     env_1, env_2 = gym.make(env_id), gym.make(env_id)
-    o1, i1 = env_1.reset(seed=0)
-    o2, i2 = env_2.reset(seed=0)
+    o1, _ = env_1.reset(seed=0)
+    o2, _ = env_2.reset(seed=0)
+    np.testing.assert_array_equal(o1["image"], o2["image"])
     env_1.action_space.seed(0)
     for _ in range(50):
         a = env_1.action_space.sample()
@@ -108,7 +109,7 @@ def test_agent_sees_a_ball_it_faces():
     env = gym.make("nlgoals/BabyAI-GoToRedBallNoDists-v0").unwrapped
     for seed in range(50):
         obs, _ = env.reset(seed=seed)
-        grid, vis = Grid.decode(obs["image"])
+        grid, _ = Grid.decode(obs["image"])
         seen = ("red", "ball") in grid
         front = env.native.grid_encoding()[
             tuple(np.add(env.agent_pos, [[1, 0], [0, 1], [-1, 0], [0, -1]][env.agent_dir]))

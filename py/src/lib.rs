@@ -16,7 +16,7 @@ use numpy::{
 };
 use pyo3::exceptions::{PyIndexError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyDict, PyList, PyTuple};
 
 fn env_err(e: EnvError) -> PyErr {
     PyValueError::new_err(e.to_string())
@@ -824,6 +824,8 @@ struct PyVecEnv {
     rewards: Py<PyArray1<f64>>,
     terminated: Py<PyArray1<bool>>,
     truncated: Py<PyArray1<bool>>,
+    /// Current missions as a Python list, updated only where an episode restarted.
+    missions: Py<PyList>,
 }
 
 #[pymethods]
@@ -849,7 +851,7 @@ impl PyVecEnv {
         let seed = seed.map(seed_u128).transpose()?;
         let inner = py.detach(|| VecEnv::new(config, options, num_envs, seed)).map_err(env_err)?;
         let v = agent_view_size;
-        Ok(Self {
+        Self {
             inner,
             obs: PyArray4::zeros(py, [num_envs, v, v, 3], false).unbind(),
             final_obs: PyArray4::zeros(py, [num_envs, v, v, 3], false).unbind(),
@@ -857,7 +859,9 @@ impl PyVecEnv {
             rewards: PyArray1::zeros(py, [num_envs], false).unbind(),
             terminated: PyArray1::zeros(py, [num_envs], false).unbind(),
             truncated: PyArray1::zeros(py, [num_envs], false).unbind(),
-        })
+            missions: PyList::empty(py).unbind(),
+        }
+        .with_missions(py)
     }
 
     /// Number of envs.
@@ -870,7 +874,7 @@ impl PyVecEnv {
         self.inner.len()
     }
 
-    /// Current missions, one per env.
+    /// Current missions, one per env (a fresh list).
     fn missions(&self) -> Vec<String> {
         self.inner.envs().iter().map(|e| e.env.mission.clone()).collect()
     }
@@ -889,6 +893,7 @@ impl PyVecEnv {
             let inner = &mut self.inner;
             py.detach(|| inner.reset(seed, Some(buf))).map_err(env_err)?;
         }
+        self.missions = PyList::new(py, self.missions())?.unbind();
         {
             let mut d = self.directions.bind(py).readwrite();
             for (slot, e) in d.as_slice_mut().expect("contiguous").iter_mut().zip(self.inner.envs()) {
@@ -939,6 +944,10 @@ impl PyVecEnv {
             let tr = self.truncated.bind(py).readonly();
             te.as_slice()?.iter().zip(tr.as_slice()?).map(|(a, b)| *a || *b).collect()
         };
+        let missions = self.missions.bind(py);
+        for (i, _) in ended.iter().enumerate().filter(|(_, e)| **e) {
+            missions.set_item(i, &self.inner.envs()[i].env.mission)?;
+        }
         info.set_item("final_obs", self.final_obs.bind(py))?;
         info.set_item("_final_obs", ended.into_pyarray(py))?;
         (obs, self.rewards.bind(py), self.terminated.bind(py), self.truncated.bind(py), info)
@@ -947,11 +956,16 @@ impl PyVecEnv {
 }
 
 impl PyVecEnv {
+    fn with_missions(mut self, py: Python<'_>) -> PyResult<Self> {
+        self.missions = PyList::new(py, self.missions())?.unbind();
+        Ok(self)
+    }
+
     fn obs_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         d.set_item("image", self.obs.bind(py))?;
         d.set_item("direction", self.directions.bind(py))?;
-        d.set_item("mission", self.missions())?;
+        d.set_item("mission", self.missions.bind(py))?;
         Ok(d)
     }
 }

@@ -8,7 +8,7 @@ so it can sit beside Minigrid's own ``BabyAI-*`` ids. Observation and action spa
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium
 import numpy as np
@@ -50,7 +50,7 @@ class BabyAIEnv(gymnasium.Env):
     so far (it is replayed on unpickling, which is exact because steps draw no randomness).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
         self,

@@ -95,6 +95,9 @@ pub struct Gen<'a> {
     pub confound: &'a Confound,
 }
 
+/// Most rooms a layout may have (room sets are 64-bit masks).
+pub const MAX_ROOMS: usize = 64;
+
 /// The object kinds `add_object` and `add_distractors` draw from, in Minigrid's list order.
 pub const DISTRACTOR_KINDS: [ObjectType; 3] = [ObjectType::Key, ObjectType::Ball, ObjectType::Box];
 
@@ -381,21 +384,28 @@ impl<'a> Gen<'a> {
     }
 
     /// Number of rooms reachable from `start` through doors (locked ones count) and openings.
+    /// Allocation-free (it runs once per `connect_all` iteration): rooms fit a 64-bit mask, and
+    /// every room pushes at most four neighbours, once.
     fn reachable_rooms(&self, start: (usize, usize)) -> usize {
-        let mut seen = vec![false; self.rooms.len()];
-        let mut stack = vec![start];
-        let mut count = 0;
-        while let Some((i, j)) = stack.pop() {
-            let k = j * self.num_cols + i;
-            if seen[k] {
+        assert!(self.rooms.len() <= MAX_ROOMS, "at most {MAX_ROOMS} rooms");
+        let mut seen = 0u64;
+        let mut stack = [0usize; 4 * MAX_ROOMS + 1];
+        stack[0] = start.1 * self.num_cols + start.0;
+        let (mut top, mut count) = (1usize, 0usize);
+        while top > 0 {
+            top -= 1;
+            let k = stack[top];
+            if seen >> k & 1 == 1 {
                 continue;
             }
-            seen[k] = true;
+            seen |= 1 << k;
             count += 1;
             let r = &self.rooms[k];
             for side in 0..4 {
                 if r.doors[side].connects() {
-                    stack.push(r.neighbors[side].expect("a connected side has a neighbour"));
+                    let (i, j) = r.neighbors[side].expect("a connected side has a neighbour");
+                    stack[top] = j * self.num_cols + i;
+                    top += 1;
                 }
             }
         }
@@ -439,29 +449,40 @@ impl<'a> Gen<'a> {
     /// every object and door must be reached.
     pub fn objs_reachable(&self) -> bool {
         let (w, h) = (self.grid.width(), self.grid.height());
+        let cells = self.grid.cells();
         let mut reach = vec![false; w * h];
-        let mut stack = vec![self.agent_pos];
+        let mut stack: Vec<(usize, usize)> = Vec::with_capacity(w * h / 2);
+        let (ax, ay) = self.agent_pos;
+        if ax >= 0 && ay >= 0 && (ax as usize) < w && (ay as usize) < h {
+            stack.push((ax as usize, ay as usize));
+        }
         while let Some((x, y)) = stack.pop() {
-            if x < 0 || y < 0 || x as usize >= w || y as usize >= h || reach[y as usize * w + x as usize] {
+            let k = y * w + x;
+            if reach[k] {
                 continue;
             }
-            reach[y as usize * w + x as usize] = true;
-            if let Some(o) = self.cell(x, y) {
-                if o.kind != ObjectType::Door {
-                    continue;
-                }
+            reach[k] = true;
+            // Anything but a door stops the flood (it is reached, but nothing beyond it).
+            if cells[k].is_some_and(|id| self.grid.obj(id).kind != ObjectType::Door) {
+                continue;
             }
-            stack.extend([(x + 1, y), (x - 1, y), (x, y + 1), (x, y - 1)]);
-        }
-        for x in 0..w {
-            for y in 0..h {
-                match self.grid.get_obj(x, y) {
-                    Some(o) if o.kind != ObjectType::Wall && !reach[y * w + x] => return false,
-                    _ => {}
-                }
+            if x + 1 < w && !reach[k + 1] {
+                stack.push((x + 1, y));
+            }
+            if x > 0 && !reach[k - 1] {
+                stack.push((x - 1, y));
+            }
+            if y + 1 < h && !reach[k + w] {
+                stack.push((x, y + 1));
+            }
+            if y > 0 && !reach[k - w] {
+                stack.push((x, y - 1));
             }
         }
-        true
+        cells
+            .iter()
+            .zip(&reach)
+            .all(|(c, &r)| r || c.is_none_or(|id| self.grid.obj(id).kind == ObjectType::Wall))
     }
 
     /// `check_objs_reachable()` with `raise=True`.

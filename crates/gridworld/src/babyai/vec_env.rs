@@ -18,6 +18,9 @@ fn seed_words(seed: u128, offset: usize) -> Vec<u32> {
     words
 }
 
+/// Envs per rayon task: a step is ~0.1-1 µs, so smaller tasks cost more to schedule than to run.
+const MIN_ENVS_PER_TASK: usize = 32;
+
 /// `num_envs` copies of one level.
 #[derive(Clone, Debug)]
 pub struct VecEnv {
@@ -123,6 +126,7 @@ impl VecEnv {
         let StepBuffers { obs, directions, rewards, terminated, truncated, final_obs } = out;
         self.envs
             .par_iter_mut()
+            .with_min_len(MIN_ENVS_PER_TASK)
             .zip(actions.par_iter())
             .zip(obs.par_chunks_mut(n))
             .zip(final_obs.par_chunks_mut(n))
