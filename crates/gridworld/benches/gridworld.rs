@@ -108,5 +108,18 @@ fn bench_rng(c: &mut Criterion) {
     c.bench_function("rng_integers_0_6", |b| b.iter(|| black_box(rng.integers(0, 6))));
 }
 
-criterion_group!(benches, bench_step, bench_observe, bench_render, bench_rng);
+fn bench_reset(c: &mut Criterion) {
+    use gridworld::babyai::{levels::level_config, BabyAiEnv, LevelOptions};
+    let mut group = c.benchmark_group("babyai_reset");
+    for id in ["BabyAI-GoToLocal-v0", "BabyAI-PutNextLocal-v0", "BabyAI-GoTo-v0", "BabyAI-BossLevel-v0"] {
+        let mut env = BabyAiEnv::new(level_config(id).unwrap(), LevelOptions::default()).unwrap();
+        env.reset(Some(&[0]), None).unwrap();
+        group.bench_function(id.trim_start_matches("BabyAI-").trim_end_matches("-v0"), |b| {
+            b.iter(|| env.reset(None, None).unwrap())
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_step, bench_observe, bench_render, bench_rng, bench_reset);
 criterion_main!(benches);

@@ -224,6 +224,16 @@ impl Grid {
         &self.codes
     }
 
+    /// The [`CellCode`] of `(x, y)`, from the code map when it is current.
+    #[inline]
+    pub fn code(&self, x: usize, y: usize) -> CellCode {
+        if self.codes_stale {
+            self.get(x, y).map_or(EMPTY_CODE, |id| self.obj(id).code())
+        } else {
+            self.codes.get(x as i64, y as i64)
+        }
+    }
+
     /// Width of the outside-wall margin around the codes.
     pub fn code_padding(&self) -> usize {
         self.codes.pad
@@ -287,16 +297,30 @@ impl Grid {
 
     /// A horizontal line of fresh objects of `kind` starting at `(x, y)`, `length` cells long.
     pub fn horz_wall(&mut self, x: usize, y: usize, length: usize, kind: ObjectType, color: Color) {
-        for i in 0..length {
-            self.put(x + i, y, WorldObj::new(kind, color));
+        self.line(x, y, (1, 0), length, WorldObj::new(kind, color));
+    }
+
+    /// `length` fresh copies of `obj` from `(x, y)` stepping by `step` (one code computed, not one
+    /// per cell: room walls are most of a level's cells).
+    fn line(&mut self, x: usize, y: usize, step: (usize, usize), length: usize, obj: WorldObj) {
+        if length == 0 {
+            return;
+        }
+        let (lx, ly) = (x + step.0 * (length - 1), y + step.1 * (length - 1));
+        assert!(lx < self.width && ly < self.height, "line to ({lx}, {ly}) leaves the grid");
+        let code = obj.code();
+        for k in 0..length {
+            let (cx, cy) = (x + step.0 * k, y + step.1 * k);
+            self.objects.push(obj.clone());
+            self.cells[cy * self.width + cx] = Some((self.objects.len() - 1) as ObjId);
+            let i = self.codes.index(cx as i64, cy as i64);
+            self.codes.data[i] = code;
         }
     }
 
     /// A vertical line of fresh objects of `kind` starting at `(x, y)`, `length` cells long.
     pub fn vert_wall(&mut self, x: usize, y: usize, length: usize, kind: ObjectType, color: Color) {
-        for j in 0..length {
-            self.put(x, y + j, WorldObj::new(kind, color));
-        }
+        self.line(x, y, (0, 1), length, WorldObj::new(kind, color));
     }
 
     /// Grey walls around the `w x h` rectangle at `(x, y)`: top, bottom, left, right (Minigrid order).

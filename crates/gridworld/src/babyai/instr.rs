@@ -3,7 +3,7 @@
 
 use crate::env::{Action, DIR_TO_VEC};
 use crate::grid::Grid;
-use crate::object::{Color, ObjId, ObjectType};
+use crate::object::{code_encoding, Color, ObjId, ObjectType};
 
 /// A location relative to the agent's pose when the instruction was resolved.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -82,11 +82,13 @@ impl ObjDesc {
         for x in 0..g.width() {
             for y in 0..g.height() {
                 let Some(id) = g.get(x, y) else { continue };
-                if !use_location && !self.obj_set.contains(&id) {
+                // Type and colour from the cell code (no object lookup); lava's code says red,
+                // which is its colour.
+                let [t, c, _] = code_encoding(g.code(x, y));
+                if self.kind.is_some_and(|k| k as u8 != t) || self.color.is_some_and(|col| col as u8 != c) {
                     continue;
                 }
-                let o = g.obj(id);
-                if self.kind.is_some_and(|k| k != o.kind) || self.color.is_some_and(|c| c != o.color) {
+                if !use_location && !self.obj_set.contains(&id) {
                     continue;
                 }
                 let (x, y) = (x as i64, y as i64);
@@ -505,5 +507,159 @@ impl Instr {
             }
             _ => unreachable!("verify_action on a sequence"),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! Verifier scenarios of the spec (§8 item 5). The lock-step tests in `tests/` compare the
+    //! same semantics against Minigrid; these pin the individual rules down.
+    use super::*;
+    use crate::object::{DoorState, WorldObj};
+
+    struct World {
+        grid: Grid,
+        agent: (i64, i64),
+        dir: u8,
+        carrying: Option<ObjId>,
+    }
+
+    impl World {
+        fn new() -> Self {
+            let mut grid = Grid::new(7, 7).unwrap();
+            grid.wall_rect(0, 0, 7, 7);
+            Self { grid, agent: (1, 3), dir: 0, carrying: None }
+        }
+        fn scene(&self) -> Scene<'_> {
+            Scene { grid: &self.grid, agent_pos: self.agent, agent_dir: self.dir, agent_room: ((0, 0), 7) }
+        }
+        fn ctx(&self) -> VerifyCtx<'_> {
+            let d = DIR_TO_VEC[self.dir as usize];
+            VerifyCtx {
+                grid: &self.grid,
+                front: (self.agent.0 + d.0, self.agent.1 + d.1),
+                carrying: self.carrying,
+                done_actions: false,
+            }
+        }
+    }
+
+    fn desc(kind: ObjectType, color: Color) -> ObjDesc {
+        ObjDesc::new(Some(kind), Some(color), None)
+    }
+
+    #[test]
+    fn goto_succeeds_on_any_action_while_facing() {
+        let mut w = World::new();
+        w.grid.place(2, 3, WorldObj::new(ObjectType::Ball, Color::Red));
+        let mut i = Instr::goto(desc(ObjectType::Ball, Color::Red));
+        i.reset_verifier(&w.scene());
+        assert_eq!(i.verify(Action::Done, &w.ctx()), Some(Status::Success));
+        w.dir = 1;
+        assert_eq!(i.verify(Action::Forward, &w.ctx()), Some(Status::Continue));
+    }
+
+    #[test]
+    fn open_needs_toggle_and_strict_fails_on_another_door() {
+        let mut w = World::new();
+        let target = w.grid.place(2, 3, WorldObj::door(Color::Red, DoorState::Closed));
+        w.grid.place(1, 4, WorldObj::door(Color::Blue, DoorState::Closed));
+        let mut i = Instr::open(desc(ObjectType::Door, Color::Red), true);
+        i.reset_verifier(&w.scene());
+        // Strict mode fails on toggling *any* door that does not end up open, the target included.
+        assert_eq!(i.verify(Action::Toggle, &w.ctx()), Some(Status::Failure), "still closed");
+        let mut lax = Instr::open(desc(ObjectType::Door, Color::Red), false);
+        lax.reset_verifier(&w.scene());
+        assert_eq!(lax.verify(Action::Toggle, &w.ctx()), Some(Status::Continue));
+        w.grid.obj_mut(target).is_open = true;
+        assert_eq!(i.verify(Action::Forward, &w.ctx()), Some(Status::Continue), "only toggles count");
+        assert_eq!(i.verify(Action::Toggle, &w.ctx()), Some(Status::Success));
+        w.dir = 1; // facing the blue door
+        assert_eq!(i.verify(Action::Toggle, &w.ctx()), Some(Status::Failure));
+    }
+
+    #[test]
+    fn pickup_strict_fails_when_carrying_something_else() {
+        let mut w = World::new();
+        let ball = w.grid.place(2, 3, WorldObj::new(ObjectType::Ball, Color::Red));
+        let key = w.grid.add_object(WorldObj::new(ObjectType::Key, Color::Blue));
+        let mut i = Instr::pickup(desc(ObjectType::Ball, Color::Red), true);
+        i.reset_verifier(&w.scene());
+        w.carrying = Some(key);
+        assert_eq!(i.verify(Action::Pickup, &w.ctx()), Some(Status::Failure));
+        let mut i = Instr::pickup(desc(ObjectType::Ball, Color::Red), false);
+        i.reset_verifier(&w.scene());
+        w.carrying = Some(ball);
+        assert_eq!(i.verify(Action::Pickup, &w.ctx()), Some(Status::Success));
+    }
+
+    #[test]
+    fn putnext_needs_the_carried_object_dropped_next_to_the_fixed_one() {
+        let mut w = World::new();
+        let ball = w.grid.place(4, 4, WorldObj::new(ObjectType::Ball, Color::Red));
+        w.grid.place(3, 1, WorldObj::new(ObjectType::Box, Color::Green));
+        let mut i =
+            Instr::put_next(desc(ObjectType::Ball, Color::Red), desc(ObjectType::Box, Color::Green), false);
+        i.reset_verifier(&w.scene());
+        // Picked up (the verifier records it), then dropped at (2, 3): not next to (3, 1).
+        w.grid.set(4, 4, None);
+        w.grid.set_cur_pos(ball, Some((-1, -1)));
+        w.carrying = Some(ball);
+        assert_eq!(i.verify(Action::Pickup, &w.ctx()), Some(Status::Continue));
+        w.grid.set(2, 3, Some(ball));
+        w.grid.set_cur_pos(ball, Some((2, 3)));
+        w.carrying = None;
+        assert_eq!(i.verify(Action::Drop, &w.ctx()), Some(Status::Continue));
+        // Dropped at (3, 2), right below the box.
+        w.carrying = Some(ball);
+        i.verify(Action::Pickup, &w.ctx());
+        w.grid.set(2, 3, None);
+        w.grid.set(3, 2, Some(ball));
+        w.grid.set_cur_pos(ball, Some((3, 2)));
+        w.carrying = None;
+        assert_eq!(i.verify(Action::Drop, &w.ctx()), Some(Status::Success));
+    }
+
+    #[test]
+    fn before_verifies_the_second_instruction_on_the_same_step() {
+        let mut w = World::new();
+        w.grid.place(2, 3, WorldObj::new(ObjectType::Ball, Color::Red));
+        // Both targets are in front: the sequence completes in one step.
+        let a = Instr::goto(desc(ObjectType::Ball, Color::Red));
+        let b = Instr::goto(ObjDesc::new(Some(ObjectType::Ball), None, None));
+        let mut i = Instr::before(a, b, false);
+        i.reset_verifier(&w.scene());
+        assert_eq!(i.verify(Action::Left, &w.ctx()), Some(Status::Success));
+    }
+
+    #[test]
+    fn and_latches_successes_and_swallows_child_failures() {
+        let mut w = World::new();
+        w.grid.place(2, 3, WorldObj::new(ObjectType::Ball, Color::Red));
+        w.grid.place(1, 4, WorldObj::door(Color::Blue, DoorState::Closed));
+        let a = Instr::goto(desc(ObjectType::Ball, Color::Red));
+        let b = Instr::open(desc(ObjectType::Door, Color::Red), true);
+        let mut i = Instr::and(a, b);
+        i.reset_verifier(&w.scene());
+        assert_eq!(i.verify(Action::Done, &w.ctx()), Some(Status::Continue), "A done, B pending");
+        w.dir = 1; // facing the blue door: strict Open fails, And does not
+        assert_eq!(i.verify(Action::Toggle, &w.ctx()), Some(Status::Continue));
+        assert_eq!(i.num_navs(), 2);
+    }
+
+    #[test]
+    fn surface_strings_match_minigrids_phrasing() {
+        let mut w = World::new();
+        w.grid.place(2, 3, WorldObj::new(ObjectType::Ball, Color::Red));
+        w.grid.place(4, 4, WorldObj::new(ObjectType::Ball, Color::Red));
+        w.grid.place(1, 1, WorldObj::new(ObjectType::Key, Color::Blue));
+        let mut i = Instr::after(
+            Instr::goto(desc(ObjectType::Ball, Color::Red)),
+            Instr::pickup(ObjDesc::new(Some(ObjectType::Key), None, Some(Loc::Left)), false),
+            false,
+        );
+        assert_eq!(i.surface(&w.scene()).unwrap(), "go to a red ball after you pick up the key on your left");
+        let mut none = Instr::goto(desc(ObjectType::Box, Color::Red));
+        assert!(none.surface(&w.scene()).is_err());
     }
 }

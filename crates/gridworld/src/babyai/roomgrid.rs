@@ -95,6 +95,9 @@ pub struct Gen<'a> {
     pub confound: &'a Confound,
 }
 
+/// Poses `place_agent` tries before giving the attempt up (Minigrid would loop forever).
+pub const PLACE_AGENT_MAX_TRIES: u32 = 10_000;
+
 /// Most rooms a layout may have (room sets are 64-bit masks).
 pub const MAX_ROOMS: usize = 64;
 
@@ -335,7 +338,12 @@ impl<'a> Gen<'a> {
         let i = i.unwrap_or_else(|| self.rng.rand_int(0, self.num_cols as i64) as usize);
         let j = j.unwrap_or_else(|| self.rng.rand_int(0, self.num_rows as i64) as usize);
         let (top, size) = (self.room(i, j).top, self.room_size);
-        loop {
+        for tries in 0.. {
+            // Minigrid loops forever when every free cell of the room faces an object (it hangs
+            // on e.g. SynthS5R2 seed 1741); we give the attempt up instead, so it is retried.
+            if tries >= PLACE_AGENT_MAX_TRIES {
+                return Err(GenError::Recursion("place_agent: every free cell faces an object"));
+            }
             self.agent_pos = (-1, -1);
             let (_, pos) = self.place_obj(None, top, (size, size), false, 1000)?;
             self.agent_pos = pos;
