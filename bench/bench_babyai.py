@@ -49,7 +49,7 @@ def main() -> int:
         ours = nlgoals_rs.make(level, seed=0)
         sink = io.StringIO()
 
-        def mg_reset(env=mg):
+        def mg_reset(env=mg, sink=sink):
             with contextlib.redirect_stdout(sink):  # rejection messages
                 env.reset()
 
@@ -64,11 +64,11 @@ def main() -> int:
         acts = rng.integers(0, 7, size=(1024, n))
         k = iter(range(10**9))
 
-        def ref_step(ref=ref):
+        def ref_step(ref=ref, acts=acts, k=k):
             with contextlib.redirect_stdout(io.StringIO()):
                 ref.step(acts[next(k) % 1024])
 
-        def our_step(vec=vec):
+        def our_step(vec=vec, acts=acts, k=k):
             vec.step(acts[next(k) % 1024])
 
         rows.append((f"VecEnv x{n} step {level.split('-')[1]}", n * timed(ref_step, t_min), n * timed(our_step, t_min)))

@@ -49,17 +49,17 @@ def test_all_96_levels_are_registered():
     assert sorted(LEVELS) == reference
 
 
-class MinigridHang(Exception):
+class MinigridHangError(Exception):
     pass
 
 
 def reset_or_hang(env, seed, seconds=20):
-    """Minigrid's reset, or MinigridHang if it does not return (it loops forever on a few seeds,
+    """Minigrid's reset, or MinigridHangError if it does not return (it loops forever on a few seeds,
     e.g. SynthS5R2 1741, when every free cell of the agent's room faces an object)."""
     import signal
 
     def on_alarm(signum, frame):
-        raise MinigridHang
+        raise MinigridHangError
 
     old = signal.signal(signal.SIGALRM, on_alarm)
     signal.alarm(seconds)
@@ -75,7 +75,7 @@ def check_seeds(level_id, seeds):
     for seed in seeds:
         try:
             reset_or_hang(mg, seed)
-        except MinigridHang:
+        except MinigridHangError:
             ours.reset(seed=seed)  # ours gives the stuck attempt up and returns a level
             assert ours.rejections >= 1
             mg = minigrid_env(level_id)  # the hung env is mid-generation; start afresh
