@@ -78,7 +78,11 @@ def check_seeds(level_id, seeds):
         except MinigridHangError:
             ours.reset(seed=seed)  # ours gives the stuck attempt up and returns a level
             assert ours.rejections >= 1
-            mg = minigrid_env(level_id)  # the hung env is mid-generation; start afresh
+            # The hung env is mid-generation: start both afresh (a new Minigrid env also forgets
+            # LevelGen's locked_room, which persists across episodes).
+            mg = minigrid_env(level_id)
+            ours = nlgoals_rs.make(level_id)
+            ours.level_memory = None
             continue
         ours.reset(seed=seed)
         assert_same_level(ours, mg, f"{level_id} seed {seed}")

@@ -81,6 +81,22 @@ class GridEnv:
         """Render the current state into every frame of ``out``."""
     def box_contents(self, x: int, y: int) -> Triple | None:
         """Contents of the box at ``(x, y)``."""
+    def reset(self, seed: int | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Generate a new episode (level envs only); ``seed`` restarts the stream, None continues it."""
+    @property
+    def level_id(self) -> str | None: ...
+    @property
+    def rejections(self) -> int:
+        """Generation attempts rejected during the last reset."""
+    @property
+    def rng_state(self) -> tuple[int, int, int | None]: ...
+    @rng_state.setter
+    def rng_state(self, state: tuple[int, int, int | None]) -> None: ...
+    @property
+    def level_memory(self) -> tuple[int, int] | None:
+        """LevelGen's never-cleared ``locked_room``."""
+    @level_memory.setter
+    def level_memory(self, memory: tuple[int, int] | None) -> None: ...
     @property
     def agent_pos(self) -> tuple[int, int]: ...
     @property
@@ -104,3 +120,43 @@ def render_tile(
     obj: Triple | None, agent_dir: int | None = None, highlight: bool = False, tile_size: int = 32
 ) -> npt.NDArray[np.uint8]:
     """One tile as Minigrid's ``Grid.render_tile``."""
+
+def make(
+    level_id: str,
+    seed: int | None = None,
+    max_steps: int | None = None,
+    agent_view_size: int = 7,
+    done_actions: bool = False,
+    confound: list[tuple[str, str]] | None = None,
+    decorrelate: bool = False,
+) -> GridEnv:
+    """A BabyAI level by id, reset with ``seed`` (identical to Minigrid's for Minigrid ids)."""
+
+def level_ids(origin: str | None = None) -> list[str]:
+    """Level ids; ``origin`` in {"minigrid", "babyai", "thesis"} filters."""
+
+class VecEnv:
+    """``num_envs`` copies of a level stepped in Rust across cores; same-step auto-reset."""
+
+    def __init__(
+        self,
+        level_id: str,
+        num_envs: int,
+        seed: int | None = None,
+        max_steps: int | None = None,
+        agent_view_size: int = 7,
+        done_actions: bool = False,
+        confound: list[tuple[str, str]] | None = None,
+        decorrelate: bool = False,
+    ) -> None: ...
+    @property
+    def num_envs(self) -> int: ...
+    def __len__(self) -> int: ...
+    def missions(self) -> list[str]:
+        """Current missions (a fresh list)."""
+    def reset(self, seed: int | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Reset all envs (env ``i`` with ``seed + i``); returns ``(obs, info)``."""
+    def step(
+        self, actions: npt.NDArray[np.int64]
+    ) -> tuple[dict[str, Any], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_], dict[str, Any]]:
+        """Step every env; arrays are owned by the VecEnv and overwritten by the next call."""
