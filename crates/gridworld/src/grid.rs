@@ -234,6 +234,12 @@ impl Grid {
         }
     }
 
+    /// The code map if it is current (no `obj_mut` since it was last rebuilt).
+    #[inline]
+    pub fn fresh_codes(&self) -> Option<&CodeMap> {
+        (!self.codes_stale).then_some(&self.codes)
+    }
+
     /// Width of the outside-wall margin around the codes.
     pub fn code_padding(&self) -> usize {
         self.codes.pad

@@ -3,7 +3,7 @@
 
 use crate::env::{Action, DIR_TO_VEC};
 use crate::grid::Grid;
-use crate::object::{code_encoding, Color, ObjId, ObjectType};
+use crate::object::{Color, ObjId, ObjectType, EMPTY_CODE};
 
 /// A location relative to the agent's pose when the instruction was resolved.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -79,15 +79,30 @@ impl ObjDesc {
         let d1 = DIR_TO_VEC[scene.agent_dir as usize];
         let d2 = (-d1.1, d1.0);
         let ((rx, ry), rs) = scene.agent_room;
-        for x in 0..g.width() {
-            for y in 0..g.height() {
-                let Some(id) = g.get(x, y) else { continue };
-                // Type and colour from the cell code (no object lookup); lava's code says red,
-                // which is its colour.
-                let [t, c, _] = code_encoding(g.code(x, y));
-                if self.kind.is_some_and(|k| k as u8 != t) || self.color.is_some_and(|col| col as u8 != c) {
+        // Candidates are filtered on the packed cell code (type byte, colour byte) before
+        // anything else: this scan runs up to 100 times per description in LevelGen levels.
+        let (mask, want) = match (self.kind, self.color) {
+            (Some(k), Some(c)) => (0xFFFF, k as u32 | (c as u32) << 8),
+            (Some(k), None) => (0xFF, k as u32),
+            (None, Some(c)) => (0xFF00, (c as u32) << 8),
+            (None, None) => (0, 0),
+        };
+        let (w, h) = (g.width(), g.height());
+        let cells = g.cells();
+        let fresh = g.fresh_codes();
+        for x in 0..w {
+            // Walk the column in the padded code map when it is current.
+            let (data, pitch, mut k) = match fresh {
+                Some(m) => (m.data(), m.pitch(), m.index(x as i64, 0)),
+                None => (&[][..], 0, 0),
+            };
+            for y in 0..h {
+                let code = if fresh.is_some() { data[k] } else { g.code(x, y) };
+                k += pitch;
+                if code & mask != want || code == EMPTY_CODE {
                     continue;
                 }
+                let Some(id) = cells[y * w + x] else { continue };
                 if !use_location && !self.obj_set.contains(&id) {
                     continue;
                 }
