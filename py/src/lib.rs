@@ -749,9 +749,8 @@ fn make(
     confound: Option<Vec<(String, String)>>,
     decorrelate: bool,
 ) -> PyResult<PyGridEnv> {
-    let config = level_config_named(level_id)?;
-    let confound = parse_confound(confound, decorrelate)?;
-    let options = LevelOptions { max_steps, agent_view_size, done_actions, confound };
+    let (config, options) =
+        level_setup(level_id, max_steps, agent_view_size, done_actions, confound, decorrelate)?;
     let mut level = BabyAiEnv::new(config, options).map_err(env_err)?;
     let words = seed.map(seed_words).transpose()?;
     py.detach(|| level.reset(words.as_deref(), None)).map_err(env_err)?;
@@ -792,6 +791,20 @@ fn parse_confound(confound: Option<Vec<(String, String)>>, decorrelate: bool) ->
         return Err(PyValueError::new_err("decorrelate=True needs confound pairs to break"));
     }
     Confound::new(pairs, decorrelate).map_err(PyValueError::new_err)
+}
+
+/// The level and its options from the keyword arguments `make` and `VecEnv` share.
+fn level_setup(
+    level_id: &str,
+    max_steps: Option<u32>,
+    agent_view_size: usize,
+    done_actions: bool,
+    confound: Option<Vec<(String, String)>>,
+    decorrelate: bool,
+) -> PyResult<(gridworld::babyai::levels::LevelConfig, LevelOptions)> {
+    let config = level_config_named(level_id)?;
+    let confound = parse_confound(confound, decorrelate)?;
+    Ok((config, LevelOptions { max_steps, agent_view_size, done_actions, confound }))
 }
 
 fn level_config_named(level_id: &str) -> PyResult<gridworld::babyai::levels::LevelConfig> {
@@ -845,9 +858,8 @@ impl PyVecEnv {
         confound: Option<Vec<(String, String)>>,
         decorrelate: bool,
     ) -> PyResult<Self> {
-        let config = level_config_named(level_id)?;
-        let confound = parse_confound(confound, decorrelate)?;
-        let options = LevelOptions { max_steps, agent_view_size, done_actions, confound };
+        let (config, options) =
+            level_setup(level_id, max_steps, agent_view_size, done_actions, confound, decorrelate)?;
         let seed = seed.map(seed_u128).transpose()?;
         let inner = py.detach(|| VecEnv::new(config, options, num_envs, seed)).map_err(env_err)?;
         let v = agent_view_size;
