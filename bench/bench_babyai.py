@@ -73,8 +73,22 @@ def main() -> int:
 
         rows.append((f"VecEnv x{n} step {level.split('-')[1]}", n * timed(ref_step, t_min), n * timed(our_step, t_min)))
 
+    # Many envs: rayon spreads them over the cores (SyncVectorEnv's per-env rate does not grow).
+    for level in ["BabyAI-GoToLocal-v0", "BabyAI-BossLevel-v0"]:
+        big = 1024
+        vec = nlgoals_rs.VecEnv(level, big, seed=0)
+        acts = np.random.default_rng(0).integers(0, 7, size=(64, big))
+        k = iter(range(10**9))
+        ref_rate = next(m for name, m, _ in rows if name == f"VecEnv x{n} step {level.split('-')[1]}")
+
+        def big_step(vec=vec, acts=acts, k=k):
+            vec.step(acts[next(k) % 64])
+
+        rows.append((f"VecEnv x{big} step {level.split('-')[1]}", ref_rate, big * timed(big_step, t_min)))
+
     print(f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, quick={args.quick}")
-    print("resets: one core each; VecEnv: SyncVectorEnv (one core) vs ours (rayon, all cores)")
+    print("resets: one core each; VecEnv: SyncVectorEnv x16 (one core) vs ours (rayon, all cores);")
+    print("the x1024 rows compare against the x16 SyncVectorEnv rate (its per-env rate is flat in N)")
     head = f"{'workload':34} {'Minigrid/s':>12} {'ours/s':>12} {'ratio':>8}"
     print(head + "\n" + "-" * len(head))
     for name, m, o in rows:
