@@ -38,11 +38,13 @@ develop: setup
 bench: develop
 	cargo bench -p gridworld
 	$(BIN)/python bench/bench_gridworld.py
+	$(BIN)/python bench/bench_babyai.py
 
 ## bench-quick: the same in a minute or two (CI; timings are informational)
 bench-quick: develop
 	cargo bench -p gridworld -- --warm-up-time 0.5 --measurement-time 1 --noplot
 	$(BIN)/python bench/bench_gridworld.py --quick
+	$(BIN)/python bench/bench_babyai.py --quick
 
 ## lint: formatting and lints, Rust and Python
 lint: setup

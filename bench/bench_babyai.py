@@ -45,7 +45,8 @@ def main() -> int:
     rows = []
     for level in LEVELS:
         mg = gym.make(level).unwrapped
-        mg.reset(seed=0)
+        with contextlib.redirect_stdout(io.StringIO()):
+            mg.reset(seed=0)
         ours = nlgoals_rs.make(level, seed=0)
         sink = io.StringIO()
 
@@ -58,7 +59,8 @@ def main() -> int:
     n = 16
     for level in ["BabyAI-GoToLocal-v0", "BabyAI-BossLevel-v0"]:
         ref = SyncVectorEnv([lambda lv=level: gym.make(lv)] * n, autoreset_mode=AutoresetMode.SAME_STEP)
-        ref.reset(seed=0)
+        with contextlib.redirect_stdout(io.StringIO()):
+            ref.reset(seed=0)
         vec = nlgoals_rs.VecEnv(level, n, seed=0)
         rng = np.random.default_rng(0)
         acts = rng.integers(0, 7, size=(1024, n))
