@@ -3,6 +3,7 @@
 //! Conventions: every error names the argument or value at fault and becomes a Python exception;
 //! calls that do real work release the GIL; arrays go out as numpy arrays of the documented shape.
 
+use gridworld::babyai::bot::{BotError as CoreBotError, BotMode};
 use gridworld::babyai::confound::Confound;
 use gridworld::babyai::levels::level_config;
 use gridworld::babyai::vec_env::{StepBuffers, VecEnv};
@@ -14,7 +15,7 @@ use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyArrayMethods, PyReadonlyArray1,
     PyReadonlyArrayDyn, PyReadwriteArray4, PyUntypedArrayMethods,
 };
-use pyo3::exceptions::{PyIndexError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
@@ -207,6 +208,28 @@ type MixedDraws<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>);
 /// `(rewards, terminated, truncated)` returned by `GridEnv.step_many`.
 type StepArrays<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<bool>>);
 
+pyo3::create_exception!(
+    nlgoals_rs,
+    BotError,
+    PyRuntimeError,
+    "The BabyAI bot cannot go on: `kind` names the failure (Minigrid's bot crashes or hangs there)."
+);
+
+/// A bot mode from its name.
+fn parse_bot_mode(mode: &str) -> PyResult<BotMode> {
+    BotMode::from_name(mode)
+        .ok_or_else(|| PyValueError::new_err(format!("bot_mode must be 'faithful' or 'fixed', got {mode:?}")))
+}
+
+/// A `BotError` exception carrying `kind`.
+fn bot_err(py: Python<'_>, e: &CoreBotError) -> PyErr {
+    let err = BotError::new_err(e.to_string());
+    if let Err(set) = err.value(py).setattr("kind", e.kind()) {
+        return set;
+    }
+    err
+}
+
 /// The world behind a Python env: built from an explicit state, or a generated BabyAI level.
 #[allow(clippy::large_enum_variant)] // one per Python env object; boxing buys nothing
 enum World {
@@ -276,6 +299,15 @@ impl PyGridEnv {
         d.set_item("direction", self.inner.agent_dir())?;
         d.set_item("mission", &self.inner.mission)?;
         Ok(d)
+    }
+
+    fn level_mut(&mut self, what: &str) -> PyResult<&mut BabyAiEnv> {
+        match &mut self.inner {
+            World::Level(l) => Ok(l),
+            World::Plain(_) => Err(PyValueError::new_err(format!(
+                "{what}: this env was built from an explicit state; the bot needs a BabyAI level (nlgoals_rs.make)"
+            ))),
+        }
     }
 
     fn triple_of(&self, id: ObjId) -> Triple {
@@ -544,6 +576,54 @@ impl PyGridEnv {
         d.set_item("direction", self.inner.agent_dir())?;
         d.set_item("mission", &self.inner.mission)?;
         (d, PyDict::new(py)).into_pyobject(py)
+    }
+
+    /// The BabyAI bot's action for the current state (levels only). The first call of an episode
+    /// starts a bot, which from then on replans on every step with the action actually taken
+    /// (Minigrid's `BabyAIBot.replan(action_taken)`), so this works for DAgger-style relabelling.
+    /// Raises `BotError` where Minigrid's bot would crash or hang.
+    fn bot_action(&mut self, py: Python<'_>) -> PyResult<u8> {
+        let level = self.level_mut("bot_action")?;
+        level.bot_action().map(|a| a as u8).map_err(|e| bot_err(py, &e))
+    }
+
+    /// Which bot `bot_action` and `solve` use: `"faithful"` (Minigrid's, the default) or `"fixed"`
+    /// (succeeds where Minigrid's cannot; see the docs). Setting it drops the bot of this episode.
+    #[getter(bot_mode)]
+    fn get_bot_mode(&mut self) -> PyResult<&'static str> {
+        Ok(self.level_mut("bot_mode")?.bot_mode().name())
+    }
+
+    #[setter(bot_mode)]
+    fn set_bot_mode(&mut self, mode: &str) -> PyResult<()> {
+        let mode = parse_bot_mode(mode)?;
+        self.level_mut("bot_mode")?.set_bot_mode(mode);
+        Ok(())
+    }
+
+    /// The bot's current plan, bottom first (the last subgoal runs next); empty before the first
+    /// `bot_action` of an episode.
+    fn bot_plan(&mut self) -> PyResult<Vec<String>> {
+        let level = self.level_mut("bot_plan")?;
+        Ok(level.bot().map(|b| b.stack().iter().map(|s| s.to_string()).collect()).unwrap_or_default())
+    }
+
+    /// Play the bot until the episode ends (levels only); the env is left in the final state.
+    /// Returns a dict: `actions` (uint8), `rewards` (float64), `terminated`, `truncated`,
+    /// `success`, and `error` / `error_kind` (None, or why the bot stopped early).
+    fn solve<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let level = self.level_mut("solve")?;
+        let s = py.detach(|| level.solve()).map_err(env_err)?;
+        let d = PyDict::new(py);
+        let actions: Vec<u8> = s.actions.iter().map(|&a| a as u8).collect();
+        d.set_item("actions", actions.into_pyarray(py))?;
+        d.set_item("success", s.success())?;
+        d.set_item("rewards", s.rewards.into_pyarray(py))?;
+        d.set_item("terminated", s.terminated)?;
+        d.set_item("truncated", s.truncated)?;
+        d.set_item("error", s.error.as_ref().map(|e| e.to_string()))?;
+        d.set_item("error_kind", s.error.as_ref().map(|e| e.kind()))?;
+        Ok(d)
     }
 
     /// The env's random stream as `(state, inc, buffered 32-bit half or None)` (see `Rng.get_state`).
@@ -845,7 +925,7 @@ struct PyVecEnv {
 impl PyVecEnv {
     #[new]
     #[pyo3(signature = (level_id, num_envs, seed=None, max_steps=None, agent_view_size=7, done_actions=false,
-                        confound=None, decorrelate=false))]
+                        confound=None, decorrelate=false, bot_mode="faithful"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -857,11 +937,14 @@ impl PyVecEnv {
         done_actions: bool,
         confound: Option<Vec<(String, String)>>,
         decorrelate: bool,
+        bot_mode: &str,
     ) -> PyResult<Self> {
         let (config, options) =
             level_setup(level_id, max_steps, agent_view_size, done_actions, confound, decorrelate)?;
         let seed = seed.map(seed_u128).transpose()?;
-        let inner = py.detach(|| VecEnv::new(config, options, num_envs, seed)).map_err(env_err)?;
+        let bot_mode = parse_bot_mode(bot_mode)?;
+        let mut inner = py.detach(|| VecEnv::new(config, options, num_envs, seed)).map_err(env_err)?;
+        inner.set_bot_mode(bot_mode);
         let v = agent_view_size;
         Self {
             inner,
@@ -965,6 +1048,45 @@ impl PyVecEnv {
         (obs, self.rewards.bind(py), self.terminated.bind(py), self.truncated.bind(py), info)
             .into_pyobject(py)
     }
+
+    /// The bot's action for every env (see `GridEnv.bot_action`), computed in parallel; `-1`
+    /// where the bot failed this episode (`bot_error(i)` says why). Fills `out` if given.
+    #[pyo3(signature = (out=None))]
+    fn bot_actions<'py>(
+        &mut self,
+        py: Python<'py>,
+        out: Option<Bound<'py, PyArray1<i64>>>,
+    ) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        let n = self.inner.len();
+        let out = match out {
+            Some(o) if o.len() == n => o,
+            Some(o) => {
+                return Err(PyValueError::new_err(format!(
+                    "out has length {}, expected num_envs = {n}",
+                    o.len()
+                )))
+            }
+            None => PyArray1::zeros(py, [n], false),
+        };
+        {
+            let mut w = out.readwrite();
+            let buf = w.as_slice_mut().map_err(|_| PyValueError::new_err("out must be contiguous"))?;
+            let inner = &mut self.inner;
+            py.detach(|| inner.bot_actions(buf));
+        }
+        Ok(out)
+    }
+
+    /// Why the bot failed on env `i` this episode (a message), or None.
+    fn bot_error(&mut self, i: usize) -> PyResult<Option<String>> {
+        if i >= self.inner.len() {
+            return Err(PyIndexError::new_err(format!(
+                "env index {i} out of range (num_envs = {})",
+                self.inner.len()
+            )));
+        }
+        Ok(self.inner.bot_error(i).map(|e| e.to_string()))
+    }
 }
 
 impl PyVecEnv {
@@ -988,6 +1110,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRng>()?;
     m.add_class::<PyGridEnv>()?;
     m.add_class::<PyVecEnv>()?;
+    m.add("BotError", m.py().get_type::<BotError>())?;
     m.add_function(wrap_pyfunction!(render_tile, m)?)?;
     m.add_function(wrap_pyfunction!(make, m)?)?;
     m.add_function(wrap_pyfunction!(level_ids, m)?)?;

@@ -375,11 +375,8 @@ impl GridEnv {
 
     /// Recompute the view (`gen_obs_grid`).
     fn compute_view(&mut self) {
-        let v = self.view_size();
-        if self.grid.code_padding() < v - 1 {
-            // Also covers a grid swapped in through the public field.
-            self.grid.set_code_padding(v - 1);
-        }
+        // Also covers a grid swapped in through the public field.
+        self.view_codes();
         let pose =
             ViewPose { corner: self.view_to_world(0, 0), forward: self.dir_vec(), right: self.right_vec() };
         let carried = self.carrying.map_or(EMPTY_CODE, |id| self.grid.obj(id).code());
@@ -405,6 +402,40 @@ impl GridEnv {
         for (k, seen) in out.iter_mut().enumerate() {
             *seen = self.view.seen(k / v, k % v);
         }
+    }
+
+    /// Call `f(x, y)` for every world cell the current view shows, skipping view cells outside
+    /// the grid (the BabyAI bot's `process_obs`). Allocates nothing.
+    pub fn for_each_seen(&mut self, mut f: impl FnMut(i64, i64)) {
+        self.compute_view();
+        let v = self.view_size();
+        for vy in 0..v {
+            for vx in 0..v {
+                if self.view.seen(vx, vy) {
+                    let (x, y) = self.view_to_world(vx, vy);
+                    if self.grid.in_bounds(x, y) {
+                        f(x, y);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The grid's cell codes with a margin of at least `V - 1` cells, current.
+    pub fn view_codes(&mut self) -> &crate::grid::CodeMap {
+        if self.grid.code_padding() < self.view_size() - 1 {
+            self.grid.set_code_padding(self.view_size() - 1);
+        }
+        self.grid.codes()
+    }
+
+    /// Whether `(x, y)` lies inside the agent's view square, occlusion aside (Minigrid's `in_view`).
+    pub fn in_view(&self, x: i64, y: i64) -> bool {
+        let v = self.view_size() as i64;
+        let (f, r) = (self.dir_vec(), self.right_vec());
+        let (lx, ly) = (x - self.agent_pos.0, y - self.agent_pos.1);
+        let (ahead, right) = (f.0 * lx + f.1 * ly, r.0 * lx + r.1 * ly);
+        (0..v).contains(&ahead) && (-(v / 2)..=v / 2).contains(&right)
     }
 
     /// `FullyObsWrapper`'s image: the grid encoding with the agent cell set to `(10, 0, dir)`.

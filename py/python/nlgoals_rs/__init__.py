@@ -4,7 +4,7 @@ Positions are ``(x, y)`` with y growing down; encodings are Minigrid's ``(type, 
 triples laid out ``[x][y][channel]``. See ``GridEnv`` and ``Rng``.
 """
 
-from ._native import GridEnv, Rng, VecEnv, __version__, level_ids, make, render_tile
+from ._native import BotError, GridEnv, Rng, VecEnv, __version__, level_ids, make, render_tile
 
 #: Minigrid's ``OBJECT_TO_IDX``.
 OBJECT_TO_IDX = {
@@ -35,6 +35,7 @@ __all__ = [
     "COLOR_TO_IDX",
     "OBJECT_TO_IDX",
     "STATE_TO_IDX",
+    "BotError",
     "GridEnv",
     "Rng",
     "VecEnv",

@@ -9,6 +9,13 @@ __version__: str
 
 Triple = tuple[int, int, int]
 
+class BotError(RuntimeError):
+    """The BabyAI bot cannot go on where Minigrid's bot would crash or hang."""
+
+    #: ``"assertion"``, ``"no_matching_object"``, ``"nothing_to_explore"``, ``"no_drop_position"``,
+    #: ``"disappeared_box"`` or ``"replan_limit"``.
+    kind: str
+
 class Rng:
     """numpy's ``Generator(PCG64(SeedSequence(seed)))``, bit for bit, with Minigrid's helpers."""
 
@@ -115,6 +122,18 @@ class GridEnv:
     def height(self) -> int: ...
     @property
     def mission(self) -> str: ...
+    @property
+    def bot_mode(self) -> str:
+        """``"faithful"`` (Minigrid's bot, the default) or ``"fixed"``; setting drops the current bot."""
+    @bot_mode.setter
+    def bot_mode(self, mode: str) -> None: ...
+    def bot_action(self) -> int:
+        """The BabyAI bot's action for the current state; the bot then follows every step."""
+    def bot_plan(self) -> list[str]:
+        """The bot's subgoal stack, bottom first (empty before the first ``bot_action``)."""
+    def solve(self) -> dict[str, Any]:
+        """Play the bot to the episode's end: ``actions``, ``rewards``, ``terminated``,
+        ``truncated``, ``success``, ``error``, ``error_kind``."""
 
 def render_tile(
     obj: Triple | None, agent_dir: int | None = None, highlight: bool = False, tile_size: int = 32
@@ -148,6 +167,7 @@ class VecEnv:
         done_actions: bool = False,
         confound: list[tuple[str, str]] | None = None,
         decorrelate: bool = False,
+        bot_mode: str = "faithful",
     ) -> None: ...
     @property
     def num_envs(self) -> int: ...
@@ -160,3 +180,7 @@ class VecEnv:
         self, actions: npt.NDArray[np.int64]
     ) -> tuple[dict[str, Any], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_], dict[str, Any]]:
         """Step every env; arrays are owned by the VecEnv and overwritten by the next call."""
+    def bot_actions(self, out: npt.NDArray[np.int64] | None = None) -> npt.NDArray[np.int64]:
+        """The bot's action for every env, in parallel; ``-1`` where the bot failed."""
+    def bot_error(self, i: int) -> str | None:
+        """Why the bot failed on env ``i`` this episode, or None."""

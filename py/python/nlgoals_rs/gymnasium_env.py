@@ -8,6 +8,7 @@ so it can sit beside Minigrid's own ``BabyAI-*`` ids. Observation and action spa
 
 from __future__ import annotations
 
+import contextlib
 from typing import Any, ClassVar
 
 import gymnasium
@@ -47,7 +48,8 @@ class BabyAIEnv(gymnasium.Env):
 
     Keyword arguments are those of :func:`nlgoals_rs.make` plus ``render_mode``, ``tile_size`` and
     ``highlight`` for :meth:`render`. Pickling keeps the level, the random stream and the episode
-    so far (it is replayed on unpickling, which is exact because steps draw no randomness).
+    so far (it is replayed on unpickling, which is exact because steps draw no randomness), the
+    bot included: it is started again at the step it was first asked for advice.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -87,11 +89,14 @@ class BabyAIEnv(gymnasium.Env):
         )
         self.action_space = spaces.Discrete(7)
         self._episode: tuple[Any, Any, list[int]] | None = None
+        #: Step of the episode at which the bot was first asked for advice.
+        self._bot_since: int | None = None
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         start = nlgoals_rs.Rng(seed).get_state() if seed is not None else self.native.rng_state
         self._episode = (start, self.native.level_memory, [])
+        self._bot_since = None
         return self.native.reset(seed=seed)
 
     def step(self, action):
@@ -100,6 +105,24 @@ class BabyAIEnv(gymnasium.Env):
         obs, reward, terminated, truncated, info = self.native.step(int(action))
         self._episode[2].append(int(action))
         return obs, reward, terminated, truncated, info
+
+    def bot_action(self) -> int:
+        """The BabyAI bot's action for the current state (see ``GridEnv.bot_action``)."""
+        if self._episode is None:
+            raise gymnasium.error.ResetNeeded("call reset() before bot_action()")
+        if self._bot_since is None:
+            self._bot_since = len(self._episode[2])
+        return self.native.bot_action()
+
+    def solve(self) -> dict[str, Any]:
+        """Play the bot to the end of the episode (see ``GridEnv.solve``)."""
+        if self._episode is None:
+            raise gymnasium.error.ResetNeeded("call reset() before solve()")
+        if self._bot_since is None:
+            self._bot_since = len(self._episode[2])
+        result = self.native.solve()
+        self._episode[2].extend(int(a) for a in result["actions"])
+        return result
 
     def render(self):
         if self.render_mode == "rgb_array":
@@ -137,10 +160,19 @@ class BabyAIEnv(gymnasium.Env):
             self.native.rng_state = start
             self.native.level_memory = memory
             self.native.reset()
-            for a in actions:
+            for t, a in enumerate(actions):
+                if t == self._bot_since:
+                    self._bot_action_quietly()
                 self.native.step(a)
+            if self._bot_since == len(actions):
+                self._bot_action_quietly()
         self.native.rng_state = rng_now
         self.native.level_memory = memory_now
+
+    def _bot_action_quietly(self) -> None:
+        # Replaying restarts the bot where it was started; a failure is raised on next use.
+        with contextlib.suppress(nlgoals_rs.BotError):
+            self.native.bot_action()
 
 
 def register_all() -> None:

@@ -294,6 +294,35 @@ impl Instr {
         }
     }
 
+    /// Number of descriptions, in [`Instr::for_each_desc`] order.
+    pub fn num_descs(&self) -> usize {
+        match self {
+            Self::GoTo { .. } | Self::Open { .. } | Self::Pickup { .. } => 1,
+            Self::PutNext { .. } => 2,
+            Self::And(a, b, ..) | Self::Before(a, b, ..) | Self::After(a, b, ..) => {
+                a.num_descs() + b.num_descs()
+            }
+        }
+    }
+
+    /// The `k`-th description in [`Instr::for_each_desc`] order.
+    pub fn desc(&self, k: usize) -> Option<&ObjDesc> {
+        match self {
+            Self::GoTo { desc, .. } | Self::Open { desc, .. } | Self::Pickup { desc, .. } => {
+                (k == 0).then_some(desc)
+            }
+            Self::PutNext { mov, fixed, .. } => [mov, fixed].get(k).copied(),
+            Self::And(a, b, ..) | Self::Before(a, b, ..) | Self::After(a, b, ..) => {
+                let n = a.num_descs();
+                if k < n {
+                    a.desc(k)
+                } else {
+                    b.desc(k - n)
+                }
+            }
+        }
+    }
+
     /// Minigrid's `surface`.
     pub fn surface(&mut self, scene: &Scene<'_>) -> Result<String, String> {
         Ok(match self {

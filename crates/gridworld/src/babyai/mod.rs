@@ -1,6 +1,7 @@
 //! BabyAI: rooms, the Baby Language and its verifier, and every registered level, generating the
 //! same world as Minigrid for the same seed.
 
+pub mod bot;
 pub mod confound;
 pub mod instr;
 pub mod levels;
@@ -10,6 +11,7 @@ pub mod vec_env;
 use crate::env::{Action, EnvConfig, EnvError, GridEnv, StepOutcome};
 use crate::grid::Grid;
 use crate::rng::NpRandom;
+use bot::{Advisor, Bot, BotError, BotMode};
 use confound::Confound;
 use instr::{Instr, Scene, Status, VerifyCtx};
 use levels::{gen_mission, validate_instrs, LevelConfig, LevelKind, PersistentState};
@@ -38,7 +40,7 @@ impl Default for LevelOptions {
 }
 
 /// Scene for description matching: the agent's room comes from the level's layout.
-fn scene_of<'a>(env: &'a GridEnv, c: &LevelConfig) -> Scene<'a> {
+pub(crate) fn scene_of<'a>(env: &'a GridEnv, c: &LevelConfig) -> Scene<'a> {
     let rs = c.room_size;
     let (x, y) = env.agent_pos();
     let i = (x / (rs - 1)).min(c.num_cols as i64 - 1);
@@ -65,6 +67,30 @@ pub struct BabyAiEnv {
     spare: Option<Grid>,
     /// Rejected generation attempts during the last reset (Minigrid prints one line per attempt).
     pub rejections: u32,
+    /// The bot following this env, once asked for advice.
+    advisor: Option<Box<Advisor>>,
+}
+
+/// An episode driven by the bot ([`BabyAiEnv::solve`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Solution {
+    /// The actions taken.
+    pub actions: Vec<Action>,
+    /// The reward of each action.
+    pub rewards: Vec<f64>,
+    /// The episode ended by success or failure.
+    pub terminated: bool,
+    /// The episode hit its step limit.
+    pub truncated: bool,
+    /// Why the bot stopped before the episode ended.
+    pub error: Option<BotError>,
+}
+
+impl Solution {
+    /// Whether the mission was accomplished (terminated with a positive reward).
+    pub fn success(&self) -> bool {
+        self.terminated && self.rewards.last().is_some_and(|&r| r > 0.0)
+    }
 }
 
 impl BabyAiEnv {
@@ -86,6 +112,7 @@ impl BabyAiEnv {
             persistent: PersistentState::default(),
             spare: Some(Grid::new(3, 3)?),
             rejections: 0,
+            advisor: None,
         })
     }
 
@@ -112,6 +139,9 @@ impl BabyAiEnv {
     pub fn reset(&mut self, seed: Option<&[u32]>, obs_out: Option<&mut [u8]>) -> Result<(), EnvError> {
         if let Some(words) = seed {
             self.env.rng = NpRandom::from_seed_words(words);
+        }
+        if let Some(a) = &mut self.advisor {
+            a.deactivate();
         }
         let c = &self.config;
         let unblocking = matches!(&c.kind, LevelKind::LevelGen(p) if p.unblocking);
@@ -168,6 +198,11 @@ impl BabyAiEnv {
 
     /// One step: Minigrid's step, then object positions refreshed after a drop, then the verifier.
     pub fn step(&mut self, action: Action) -> Result<StepOutcome, EnvError> {
+        if let Some(mut a) = self.advisor.take() {
+            // The bot replans on every state it follows, whether its advice was taken or not.
+            a.before_step(self, action);
+            self.advisor = Some(a);
+        }
         let mut out = self.env.step(action)?;
         if action == Action::Drop {
             self.instrs.update_objs_poss(&scene_of(&self.env, &self.config));
@@ -190,5 +225,58 @@ impl BabyAiEnv {
             _ => {}
         }
         Ok(out)
+    }
+
+    /// The BabyAI bot's action for the current state (for DAgger-style relabelling). The first
+    /// call of an episode starts a bot; from then on it replans on every step, with the action
+    /// actually taken, exactly as Minigrid's bot does when `replan(action_taken)` is called each
+    /// step. Once the bot fails it keeps returning that error until the next reset.
+    pub fn bot_action(&mut self) -> Result<Action, BotError> {
+        let mut a = self.advisor.take().unwrap_or_else(|| Box::new(Advisor::new(self, BotMode::Faithful)));
+        let r = a.action(self);
+        self.advisor = Some(a);
+        r
+    }
+
+    /// The mode of the bot behind [`BabyAiEnv::bot_action`] (faithful unless set).
+    pub fn bot_mode(&self) -> BotMode {
+        self.advisor.as_ref().map_or(BotMode::Faithful, |a| a.mode())
+    }
+
+    /// Use a bot in `mode` from the next [`BabyAiEnv::bot_action`] on; a bot following the current
+    /// episode is dropped (the new one starts from what it sees then).
+    pub fn set_bot_mode(&mut self, mode: BotMode) {
+        match &mut self.advisor {
+            Some(a) => a.set_mode(mode),
+            None => self.advisor = Some(Box::new(Advisor::new(self, mode))),
+        }
+    }
+
+    /// The bot following the current episode, if [`BabyAiEnv::bot_action`] was called in it.
+    pub fn bot(&self) -> Option<&Bot> {
+        self.advisor.as_ref().and_then(|a| a.bot())
+    }
+
+    /// Play the bot's actions until the episode terminates or is truncated, or the bot fails
+    /// (never loops: episodes are bounded by `max_steps` and each replan by
+    /// [`bot::MAX_REPLAN_ITERATIONS`]). The env is left in the final state.
+    pub fn solve(&mut self) -> Result<Solution, EnvError> {
+        let mut s = Solution::default();
+        loop {
+            let action = match self.bot_action() {
+                Ok(a) => a,
+                Err(e) => {
+                    s.error = Some(e);
+                    return Ok(s);
+                }
+            };
+            let out = self.step(action)?;
+            s.actions.push(action);
+            s.rewards.push(out.reward);
+            if out.terminated || out.truncated {
+                (s.terminated, s.truncated) = (out.terminated, out.truncated);
+                return Ok(s);
+            }
+        }
     }
 }

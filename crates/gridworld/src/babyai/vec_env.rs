@@ -3,6 +3,7 @@
 //! its final observation is written to a separate buffer, and the returned observation is the new
 //! episode's first.
 
+use super::bot::{BotError, BotMode};
 use super::{BabyAiEnv, LevelOptions};
 use crate::babyai::levels::LevelConfig;
 use crate::env::{Action, EnvError};
@@ -148,5 +149,24 @@ impl VecEnv {
                 Ok(())
             })
             .collect()
+    }
+
+    /// The bot's action for every env, in parallel (see [`BabyAiEnv::bot_action`]); `-1` where the
+    /// bot has failed this episode ([`VecEnv::bot_error`] says why).
+    pub fn bot_actions(&mut self, out: &mut [i64]) {
+        assert_eq!(out.len(), self.envs.len(), "bot_actions: buffer length must match num_envs");
+        self.envs.par_iter_mut().with_min_len(4).zip(out.par_iter_mut()).for_each(|(env, slot)| {
+            *slot = env.bot_action().map_or(-1, |a| a as i64);
+        });
+    }
+
+    /// Use bots in `mode` from the next [`VecEnv::bot_actions`] on.
+    pub fn set_bot_mode(&mut self, mode: BotMode) {
+        self.envs.iter_mut().for_each(|e| e.set_bot_mode(mode));
+    }
+
+    /// Why the bot failed on env `i` this episode, if it did.
+    pub fn bot_error(&mut self, i: usize) -> Option<BotError> {
+        self.envs[i].bot_action().err()
     }
 }
