@@ -39,12 +39,14 @@ bench: develop
 	cargo bench -p gridworld
 	$(BIN)/python bench/bench_gridworld.py
 	$(BIN)/python bench/bench_babyai.py
+	$(BIN)/python bench/bench_bot.py
 
 ## bench-quick: the same in a minute or two (CI; timings are informational)
 bench-quick: develop
 	cargo bench -p gridworld -- --warm-up-time 0.5 --measurement-time 1 --noplot
 	$(BIN)/python bench/bench_gridworld.py --quick
 	$(BIN)/python bench/bench_babyai.py --quick
+	$(BIN)/python bench/bench_bot.py --quick
 
 ## lint: formatting and lints, Rust and Python
 lint: setup

@@ -281,3 +281,46 @@ def test_gymnasium_env_offers_the_bot_and_pickles_it_mid_episode():
     clone = pickle.loads(pickle.dumps(env))
     assert clone.bot_action() == env.bot_action()
     assert list(clone.solve()["actions"]) == list(env.solve()["actions"])
+
+
+FIXED_LEVELS = ["BabyAI-PutNextS5N2Carrying-v0", "BabyAI-PutNextS7N4Carrying-v0", "BabyAI-KeyInBox-v0",
+                "BabyAI-UnlockToUnlock-v0"]  # fmt: skip
+
+
+@pytest.mark.parametrize("level_id", FIXED_LEVELS)
+def test_fixed_mode_solves_what_minigrids_bot_cannot(level_id):
+    env = nlgoals_rs.make(level_id, seed=0)
+    assert env.bot_mode == "faithful"
+    env.bot_mode = "fixed"
+    for seed in range(100):
+        env.reset(seed=seed)
+        result = env.solve()
+        assert result["success"], (seed, result)
+    assert env.bot_mode == "fixed"
+
+
+def test_bot_mode_is_validated_and_setting_it_restarts_the_bot():
+    env = nlgoals_rs.make("BabyAI-GoToLocal-v0", seed=0)
+    with pytest.raises(ValueError, match="'faithful' or 'fixed'"):
+        env.bot_mode = "clever"
+    with pytest.raises(ValueError, match="'faithful' or 'fixed'"):
+        nlgoals_rs.VecEnv("BabyAI-GoToLocal-v0", 2, bot_mode="clever")
+    env.bot_action()
+    assert env.bot_plan()
+    env.bot_mode = "fixed"
+    assert env.bot_plan() == []
+
+
+def test_solve_seeds_equals_one_solve_per_fresh_env():
+    level = "BabyAI-SynthLoc-v0"  # LevelGen: its remembered locked room must not leak across seeds
+    seeds = list(range(40))
+    actions, lengths, success, kinds = nlgoals_rs.solve_seeds(level, seeds)
+    assert len(lengths) == len(success) == len(kinds) == len(seeds) and lengths.sum() == len(actions)
+    for seed, acts, ok, kind in zip(seeds, np.split(actions, np.cumsum(lengths)[:-1]), success, kinds, strict=True):
+        ref = nlgoals_rs.make(level, seed=seed).solve()
+        np.testing.assert_array_equal(acts, ref["actions"], err_msg=str(seed))
+        assert (ok, kind) == (ref["success"], ref["error_kind"])
+    _, _, success, kinds = nlgoals_rs.solve_seeds("BabyAI-KeyInBox-v0", range(5), bot_mode="fixed")
+    assert success.all() and kinds == [None] * 5
+    with pytest.raises(ValueError, match="unknown level"):
+        nlgoals_rs.solve_seeds("BabyAI-Nope-v0", [0])

@@ -7,7 +7,7 @@ use gridworld::babyai::bot::{BotError as CoreBotError, BotMode};
 use gridworld::babyai::confound::Confound;
 use gridworld::babyai::levels::level_config;
 use gridworld::babyai::vec_env::{StepBuffers, VecEnv};
-use gridworld::babyai::{BabyAiEnv, LevelOptions};
+use gridworld::babyai::{BabyAiEnv, LevelOptions, Solution};
 use gridworld::grid::decode_object;
 use gridworld::{Action, EnvConfig, EnvError, Grid, GridEnv, NpRandom, ObjId, Pcg64};
 use numpy::ndarray::{Array1, Array2, Array3};
@@ -837,6 +837,41 @@ fn make(
     Ok(PyGridEnv { inner: World::Level(level) })
 }
 
+/// `(actions, lengths, success, error_kinds)` returned by `solve_seeds`.
+type SolvedSeeds<'py> = (Bound<'py, PyArray1<u8>>, Bound<'py, PyArray1<u32>>, Bound<'py, PyArray1<bool>>, Vec<Option<&'static str>>);
+
+/// Let the bot play one episode per seed, in parallel across cores (each seed's level as a fresh
+/// env's first reset generates it). Returns `(actions, lengths, success, error_kinds)`: every
+/// episode's actions concatenated (uint8; split with `np.split(actions, np.cumsum(lengths)[:-1])`),
+/// episode lengths (uint32), success flags, and the bot's failure kind per episode (or None).
+#[pyfunction]
+#[pyo3(signature = (level_id, seeds, bot_mode="faithful", max_steps=None, agent_view_size=7, done_actions=false,
+                    confound=None, decorrelate=false))]
+#[allow(clippy::too_many_arguments)]
+fn solve_seeds<'py>(
+    py: Python<'py>,
+    level_id: &str,
+    seeds: Vec<Bound<'py, PyAny>>,
+    bot_mode: &str,
+    max_steps: Option<u32>,
+    agent_view_size: usize,
+    done_actions: bool,
+    confound: Option<Vec<(String, String)>>,
+    decorrelate: bool,
+) -> PyResult<SolvedSeeds<'py>> {
+    let (config, options) =
+        level_setup(level_id, max_steps, agent_view_size, done_actions, confound, decorrelate)?;
+    let mode = parse_bot_mode(bot_mode)?;
+    let seeds = seeds.iter().map(seed_u128).collect::<PyResult<Vec<_>>>()?;
+    let solved =
+        py.detach(|| gridworld::babyai::vec_env::solve_seeds(&config, &options, mode, &seeds)).map_err(env_err)?;
+    let actions: Vec<u8> = solved.iter().flat_map(|s| s.actions.iter().map(|&a| a as u8)).collect();
+    let lengths: Vec<u32> = solved.iter().map(|s| s.actions.len() as u32).collect();
+    let success: Vec<bool> = solved.iter().map(Solution::success).collect();
+    let kinds = solved.iter().map(|s| s.error.as_ref().map(CoreBotError::kind)).collect();
+    Ok((actions.into_pyarray(py), lengths.into_pyarray(py), success.into_pyarray(py), kinds))
+}
+
 /// Level ids, Minigrid's 96 in registration order, then the extensions. `origin` keeps only
 /// `"minigrid"`, `"babyai"` (ICLR-19 levels Minigrid never ported) or `"thesis"` (`Custom-*`).
 #[pyfunction]
@@ -1114,6 +1149,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render_tile, m)?)?;
     m.add_function(wrap_pyfunction!(make, m)?)?;
     m.add_function(wrap_pyfunction!(level_ids, m)?)?;
+    m.add_function(wrap_pyfunction!(solve_seeds, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

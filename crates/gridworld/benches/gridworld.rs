@@ -121,5 +121,23 @@ fn bench_reset(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_step, bench_observe, bench_render, bench_rng, bench_reset);
+/// One demonstration: reset to the next seed, then the bot plays the episode (env steps included).
+fn bench_bot(c: &mut Criterion) {
+    use gridworld::babyai::{levels::level_config, BabyAiEnv, LevelOptions};
+    let mut group = c.benchmark_group("bot_demo");
+    for id in ["BabyAI-GoToLocal-v0", "BabyAI-PutNextLocal-v0", "BabyAI-BossLevel-v0"] {
+        let mut env = BabyAiEnv::new(level_config(id).unwrap(), LevelOptions::default()).unwrap();
+        let mut seed = 0u32;
+        group.bench_function(id.trim_start_matches("BabyAI-").trim_end_matches("-v0"), |b| {
+            b.iter(|| {
+                seed = seed.wrapping_add(1);
+                env.reset(Some(&[seed]), None).unwrap();
+                black_box(env.solve().unwrap().actions.len())
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_step, bench_observe, bench_render, bench_rng, bench_reset, bench_bot);
 criterion_main!(benches);

@@ -21,6 +21,9 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// The counter is global: tests that read it take turns.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn world() -> GridEnv {
     let mut g = Grid::new(8, 8).unwrap();
     g.wall_rect(0, 0, 8, 8);
@@ -36,6 +39,7 @@ fn world() -> GridEnv {
 
 #[test]
 fn step_observe_and_render_do_not_allocate() {
+    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut obs = vec![0u8; 7 * 7 * 3];
     let mut frame = vec![0u8; 8 * 28 * 8 * 28 * 3];
     let mut pov = vec![0u8; 7 * 8 * 7 * 8 * 3];
@@ -68,4 +72,31 @@ fn world_with_caches_of(mut warmed: GridEnv) -> GridEnv {
     warmed.set_carrying(None).unwrap();
     warmed.step_count = 0;
     warmed
+}
+
+#[test]
+fn the_bot_allocates_nothing_per_step_once_warm() {
+    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    use gridworld::babyai::levels::level_config;
+    use gridworld::babyai::{BabyAiEnv, LevelOptions};
+    for id in ["BabyAI-GoToLocal-v0", "BabyAI-PutNextLocal-v0", "BabyAI-GoTo-v0", "BabyAI-BossLevelNoUnlock-v0"] {
+        let mut env = BabyAiEnv::new(level_config(id).unwrap(), LevelOptions::default()).unwrap();
+        let mut episode = |env: &mut BabyAiEnv, seed: u32| -> usize {
+            env.reset(Some(&[seed]), None).unwrap();
+            let before = ALLOCS.load(Ordering::Relaxed);
+            loop {
+                let a = env.bot_action().unwrap();
+                let out = env.step(a).unwrap();
+                if out.terminated || out.truncated {
+                    break;
+                }
+            }
+            ALLOCS.load(Ordering::Relaxed) - before
+        };
+        for seed in 0..200 {
+            episode(&mut env, seed);
+        }
+        let allocs: usize = (200..400).map(|seed| episode(&mut env, seed)).sum();
+        assert_eq!(allocs, 0, "{id}: bot_action + step allocated");
+    }
 }

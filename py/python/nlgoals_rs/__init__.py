@@ -4,7 +4,7 @@ Positions are ``(x, y)`` with y growing down; encodings are Minigrid's ``(type, 
 triples laid out ``[x][y][channel]``. See ``GridEnv`` and ``Rng``.
 """
 
-from ._native import BotError, GridEnv, Rng, VecEnv, __version__, level_ids, make, render_tile
+from ._native import BotError, GridEnv, Rng, VecEnv, __version__, level_ids, make, render_tile, solve_seeds
 
 #: Minigrid's ``OBJECT_TO_IDX``.
 OBJECT_TO_IDX = {
@@ -43,6 +43,7 @@ __all__ = [
     "level_ids",
     "make",
     "render_tile",
+    "solve_seeds",
 ]
 
 try:  # Gymnasium is optional: register `nlgoals/<level id>` when it is installed.

@@ -151,6 +151,18 @@ def make(
 ) -> GridEnv:
     """A BabyAI level by id, reset with ``seed`` (identical to Minigrid's for Minigrid ids)."""
 
+def solve_seeds(
+    level_id: str,
+    seeds: list[int],
+    bot_mode: str = "faithful",
+    max_steps: int | None = None,
+    agent_view_size: int = 7,
+    done_actions: bool = False,
+    confound: list[tuple[str, str]] | None = None,
+    decorrelate: bool = False,
+) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint32], npt.NDArray[np.bool_], list[str | None]]:
+    """The bot's episode for every seed, in parallel: ``(actions, lengths, success, error_kinds)``."""
+
 def level_ids(origin: str | None = None) -> list[str]:
     """Level ids; ``origin`` in {"minigrid", "babyai", "thesis"} filters."""
 

@@ -4,7 +4,7 @@
 //! episode's first.
 
 use super::bot::{BotError, BotMode};
-use super::{BabyAiEnv, LevelOptions};
+use super::{BabyAiEnv, LevelOptions, Solution};
 use crate::babyai::levels::LevelConfig;
 use crate::env::{Action, EnvError};
 use rayon::prelude::*;
@@ -17,6 +17,30 @@ fn seed_words(seed: u128, offset: usize) -> Vec<u32> {
         words.pop();
     }
     words
+}
+
+/// Let the bot play one episode per seed, in parallel: each seed's level as the first reset of a
+/// fresh env would generate it (LevelGen's remembered locked room is cleared), so the results do
+/// not depend on the number of threads.
+pub fn solve_seeds(
+    config: &LevelConfig,
+    options: &LevelOptions,
+    mode: BotMode,
+    seeds: &[u128],
+) -> Result<Vec<Solution>, EnvError> {
+    let mut proto = BabyAiEnv::new(config.clone(), options.clone())?;
+    proto.set_bot_mode(mode);
+    seeds
+        .par_iter()
+        .map_init(
+            || proto.clone(),
+            |env, &seed| {
+                env.set_memory(None);
+                env.reset(Some(&seed_words(seed, 0)), None)?;
+                env.solve()
+            },
+        )
+        .collect()
 }
 
 /// Envs per rayon task: a step is ~0.1-1 µs, so smaller tasks cost more to schedule than to run.
