@@ -21,8 +21,9 @@ BEGIN, END = "<!-- bot-table:begin -->", "<!-- bot-table:end -->"
 
 
 def run_level(level_id: str, seeds: int) -> dict:
-    import nlgoals_rs
     from minigrid_bot import minigrid_env, quiet_reset, run_bot
+
+    import nlgoals_rs
 
     mg, ours, fixed = (
         minigrid_env(level_id),

@@ -838,7 +838,12 @@ fn make(
 }
 
 /// `(actions, lengths, success, error_kinds)` returned by `solve_seeds`.
-type SolvedSeeds<'py> = (Bound<'py, PyArray1<u8>>, Bound<'py, PyArray1<u32>>, Bound<'py, PyArray1<bool>>, Vec<Option<&'static str>>);
+type SolvedSeeds<'py> = (
+    Bound<'py, PyArray1<u8>>,
+    Bound<'py, PyArray1<u32>>,
+    Bound<'py, PyArray1<bool>>,
+    Vec<Option<&'static str>>,
+);
 
 /// Let the bot play one episode per seed, in parallel across cores (each seed's level as a fresh
 /// env's first reset generates it). Returns `(actions, lengths, success, error_kinds)`: every
@@ -863,8 +868,9 @@ fn solve_seeds<'py>(
         level_setup(level_id, max_steps, agent_view_size, done_actions, confound, decorrelate)?;
     let mode = parse_bot_mode(bot_mode)?;
     let seeds = seeds.iter().map(seed_u128).collect::<PyResult<Vec<_>>>()?;
-    let solved =
-        py.detach(|| gridworld::babyai::vec_env::solve_seeds(&config, &options, mode, &seeds)).map_err(env_err)?;
+    let solved = py
+        .detach(|| gridworld::babyai::vec_env::solve_seeds(&config, &options, mode, &seeds))
+        .map_err(env_err)?;
     let actions: Vec<u8> = solved.iter().flat_map(|s| s.actions.iter().map(|&a| a as u8)).collect();
     let lengths: Vec<u32> = solved.iter().map(|s| s.actions.len() as u32).collect();
     let success: Vec<bool> = solved.iter().map(Solution::success).collect();

@@ -79,9 +79,11 @@ fn the_bot_allocates_nothing_per_step_once_warm() {
     let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     use gridworld::babyai::levels::level_config;
     use gridworld::babyai::{BabyAiEnv, LevelOptions};
-    for id in ["BabyAI-GoToLocal-v0", "BabyAI-PutNextLocal-v0", "BabyAI-GoTo-v0", "BabyAI-BossLevelNoUnlock-v0"] {
+    for id in
+        ["BabyAI-GoToLocal-v0", "BabyAI-PutNextLocal-v0", "BabyAI-GoTo-v0", "BabyAI-BossLevelNoUnlock-v0"]
+    {
         let mut env = BabyAiEnv::new(level_config(id).unwrap(), LevelOptions::default()).unwrap();
-        let mut episode = |env: &mut BabyAiEnv, seed: u32| -> usize {
+        let episode = |env: &mut BabyAiEnv, seed: u32| -> usize {
             env.reset(Some(&[seed]), None).unwrap();
             let before = ALLOCS.load(Ordering::Relaxed);
             loop {

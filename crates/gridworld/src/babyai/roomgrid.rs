@@ -2,7 +2,7 @@
 //! level generators call, each drawing from the RNG in exactly Minigrid's order.
 
 use super::confound::Confound;
-use crate::grid::Grid;
+use crate::grid::{CodeMap, Grid};
 use crate::object::{Color, ObjId, ObjectType, WorldObj};
 use crate::rng::NpRandom;
 use std::fmt;
@@ -456,6 +456,50 @@ impl<'a> Gen<'a> {
     /// Minigrid's `check_objs_reachable`: flood fill from the agent through empty cells and doors;
     /// every object and door must be reached.
     pub fn objs_reachable(&self) -> bool {
+        match self.grid.fresh_codes() {
+            Some(codes) if codes.pad() >= 1 => self.objs_reachable_by_codes(codes),
+            _ => self.objs_reachable_by_cells(),
+        }
+    }
+
+    /// [`Gen::objs_reachable`] over the padded cell codes: the margin's walls bound the flood, so
+    /// no bounds tests, and no object lookups.
+    fn objs_reachable_by_codes(&self, codes: &CodeMap) -> bool {
+        let (w, h) = (self.grid.width() as i64, self.grid.height() as i64);
+        let (ax, ay) = self.agent_pos;
+        let data = codes.data();
+        let mut reach = vec![false; data.len()];
+        let mut stack: Vec<u32> = Vec::with_capacity((w * h) as usize);
+        if (0..w).contains(&ax) && (0..h).contains(&ay) {
+            let k = codes.index(ax, ay);
+            reach[k] = true;
+            stack.push(k as u32);
+        }
+        let pitch = codes.pitch();
+        let (empty, door) = (ObjectType::Empty as u32, ObjectType::Door as u32);
+        while let Some(k) = stack.pop() {
+            let k = k as usize;
+            // Anything but a door stops the flood (it is reached, but nothing beyond it).
+            let kind = data[k] & 0xFF;
+            if kind != empty && kind != door {
+                continue;
+            }
+            for n in [k + 1, k - 1, k + pitch, k - pitch] {
+                if !reach[n] {
+                    reach[n] = true;
+                    stack.push(n as u32);
+                }
+            }
+        }
+        let wall = ObjectType::Wall as u32;
+        (0..h).all(|y| {
+            let row = codes.index(0, y);
+            (row..row + w as usize)
+                .all(|k| reach[k] || matches!(data[k] & 0xFF, t if t == empty || t == wall))
+        })
+    }
+
+    fn objs_reachable_by_cells(&self) -> bool {
         let (w, h) = (self.grid.width(), self.grid.height());
         let cells = self.grid.cells();
         let mut reach = vec![false; w * h];
