@@ -1,0 +1,130 @@
+//! Where episodes come from: anything that can play one attempt of a task from a seed. The BabyAI
+//! levels with their bot implement it now; the tabletop's scripted experts will later.
+
+use crate::episode::{Episode, State};
+use gridworld::babyai::levels::level_config;
+use gridworld::babyai::{BabyAiEnv, LevelOptions};
+use gridworld::EnvError;
+use std::fmt;
+
+/// Why a source could not produce an attempt at all (an unsuccessful attempt is not an error).
+#[derive(Clone, Debug, PartialEq)]
+pub enum SourceError {
+    /// A task name the source does not know.
+    UnknownTask(String),
+    /// The env failed (e.g. generation kept rejecting under a contradictory confound).
+    Env {
+        /// Task name.
+        task: String,
+        /// Env seed.
+        seed: u64,
+        /// What went wrong.
+        error: EnvError,
+    },
+    /// No attempt succeeded within the retry budget.
+    NoSuccess {
+        /// Task name.
+        task: String,
+        /// Episode index in its split.
+        episode: u64,
+        /// Attempts made.
+        attempts: u32,
+    },
+}
+
+impl fmt::Display for SourceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::UnknownTask(t) => write!(f, "unknown task {t:?}"),
+            Self::Env { task, seed, error } => write!(f, "{task} seed {seed}: {error}"),
+            Self::NoSuccess { task, episode, attempts } => {
+                write!(f, "episode {episode} ({task}): no successful attempt in {attempts}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for SourceError {}
+
+/// A generator of episodes for a fixed list of tasks.
+pub trait EpisodeSource: Clone + Send {
+    /// Task names; a task id is an index into this list.
+    fn tasks(&self) -> &[String];
+
+    /// Play one attempt of `task` from env seed `seed`, as if in a fresh env.
+    fn attempt(&mut self, task: usize, seed: u64) -> Result<Episode, SourceError>;
+}
+
+/// BabyAI levels played by the bot (faithful mode: Minigrid's demonstrations).
+#[derive(Clone, Debug)]
+pub struct BabyAiSource {
+    names: Vec<String>,
+    envs: Vec<BabyAiEnv>,
+}
+
+impl BabyAiSource {
+    /// One task per level id, all with `options` (e.g. a confound).
+    pub fn new(levels: &[&str], options: &LevelOptions) -> Result<Self, SourceError> {
+        let mut envs = Vec::with_capacity(levels.len());
+        for &id in levels {
+            let config = level_config(id).ok_or_else(|| SourceError::UnknownTask(id.to_string()))?;
+            let env = BabyAiEnv::new(config, options.clone()).map_err(|error| SourceError::Env {
+                task: id.to_string(),
+                seed: 0,
+                error,
+            })?;
+            envs.push(env);
+        }
+        Ok(Self { names: levels.iter().map(|s| s.to_string()).collect(), envs })
+    }
+}
+
+fn state_of(env: &BabyAiEnv) -> State {
+    let e = &env.env;
+    let (w, h) = (e.grid.width(), e.grid.height());
+    let mut encoding = vec![0u8; w * h * 3];
+    e.grid.encode_into(&mut encoding);
+    let (x, y) = e.agent_pos();
+    let carrying = e.carrying().map_or([0; 3], |id| e.grid.obj(id).encode());
+    State { encoding, agent_pos: (x as u8, y as u8), agent_dir: e.agent_dir(), carrying }
+}
+
+impl EpisodeSource for BabyAiSource {
+    fn tasks(&self) -> &[String] {
+        &self.names
+    }
+
+    fn attempt(&mut self, task: usize, seed: u64) -> Result<Episode, SourceError> {
+        let name = &self.names[task];
+        let env = &mut self.envs[task];
+        let err = |error| SourceError::Env { task: name.clone(), seed, error };
+        // As a fresh env: LevelGen's remembered locked room must not leak between episodes.
+        env.set_memory(None);
+        let words = [seed as u32, (seed >> 32) as u32];
+        let words = if seed >> 32 == 0 { &words[..1] } else { &words[..] };
+        env.reset(Some(words), None).map_err(err)?;
+        let (w, h) = (env.env.grid.width() as u8, env.env.grid.height() as u8);
+        let mut ep = Episode {
+            task: task as u32,
+            seed,
+            retries: 0,
+            mission: env.env.mission.clone(),
+            size: (w, h),
+            states: vec![state_of(env)],
+            actions: Vec::new(),
+            rewards: Vec::new(),
+            success: false,
+        };
+        while let Ok(action) = env.bot_action() {
+            let out = env.step(action).map_err(err)?;
+            ep.actions.push(action as u8);
+            ep.rewards.push(out.reward as f32);
+            ep.states.push(state_of(env));
+            if out.terminated || out.truncated {
+                ep.success = out.terminated && out.reward > 0.0;
+                break;
+            }
+        }
+        Ok(ep)
+    }
+}
