@@ -408,14 +408,16 @@ impl GridEnv {
     /// the grid (the BabyAI bot's `process_obs`). Allocates nothing.
     pub fn for_each_seen(&mut self, mut f: impl FnMut(i64, i64)) {
         self.compute_view();
-        let v = self.view_size();
-        for vy in 0..v {
-            for vx in 0..v {
-                if self.view.seen(vx, vy) {
-                    let (x, y) = self.view_to_world(vx, vy);
-                    if self.grid.in_bounds(x, y) {
-                        f(x, y);
-                    }
+        let r = self.right_vec();
+        for vy in 0..self.view_size() {
+            let (x0, y0) = self.view_to_world(0, vy);
+            let mut row = self.view.seen_row(vy);
+            while row != 0 {
+                let vx = row.trailing_zeros() as i64;
+                row &= row - 1;
+                let (x, y) = (x0 + r.0 * vx, y0 + r.1 * vx);
+                if self.grid.in_bounds(x, y) {
+                    f(x, y);
                 }
             }
         }

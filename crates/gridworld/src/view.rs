@@ -109,6 +109,12 @@ impl View {
         self.codes[(v / 2) * v + v - 1] = carried;
     }
 
+    /// Bit `vx` set where the agent sees view cell `(vx, vy)`.
+    #[inline]
+    pub fn seen_row(&self, vy: usize) -> u64 {
+        self.seen[vy]
+    }
+
     /// Whether the agent sees view cell `(vx, vy)`.
     #[inline]
     pub fn seen(&self, vx: usize, vy: usize) -> bool {

@@ -9,9 +9,11 @@ use crate::grid::{CodeMap, Grid};
 use crate::object::{CellCode, ObjectType, WorldObj};
 
 /// Byte 0 of a cell code: the object type.
-const TYPE_MASK: CellCode = 0xFF;
+pub(super) const TYPE_MASK: CellCode = 0xFF;
 /// Byte 2 of a cell code: the door state (0 = open).
-const STATE_MASK: CellCode = 0xFF << 16;
+pub(super) const STATE_MASK: CellCode = 0xFF << 16;
+/// Byte 2 of a closed (unlocked) door's code.
+pub(super) const CLOSED: CellCode = 1 << 16;
 
 /// No parent: a search's start cell.
 const NONE: u32 = u32::MAX;
@@ -82,8 +84,10 @@ pub(super) struct Path {
 struct Tree {
     mark: Vec<u32>,
     parent: Vec<u32>,
-    /// `(cell, dx, dy)` in discovery order, which is also the pop order.
+    /// `(cell, dx, dy)` in discovery order, which is also the pop order: `queue[..tail]`, sized
+    /// for every cell (each is discovered at most once), so appending needs no growth check.
     queue: Vec<(u32, i8, i8)>,
+    tail: usize,
     head: usize,
 }
 
@@ -105,7 +109,7 @@ pub(super) struct Search {
     trees: [Tree; 2],
     /// Searches started (at most two per replan).
     pub searches: u64,
-    /// Cells popped over all searches.
+    /// Cells popped by the searches of earlier replans.
     pub steps: u64,
 }
 
@@ -114,7 +118,13 @@ impl Search {
     pub fn resize(&mut self, n: usize) {
         if self.trees[0].mark.len() != n {
             for t in &mut self.trees {
-                *t = Tree { mark: vec![0; n], parent: vec![NONE; n], queue: Vec::with_capacity(n), head: 0 };
+                *t = Tree {
+                    mark: vec![0; n],
+                    parent: vec![NONE; n],
+                    queue: vec![(0, 0, 0); n],
+                    tail: 0,
+                    head: 0,
+                };
             }
             self.epoch = 0;
             self.started = [0; 2];
@@ -123,6 +133,11 @@ impl Search {
 
     /// Forget the trees: the world or the agent changed.
     pub fn begin(&mut self) {
+        for (t, &started) in self.trees.iter().zip(&self.started) {
+            if started == self.epoch {
+                self.steps += t.head as u64;
+            }
+        }
         self.epoch = self.epoch.wrapping_add(1);
         if self.epoch == 0 {
             for t in &mut self.trees {
@@ -148,30 +163,34 @@ impl Search {
         let [t0, t1] = &mut self.trees;
         if stage == 0 {
             let c = w.index(w.pos) as u32;
-            t0.queue.clear();
+            t0.tail = 0;
             t0.head = 0;
             t0.mark[c as usize] = epoch;
             t0.parent[c as usize] = NONE;
-            t0.queue.push((c, w.dir.0 as i8, w.dir.1 as i8));
+            t0.queue[0] = (c, w.dir.0 as i8, w.dir.1 as i8);
+            t0.tail = 1;
         } else {
-            t1.queue.clear();
+            t1.tail = 0;
             t1.head = 0;
-            for &(c, ..) in &t0.queue {
+            for &(c, ..) in &t0.queue[..t0.tail] {
                 t1.mark[c as usize] = epoch;
                 t1.parent[c as usize] = NONE;
-                t1.queue.push((c, 1, 0));
+                t1.queue[t1.tail] = (c, 1, 0);
+                t1.tail += 1;
             }
         }
     }
 
     /// Pop and expand the next cell of tree `stage`; false once the tree is exhausted.
-    #[inline]
+    #[inline(always)]
     fn pop(&mut self, w: &World<'_>, stage: usize) -> bool {
         let epoch = self.epoch;
         let t = &mut self.trees[stage];
-        let Some(&(c, dx, dy)) = t.queue.get(t.head) else { return false };
+        if t.head == t.tail {
+            return false;
+        }
+        let (c, dx, dy) = t.queue[t.head];
         t.head += 1;
-        self.steps += 1;
         if !w.seen[c as usize] {
             return true;
         }
@@ -194,7 +213,8 @@ impl Search {
             if t.mark[nc] != epoch {
                 t.mark[nc] = epoch;
                 t.parent[nc] = c;
-                t.queue.push((nc as u32, k as i8, l as i8));
+                t.queue[t.tail] = (nc as u32, k as i8, l as i8);
+                t.tail += 1;
             }
         }
         true
@@ -233,6 +253,20 @@ impl Search {
         with_blockers: bool,
         mut accept: impl FnMut((i64, i64), Option<&WorldObj>) -> bool,
     ) -> Option<Path> {
+        self.first_accepted(w, with_blockers, |c| {
+            let p = w.xy(c as u32);
+            accept(p, w.grid.get_obj(p.0 as usize, p.1 as usize))
+        })
+    }
+
+    /// [`Search::shortest_path`] with the question asked of cell indices (cheaper for questions
+    /// the cell codes or the seen mask answer).
+    pub fn first_accepted(
+        &mut self,
+        w: &World<'_>,
+        with_blockers: bool,
+        mut accept: impl FnMut(usize) -> bool,
+    ) -> Option<Path> {
         for stage in 0..=usize::from(with_blockers) {
             self.start(w, stage);
             let mut i = 0;
@@ -242,8 +276,7 @@ impl Search {
                 }
                 let c = self.trees[stage].queue[i].0;
                 i += 1;
-                let p = w.xy(c);
-                if accept(p, w.grid.get_obj(p.0 as usize, p.1 as usize)) {
+                if accept(c as usize) {
                     return Some(self.path(w, c, stage));
                 }
             }

@@ -1,7 +1,7 @@
 //! The bot's subgoals and how each one plans, before an action (choose it, or rearrange the
 //! stack) and after one (retire itself, or plan to undo an action someone else chose).
 
-use super::search::{Path, Search, World};
+use super::search::{Search, World, CLOSED, STATE_MASK, TYPE_MASK};
 use super::{BotError, BotMode};
 use crate::babyai::instr::ObjDesc;
 use crate::babyai::{scene_of, BabyAiEnv};
@@ -186,14 +186,6 @@ impl Planner<'_> {
 
     fn pop(&mut self) {
         self.stack.pop();
-    }
-
-    fn shortest_path(
-        &mut self,
-        with_blockers: bool,
-        accept: impl FnMut((i64, i64), Option<&WorldObj>) -> bool,
-    ) -> Option<Path> {
-        self.search.shortest_path(&self.world, with_blockers, accept)
     }
 
     fn find_drop_pos(&mut self, except: Option<(i64, i64)>) -> Option<(i64, i64)> {
@@ -616,22 +608,25 @@ impl Planner<'_> {
 
     fn explore(&mut self) -> Result<Option<Action>, BotError> {
         let (world, grid) = (self.world, self.world.grid);
-        let unseen = |p: (i64, i64), _: Option<&WorldObj>| !world.seen_at(p);
-        if let Some(p) = self.shortest_path(true, unseen) {
+        if let Some(p) = self.search.first_accepted(&world, true, |c| !world.seen[c]) {
             self.push(Subgoal::GoNextTo(Target::Pos(p.finish), GoReason::Explore));
             return Ok(None);
         }
-        let closed = |c: Option<&WorldObj>| c.is_some_and(|o| o.kind == ObjectType::Door && !o.is_open);
+        let codes = world.codes.data();
+        let door = ObjectType::Door as u32;
+        let closed = |c: usize| codes[c] & TYPE_MASK == door && codes[c] & STATE_MASK != 0;
         // Unlocked doors first: a locked one may be the very door being opened (an endless loop).
-        let mut door = self.shortest_path(true, |_, c| closed(c) && !c.is_some_and(|o| o.is_locked));
+        let mut door =
+            self.search.first_accepted(&world, true, |c| closed(c) && codes[c] & STATE_MASK == CLOSED);
         if door.is_none() {
             door = if self.mode == BotMode::Fixed {
                 // Only a locked door whose key can be had: another one would send the bot
                 // looking for a key it cannot find, and back to the door, forever.
                 let colors: [bool; 6] = std::array::from_fn(|i| self.knows_key(Color::ALL[i]));
-                self.shortest_path(true, |_, c| closed(c) && c.is_some_and(|o| colors[o.color as usize]))
+                self.search
+                    .first_accepted(&world, true, |c| closed(c) && colors[((codes[c] >> 8) & 0xFF) as usize])
             } else {
-                self.shortest_path(true, |_, c| closed(c))
+                self.search.first_accepted(&world, true, closed)
             };
         }
         let Some(door) = door else { return Err(BotError::NothingToExplore) };
