@@ -153,7 +153,7 @@ impl Bot {
         let wall = |x: usize, y: usize| g.get_obj(x, y).is_some_and(|o| o.kind == ObjectType::Wall);
         self.walled =
             (0..w).all(|x| wall(x, 0) && wall(x, h - 1)) && (0..h).all(|y| wall(0, y) && wall(w - 1, y));
-        (self.search.searches, self.search.steps) = (0, 0);
+        self.search.reset_counts();
         self.stack.clear();
         self.keys.clear();
         self.memory =

@@ -131,6 +131,12 @@ impl Search {
         }
     }
 
+    /// Zero the statistics (a new episode).
+    pub fn reset_counts(&mut self) {
+        (self.searches, self.steps) = (0, 0);
+        self.started = [0; 2];
+    }
+
     /// Forget the trees: the world or the agent changed.
     pub fn begin(&mut self) {
         for (t, &started) in self.trees.iter().zip(&self.started) {
