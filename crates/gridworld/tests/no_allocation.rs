@@ -2,15 +2,24 @@
 
 use gridworld::{Action, Color, DoorState, EnvConfig, Grid, GridEnv, ObjectType, WorldObj};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    /// Allocations made by this thread: the test harness allocates on its own threads meanwhile.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+/// Allocations so far on the calling thread.
+fn allocs() -> usize {
+    ALLOCS.with(Cell::get)
+}
 
 // SAFETY: forwards every call to the system allocator unchanged; only counts allocations.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        let _ = ALLOCS.try_with(|n| n.set(n.get() + 1));
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
@@ -20,9 +29,6 @@ unsafe impl GlobalAlloc for Counting {
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-/// The counter is global: tests that read it take turns.
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn world() -> GridEnv {
     let mut g = Grid::new(8, 8).unwrap();
@@ -39,7 +45,6 @@ fn world() -> GridEnv {
 
 #[test]
 fn step_observe_and_render_do_not_allocate() {
-    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let mut obs = vec![0u8; 7 * 7 * 3];
     let mut frame = vec![0u8; 8 * 28 * 8 * 28 * 3];
     let mut pov = vec![0u8; 7 * 8 * 7 * 8 * 3];
@@ -54,14 +59,14 @@ fn step_observe_and_render_do_not_allocate() {
     let mut env = world_with_caches_of(warm);
     // A grid swapped in through the public field gets its view margin on first use.
     env.observe_into(&mut obs);
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = allocs();
     for &a in &actions {
         env.step(a).unwrap();
         env.observe_into(&mut obs);
         env.render_into(28, true, &mut frame);
         env.render_agent_view_into(8, &mut pov);
     }
-    assert_eq!(ALLOCS.load(Ordering::Relaxed) - before, 0, "the hot path allocated");
+    assert_eq!(allocs() - before, 0, "the hot path allocated");
 }
 
 /// Reset `warmed`'s world to the initial state while keeping its renderer caches.
@@ -76,7 +81,6 @@ fn world_with_caches_of(mut warmed: GridEnv) -> GridEnv {
 
 #[test]
 fn the_bot_allocates_nothing_per_step_once_warm() {
-    let _turn = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     use gridworld::babyai::levels::level_config;
     use gridworld::babyai::{BabyAiEnv, LevelOptions};
     for id in
@@ -85,7 +89,7 @@ fn the_bot_allocates_nothing_per_step_once_warm() {
         let mut env = BabyAiEnv::new(level_config(id).unwrap(), LevelOptions::default()).unwrap();
         let episode = |env: &mut BabyAiEnv, seed: u32| -> usize {
             env.reset(Some(&[seed]), None).unwrap();
-            let before = ALLOCS.load(Ordering::Relaxed);
+            let before = allocs();
             loop {
                 let a = env.bot_action().unwrap();
                 let out = env.step(a).unwrap();
@@ -93,7 +97,7 @@ fn the_bot_allocates_nothing_per_step_once_warm() {
                     break;
                 }
             }
-            ALLOCS.load(Ordering::Relaxed) - before
+            allocs() - before
         };
         for seed in 0..200 {
             episode(&mut env, seed);
