@@ -8,12 +8,12 @@ fn main() {
     let source = BABYAI_SMALL.source().expect("levels");
     let plan = DatasetPlan::new(0, vec![1.0; BABYAI_SMALL.levels.len()]).expect("weights");
     let t = std::time::Instant::now();
-    let eps = generate(&source, &plan, Split::Train, 0..n, 10).expect("episodes");
+    let eps = generate(&source, &plan, Split::Train, 0..n).expect("episodes");
     let dt = t.elapsed().as_secs_f64();
-    let bytes: usize = eps.iter().map(|e| e.to_bytes().len()).sum();
+    let bytes: usize = eps.iter().map(prost::Message::encoded_len).sum();
     let steps: usize = eps.iter().map(|e| e.len()).sum();
     println!(
-        "{n} episodes in {dt:.2} s ({:.0}/s, {} threads), mean length {:.2}, {:.1} MB uncompressed records",
+        "{n} episodes in {dt:.2} s ({:.0}/s, {} threads), mean length {:.2}, {:.1} MB of protobuf messages (uncompressed)",
         n as f64 / dt,
         rayon::current_num_threads(),
         steps as f64 / n as f64,

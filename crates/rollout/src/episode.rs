@@ -1,162 +1,152 @@
-//! One recorded episode and its deterministic little-endian byte encoding.
+//! One recorded episode: the `nlgoals.Episode` protobuf message stored in shards.
 //!
-//! Step convention: an episode of `k` actions stores `k + 1` states, `states[t]` being the world
-//! before `actions[t]` and `states[k]` the final (goal) state; `rewards[t]` is the reward of
-//! `actions[t]`. (The thesis' reference stored `k + 1` frames with a `k + 1`-th "post-success"
-//! action, the bot's `done`; a loader can append that.)
+//! Step convention: an episode of `k = length` actions stores `k + 1` states, state `t` being the
+//! world before action `t` and state `k` the final (goal) state; `rewards[t]` is the reward of
+//! action `t`. The thesis' reference stored `k + 1` frames and `k + 1` actions, the last being the
+//! bot's action *after* success (BabyAISmall: always `done`); that action and its reward are kept
+//! in `post_action` / `post_reward`, so a loader can produce either convention.
+//!
+//! States are columnar: `grids` holds `k + 1` Minigrid grid encodings (`grid.encode()`, laid out
+//! `[x][y][channel]`, without the agent), `poses` `k + 1` triples `(x, y, dir)` and `carrying`
+//! `k + 1` encodings of the carried object (`(0, 0, 0)` for none) — everything needed to re-render
+//! a frame exactly.
 
-/// The symbolic state needed to re-render one step exactly.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct State {
-    /// Minigrid's full grid encoding, `width x height x 3`, laid out `[x][y][channel]`.
-    pub encoding: Vec<u8>,
-    /// Agent position.
-    pub agent_pos: (u8, u8),
-    /// Agent direction (0 = east, 1 = south, 2 = west, 3 = north).
-    pub agent_dir: u8,
-    /// The carried object as `(type, colour, state)`, `(0, 0, 0)` if nothing.
-    pub carrying: [u8; 3],
-}
-
-/// A bot demonstration.
-#[derive(Clone, Debug, PartialEq)]
+/// A demonstration, as stored (protobuf `nlgoals.Episode`; field numbers are part of the format).
+#[derive(Clone, PartialEq, prost::Message)]
 pub struct Episode {
-    /// Index of the episode's task in the dataset's task list.
+    /// Index of the episode in its split.
+    #[prost(uint64, tag = "1")]
+    pub index: u64,
+    /// `"train"` or `"val"`.
+    #[prost(string, tag = "2")]
+    pub split: String,
+    /// Task id: index into the dataset's task list.
+    #[prost(uint32, tag = "3")]
     pub task: u32,
+    /// Level (env) id of the task, e.g. `Custom-GoToObjK-v0`.
+    #[prost(string, tag = "4")]
+    pub level: String,
     /// The env seed that produced this episode.
+    #[prost(uint64, tag = "5")]
     pub seed: u64,
-    /// Attempts discarded before it (the bot failed or the episode did not succeed).
+    /// Attempts discarded before it (the bot failed or did not succeed).
+    #[prost(uint32, tag = "6")]
     pub retries: u32,
-    /// The instruction.
+    /// The env's instruction.
+    #[prost(string, tag = "7")]
     pub mission: String,
-    /// Grid width and height.
-    pub size: (u8, u8),
-    /// `len() + 1` states (see the module docs).
-    pub states: Vec<State>,
-    /// Actions taken (0..6).
+    /// The paraphrased instruction (empty when the dataset has no paraphrases).
+    #[prost(string, tag = "8")]
+    pub paraphrase: String,
+    /// Grid width in cells.
+    #[prost(uint32, tag = "9")]
+    pub width: u32,
+    /// Grid height in cells.
+    #[prost(uint32, tag = "10")]
+    pub height: u32,
+    /// The env's step limit (rewards are `1 - 0.9 * steps / max_steps`).
+    #[prost(uint32, tag = "11")]
+    pub max_steps: u32,
+    /// Number of actions `k`.
+    #[prost(uint32, tag = "12")]
+    pub length: u32,
+    /// `k + 1` grid encodings of `width * height * 3` bytes.
+    #[prost(bytes = "vec", tag = "13")]
+    pub grids: Vec<u8>,
+    /// `k + 1` agent poses `(x, y, dir)`; dir 0 = east, 1 = south, 2 = west, 3 = north.
+    #[prost(bytes = "vec", tag = "14")]
+    pub poses: Vec<u8>,
+    /// `k + 1` carried-object encodings `(type, colour, state)`.
+    #[prost(bytes = "vec", tag = "15")]
+    pub carrying: Vec<u8>,
+    /// `k` actions (Minigrid's 0..6).
+    #[prost(bytes = "vec", tag = "16")]
     pub actions: Vec<u8>,
-    /// Reward of each action.
+    /// `k` rewards.
+    #[prost(float, repeated, tag = "17")]
     pub rewards: Vec<f32>,
     /// Whether the mission was accomplished.
+    #[prost(bool, tag = "18")]
     pub success: bool,
+    /// The bot's action in the final state (the reference's `k + 1`-th action), if it had one.
+    #[prost(uint32, optional, tag = "19")]
+    pub post_action: Option<u32>,
+    /// The reward of `post_action`.
+    #[prost(float, optional, tag = "20")]
+    pub post_reward: Option<f32>,
 }
-
-/// Magic and version at the start of every encoded episode.
-pub const EPISODE_MAGIC: [u8; 4] = *b"NLE1";
 
 impl Episode {
     /// Number of actions.
     pub fn len(&self) -> usize {
-        self.actions.len()
+        self.length as usize
     }
 
     /// Whether no action was taken.
     pub fn is_empty(&self) -> bool {
-        self.actions.is_empty()
+        self.length == 0
     }
 
-    /// The encoding: magic, task u32, seed u64, retries u32, success u8, width u8, height u8,
-    /// mission (u32 length + UTF-8), k u32, then per state (k + 1): x, y, dir, carried triple,
-    /// encoding (`width * height * 3`); then k actions (u8) and k rewards (f32).
-    pub fn to_bytes(&self) -> Vec<u8> {
-        let (w, h) = (self.size.0 as usize, self.size.1 as usize);
-        let mut out = Vec::with_capacity(
-            32 + self.mission.len() + self.states.len() * (6 + w * h * 3) + self.len() * 5,
-        );
-        out.extend_from_slice(&EPISODE_MAGIC);
-        out.extend_from_slice(&self.task.to_le_bytes());
-        out.extend_from_slice(&self.seed.to_le_bytes());
-        out.extend_from_slice(&self.retries.to_le_bytes());
-        out.extend_from_slice(&[self.success as u8, self.size.0, self.size.1]);
-        out.extend_from_slice(&(self.mission.len() as u32).to_le_bytes());
-        out.extend_from_slice(self.mission.as_bytes());
-        out.extend_from_slice(&(self.len() as u32).to_le_bytes());
-        for s in &self.states {
-            out.extend_from_slice(&[s.agent_pos.0, s.agent_pos.1, s.agent_dir]);
-            out.extend_from_slice(&s.carrying);
-            out.extend_from_slice(&s.encoding);
-        }
-        out.extend_from_slice(&self.actions);
-        for r in &self.rewards {
-            out.extend_from_slice(&r.to_le_bytes());
-        }
-        out
+    /// Bytes of one grid encoding.
+    pub fn grid_bytes(&self) -> usize {
+        self.width as usize * self.height as usize * 3
     }
 
-    /// Decode [`Episode::to_bytes`]; errors say what is wrong and at which byte offset.
-    pub fn from_bytes(bytes: &[u8]) -> Result<Self, String> {
-        let mut r = Reader { bytes, at: 0 };
-        if r.take(4)? != EPISODE_MAGIC {
-            return Err("not an episode record (bad magic) at offset 0".into());
-        }
-        let task = r.u32()?;
-        let seed = u64::from_le_bytes(r.take(8)?.try_into().expect("8 bytes"));
-        let retries = r.u32()?;
-        let [success, w, h] = r.take(3)?.try_into().expect("3 bytes");
-        if success > 1 {
-            return Err(format!("success flag {success} is not 0 or 1 at offset {}", r.at - 3));
-        }
-        let n = r.u32()? as usize;
-        let mission = std::str::from_utf8(r.take(n)?)
-            .map_err(|e| format!("mission is not UTF-8 ({e}) at offset {}", r.at - n))?
-            .to_string();
-        let k = r.u32()? as usize;
-        let cells = w as usize * h as usize * 3;
-        let mut states = Vec::with_capacity(k + 1);
-        for _ in 0..=k {
-            let head = r.take(6)?;
-            states.push(State {
-                agent_pos: (head[0], head[1]),
-                agent_dir: head[2],
-                carrying: [head[3], head[4], head[5]],
-                encoding: r.take(cells)?.to_vec(),
-            });
-        }
-        let actions = r.take(k)?.to_vec();
-        let rewards = (0..k)
-            .map(|_| r.take(4).map(|b| f32::from_le_bytes(b.try_into().expect("4 bytes"))))
-            .collect::<Result<_, _>>()?;
-        if r.at != bytes.len() {
-            return Err(format!(
-                "{} trailing bytes after the episode at offset {}",
-                bytes.len() - r.at,
-                r.at
-            ));
-        }
-        Ok(Self {
-            task,
-            seed,
-            retries,
-            mission,
-            size: (w, h),
-            states,
-            actions,
-            rewards,
-            success: success == 1,
-        })
-    }
-}
-
-struct Reader<'a> {
-    bytes: &'a [u8],
-    at: usize,
-}
-
-impl<'a> Reader<'a> {
-    fn take(&mut self, n: usize) -> Result<&'a [u8], String> {
-        let end = self.at.checked_add(n).filter(|&e| e <= self.bytes.len()).ok_or_else(|| {
-            format!(
-                "episode record truncated: needed {n} bytes at offset {}, {} left",
-                self.at,
-                self.bytes.len() - self.at
-            )
-        })?;
-        let s = &self.bytes[self.at..end];
-        self.at = end;
-        Ok(s)
+    /// Grid encoding of state `t`.
+    pub fn grid(&self, t: usize) -> &[u8] {
+        let n = self.grid_bytes();
+        &self.grids[t * n..(t + 1) * n]
     }
 
-    fn u32(&mut self) -> Result<u32, String> {
-        Ok(u32::from_le_bytes(self.take(4)?.try_into().expect("4 bytes")))
+    /// Agent `(x, y, dir)` in state `t`.
+    pub fn pose(&self, t: usize) -> [u8; 3] {
+        self.poses[t * 3..t * 3 + 3].try_into().expect("3 bytes")
+    }
+
+    /// Empty the episode for reuse, keeping its buffers.
+    pub fn clear(&mut self) {
+        self.length = 0;
+        self.grids.clear();
+        self.poses.clear();
+        self.carrying.clear();
+        self.actions.clear();
+        self.rewards.clear();
+        self.post_action = None;
+        self.post_reward = None;
+        self.paraphrase.clear();
+    }
+
+    /// Check that the columns agree with `length` and the grid size, and that values are in range;
+    /// the message says which field is wrong.
+    pub fn validate(&self) -> Result<(), String> {
+        let k = self.len();
+        let expect = |field: &str, got: usize, want: usize| {
+            if got == want {
+                Ok(())
+            } else {
+                Err(format!("field {field} has {got} entries, expected {want} for length {k}"))
+            }
+        };
+        if self.width == 0 || self.height == 0 || self.width > 255 || self.height > 255 {
+            return Err(format!("grid size {}x{} is out of range", self.width, self.height));
+        }
+        expect("grids", self.grids.len(), (k + 1) * self.grid_bytes())?;
+        expect("poses", self.poses.len(), (k + 1) * 3)?;
+        expect("carrying", self.carrying.len(), (k + 1) * 3)?;
+        expect("actions", self.actions.len(), k)?;
+        expect("rewards", self.rewards.len(), k)?;
+        if let Some(a) = self.actions.iter().find(|&&a| a > 6) {
+            return Err(format!("field actions holds {a}, not a Minigrid action (0..6)"));
+        }
+        for t in 0..=k {
+            let [x, y, d] = self.pose(t);
+            if x as u32 >= self.width || y as u32 >= self.height || d > 3 {
+                return Err(format!("field poses: state {t} has pose ({x}, {y}, dir {d}) outside the grid"));
+            }
+        }
+        if self.split != "train" && self.split != "val" {
+            return Err(format!("field split is {:?}, expected \"train\" or \"val\"", self.split));
+        }
+        Ok(())
     }
 }

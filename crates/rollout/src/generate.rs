@@ -3,31 +3,53 @@
 //! workers.
 
 use crate::episode::Episode;
+use crate::paraphrase::paraphrase;
 use crate::plan::{DatasetPlan, Split};
 use crate::source::{EpisodeSource, SourceError};
 use rayon::prelude::*;
 use std::ops::Range;
 
-/// Episode `i` of `split`: its task, then attempts from fresh seeds until one succeeds (at most
-/// `max_attempts`).
+/// Episode `i` of `split` into `out`: its task, then attempts from fresh seeds until one
+/// succeeds (at most `plan.max_attempts`), then its paraphrase if the plan asks for one.
+pub fn episode_into<S: EpisodeSource>(
+    source: &mut S,
+    plan: &DatasetPlan,
+    split: Split,
+    i: u64,
+    out: &mut Episode,
+) -> Result<(), SourceError> {
+    let mut rng = plan.episode_rng(split, i);
+    let task = plan.draw_task(&mut rng);
+    for attempt in 0..plan.max_attempts {
+        let seed = DatasetPlan::draw_seed(&mut rng);
+        source.attempt(task, seed, out)?;
+        if out.success {
+            out.retries = attempt;
+            out.index = i;
+            out.split = split.name().to_string();
+            if plan.paraphrase {
+                out.paraphrase = paraphrase(&out.mission, &mut plan.paraphrase_rng(split, i));
+            }
+            return Ok(());
+        }
+    }
+    Err(SourceError::NoSuccess {
+        task: source.tasks()[task].clone(),
+        episode: i,
+        attempts: plan.max_attempts,
+    })
+}
+
+/// Episode `i` of `split`.
 pub fn episode<S: EpisodeSource>(
     source: &mut S,
     plan: &DatasetPlan,
     split: Split,
     i: u64,
-    max_attempts: u32,
 ) -> Result<Episode, SourceError> {
-    let mut rng = plan.episode_rng(split, i);
-    let task = plan.draw_task(&mut rng);
-    for attempt in 0..max_attempts {
-        let seed = DatasetPlan::draw_seed(&mut rng);
-        let mut ep = source.attempt(task, seed)?;
-        if ep.success {
-            ep.retries = attempt;
-            return Ok(ep);
-        }
-    }
-    Err(SourceError::NoSuccess { task: source.tasks()[task].clone(), episode: i, attempts: max_attempts })
+    let mut ep = Episode::default();
+    episode_into(source, plan, split, i, &mut ep)?;
+    Ok(ep)
 }
 
 /// Episodes `range` of `split`, in order, on the current rayon pool.
@@ -36,10 +58,6 @@ pub fn generate<S: EpisodeSource + Sync>(
     plan: &DatasetPlan,
     split: Split,
     range: Range<u64>,
-    max_attempts: u32,
 ) -> Result<Vec<Episode>, SourceError> {
-    range
-        .into_par_iter()
-        .map_init(|| source.clone(), |src, i| episode(src, plan, split, i, max_attempts))
-        .collect()
+    range.into_par_iter().map_init(|| source.clone(), |src, i| episode(src, plan, split, i)).collect()
 }

@@ -29,6 +29,10 @@ pub struct DatasetPlan {
     pub seed: u64,
     /// Relative weight of each task (index = task id).
     pub weights: Vec<f64>,
+    /// Attempts per episode (each from a fresh seed) before generation fails.
+    pub max_attempts: u32,
+    /// Whether episodes get a paraphrased mission.
+    pub paraphrase: bool,
 }
 
 impl DatasetPlan {
@@ -43,7 +47,7 @@ impl DatasetPlan {
         if weights.iter().all(|&w| w == 0.0) {
             return Err("every task has weight 0".into());
         }
-        Ok(Self { seed, weights })
+        Ok(Self { seed, weights, max_attempts: 100, paraphrase: false })
     }
 
     /// The random stream of episode `i` of `split`: numpy's `SeedSequence` over the words of
@@ -51,6 +55,14 @@ impl DatasetPlan {
     pub fn episode_rng(&self, split: Split, i: u64) -> NpRandom {
         let s = self.seed;
         let words = [s as u32, (s >> 32) as u32, split as u32, i as u32, (i >> 32) as u32];
+        NpRandom::from_seed_words(&words)
+    }
+
+    /// The paraphrase stream of episode `i` of `split` (separate, so paraphrasing changes nothing
+    /// else).
+    pub fn paraphrase_rng(&self, split: Split, i: u64) -> NpRandom {
+        let s = self.seed;
+        let words = [s as u32, (s >> 32) as u32, split as u32, i as u32, (i >> 32) as u32, 1];
         NpRandom::from_seed_words(&words)
     }
 

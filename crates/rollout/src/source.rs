@@ -1,7 +1,7 @@
 //! Where episodes come from: anything that can play one attempt of a task from a seed. The BabyAI
 //! levels with their bot implement it now; the tabletop's scripted experts will later.
 
-use crate::episode::{Episode, State};
+use crate::episode::Episode;
 use gridworld::babyai::levels::level_config;
 use gridworld::babyai::{BabyAiEnv, LevelOptions};
 use gridworld::EnvError;
@@ -51,8 +51,9 @@ pub trait EpisodeSource: Clone + Send {
     /// Task names; a task id is an index into this list.
     fn tasks(&self) -> &[String];
 
-    /// Play one attempt of `task` from env seed `seed`, as if in a fresh env.
-    fn attempt(&mut self, task: usize, seed: u64) -> Result<Episode, SourceError>;
+    /// Play one attempt of `task` from env seed `seed`, as if in a fresh env, into `out` (whose
+    /// buffers are reused). Sets everything but `index`, `split`, `retries` and `paraphrase`.
+    fn attempt(&mut self, task: usize, seed: u64, out: &mut Episode) -> Result<(), SourceError>;
 }
 
 /// BabyAI levels played by the bot (faithful mode: Minigrid's demonstrations).
@@ -79,14 +80,15 @@ impl BabyAiSource {
     }
 }
 
-fn state_of(env: &BabyAiEnv) -> State {
+/// Append the env's current state to the episode's state columns.
+fn push_state(env: &BabyAiEnv, ep: &mut Episode) {
     let e = &env.env;
-    let (w, h) = (e.grid.width(), e.grid.height());
-    let mut encoding = vec![0u8; w * h * 3];
-    e.grid.encode_into(&mut encoding);
+    let at = ep.grids.len();
+    ep.grids.resize(at + ep.grid_bytes(), 0);
+    e.grid.encode_into(&mut ep.grids[at..]);
     let (x, y) = e.agent_pos();
-    let carrying = e.carrying().map_or([0; 3], |id| e.grid.obj(id).encode());
-    State { encoding, agent_pos: (x as u8, y as u8), agent_dir: e.agent_dir(), carrying }
+    ep.poses.extend_from_slice(&[x as u8, y as u8, e.agent_dir()]);
+    ep.carrying.extend_from_slice(&e.carrying().map_or([0; 3], |id| e.grid.obj(id).encode()));
 }
 
 impl EpisodeSource for BabyAiSource {
@@ -94,7 +96,7 @@ impl EpisodeSource for BabyAiSource {
         &self.names
     }
 
-    fn attempt(&mut self, task: usize, seed: u64) -> Result<Episode, SourceError> {
+    fn attempt(&mut self, task: usize, seed: u64, ep: &mut Episode) -> Result<(), SourceError> {
         let name = &self.names[task];
         let env = &mut self.envs[task];
         let err = |error| SourceError::Env { task: name.clone(), seed, error };
@@ -103,28 +105,35 @@ impl EpisodeSource for BabyAiSource {
         let words = [seed as u32, (seed >> 32) as u32];
         let words = if seed >> 32 == 0 { &words[..1] } else { &words[..] };
         env.reset(Some(words), None).map_err(err)?;
-        let (w, h) = (env.env.grid.width() as u8, env.env.grid.height() as u8);
-        let mut ep = Episode {
-            task: task as u32,
-            seed,
-            retries: 0,
-            mission: env.env.mission.clone(),
-            size: (w, h),
-            states: vec![state_of(env)],
-            actions: Vec::new(),
-            rewards: Vec::new(),
-            success: false,
-        };
+        ep.clear();
+        ep.task = task as u32;
+        ep.level.clone_from(name);
+        ep.seed = seed;
+        ep.mission.clone_from(&env.env.mission);
+        ep.width = env.env.grid.width() as u32;
+        ep.height = env.env.grid.height() as u32;
+        ep.max_steps = env.env.config().max_steps;
+        ep.success = false;
+        push_state(env, ep);
         while let Ok(action) = env.bot_action() {
             let out = env.step(action).map_err(err)?;
             ep.actions.push(action as u8);
             ep.rewards.push(out.reward as f32);
-            ep.states.push(state_of(env));
+            ep.length += 1;
+            push_state(env, ep);
             if out.terminated || out.truncated {
                 ep.success = out.terminated && out.reward > 0.0;
                 break;
             }
         }
-        Ok(ep)
+        if ep.success {
+            // The reference's extra step: the bot's action once the mission is done.
+            if let Ok(action) = env.bot_action() {
+                let out = env.step(action).map_err(err)?;
+                ep.post_action = Some(action as u32);
+                ep.post_reward = Some(out.reward as f32);
+            }
+        }
+        Ok(())
     }
 }

@@ -1,0 +1,524 @@
+//! A dataset on disk: a directory of shards with `config.json` (written first) and
+//! `manifest.json` (written last, once every shard exists). Generation ([`run`]) is resumable and
+//! can be split into parts for several machines; reading ([`Dataset`]) maps the shards.
+
+use crate::config::{GenConfig, ShardSpec};
+use crate::episode::Episode;
+use crate::generate::episode_into;
+use crate::shard::{temp_path, write_atomic, DataError, IndexEntry, Shard, ShardMeta, ShardWriter};
+use crate::source::{EpisodeSource, SourceError};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// File holding the configuration of the dataset being generated.
+pub const CONFIG_FILE: &str = "config.json";
+/// File written when the dataset is complete.
+pub const MANIFEST_FILE: &str = "manifest.json";
+/// Git revision the crate was built from.
+pub const GIT_REVISION: &str = env!("NLGOALS_GIT_REVISION");
+/// Episodes generated in parallel before they are written in order.
+const BATCH: u64 = 512;
+
+/// Why generation stopped.
+#[derive(Debug)]
+pub enum GenError {
+    /// A bad configuration or option (names the field).
+    Config(String),
+    /// The output directory holds something incompatible.
+    Conflict(String),
+    /// A file could not be read or written.
+    Io(PathBuf, std::io::Error),
+    /// The episode source failed.
+    Source(SourceError),
+    /// A shard on disk is damaged.
+    Data(DataError),
+}
+
+impl fmt::Display for GenError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Config(m) | Self::Conflict(m) => f.write_str(m),
+            Self::Io(p, e) => write!(f, "{}: {e}", p.display()),
+            Self::Source(e) => write!(f, "generation failed: {e}"),
+            Self::Data(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for GenError {}
+
+impl From<DataError> for GenError {
+    fn from(e: DataError) -> Self {
+        Self::Data(e)
+    }
+}
+
+/// Options of one generation run that do not change the dataset's bytes.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Output directory.
+    pub out: PathBuf,
+    /// Continue an interrupted run: keep the shards already written.
+    pub resume: bool,
+    /// This machine's part, `0..num_parts`.
+    pub part: u32,
+    /// Parts the dataset is split into (shard `j` belongs to part `j % num_parts`).
+    pub num_parts: u32,
+    /// Worker threads (0: all cores).
+    pub workers: usize,
+}
+
+/// What a run did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunReport {
+    /// Shards written by this run.
+    pub written: Vec<String>,
+    /// Shards found complete and kept (`--resume`).
+    pub kept: Vec<String>,
+    /// Episodes in this part's shards.
+    pub episodes: u64,
+    /// Whether the dataset is complete and `manifest.json` was written.
+    pub complete: bool,
+}
+
+/// The shards of `part` out of `num_parts`.
+pub fn part_shards(config: &GenConfig, part: u32, num_parts: u32) -> Vec<ShardSpec> {
+    let all = config.shards();
+    all.into_iter().enumerate().filter(|(j, _)| *j as u32 % num_parts == part).map(|(_, s)| s).collect()
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> GenError + '_ {
+    move |e| GenError::Io(path.to_path_buf(), e)
+}
+
+/// Generate this run's part of the dataset into `opts.out`. `progress` is called with the number
+/// of episodes just finished (kept shards count too). Writes `manifest.json` when the dataset is
+/// complete.
+pub fn run(
+    config: &GenConfig,
+    opts: &RunOptions,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<RunReport, GenError> {
+    config.validate().map_err(GenError::Config)?;
+    if opts.num_parts == 0 || opts.part >= opts.num_parts {
+        return Err(GenError::Config(format!(
+            "part {} of {}: need 0 <= part < num_parts",
+            opts.part, opts.num_parts
+        )));
+    }
+    let source = config.source().map_err(GenError::Config)?;
+    let mut plan = config.plan().map_err(GenError::Config)?;
+    plan.max_attempts = config.max_attempts;
+    plan.paraphrase = config.paraphrase;
+    std::fs::create_dir_all(&opts.out).map_err(io(&opts.out))?;
+    let specs = part_shards(config, opts.part, opts.num_parts);
+    check_config_file(config, opts, &specs)?;
+
+    let mut report = RunReport::default();
+    let mut todo = Vec::new();
+    for spec in specs {
+        let path = opts.out.join(spec.file_name());
+        report.episodes += spec.episodes.end - spec.episodes.start;
+        let _ = std::fs::remove_file(temp_path(&path));
+        if path.exists() {
+            // --resume (checked above): a shard is complete iff it exists, thanks to atomic writes;
+            // still make sure it opens and was made by this configuration.
+            let shard = Shard::open(&path)?;
+            if shard.meta().config != config.to_json() {
+                return Err(GenError::Conflict(format!(
+                    "{}: written with another configuration",
+                    path.display()
+                )));
+            }
+            progress(shard.len() as u64);
+            report.kept.push(spec.file_name());
+        } else {
+            todo.push((spec, path));
+        }
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.workers)
+        .build()
+        .map_err(|e| GenError::Config(format!("workers: {e}")))?;
+    pool.install(|| {
+        todo.par_iter().try_for_each(|(spec, path)| {
+            let bytes = shard_bytes(config, &source, &plan, spec, progress)?;
+            write_atomic(path, &bytes).map_err(io(path))
+        })
+    })?;
+    report.written = todo.iter().map(|(s, _)| s.file_name()).collect();
+    let all_present = config.shards().iter().all(|s| opts.out.join(s.file_name()).exists());
+    if all_present {
+        finalize(&opts.out)?;
+        report.complete = true;
+    }
+    Ok(report)
+}
+
+/// `config.json`: written by the first run; later runs (resumes, other parts) must match it.
+fn check_config_file(config: &GenConfig, opts: &RunOptions, specs: &[ShardSpec]) -> Result<(), GenError> {
+    let path = opts.out.join(CONFIG_FILE);
+    if path.exists() {
+        let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+        let existing: GenConfig = serde_json::from_str(&text).map_err(|e| {
+            GenError::Conflict(format!("{}: not a generator configuration ({e})", path.display()))
+        })?;
+        if existing != *config {
+            return Err(GenError::Conflict(format!(
+                "{} holds a different configuration ({}); choose another --out",
+                path.display(),
+                config_difference(&existing, config)
+            )));
+        }
+        let started = specs.iter().any(|s| opts.out.join(s.file_name()).exists());
+        if started && !opts.resume {
+            return Err(GenError::Conflict(format!(
+                "{} already holds shards of this dataset; pass --resume to continue it or choose another --out",
+                opts.out.display()
+            )));
+        }
+    } else {
+        let text = serde_json::to_string_pretty(config).expect("config serialises") + "\n";
+        write_atomic(&path, text.as_bytes()).map_err(io(&path))?;
+    }
+    Ok(())
+}
+
+fn config_difference(a: &GenConfig, b: &GenConfig) -> String {
+    let (a, b) = (serde_json::to_value(a).expect("json"), serde_json::to_value(b).expect("json"));
+    let (a, b) = (a.as_object().expect("object"), b.as_object().expect("object"));
+    let fields: Vec<String> =
+        a.iter().filter(|(k, v)| b.get(*k) != Some(v)).map(|(k, _)| k.clone()).collect();
+    format!("fields differing: {}", fields.join(", "))
+}
+
+/// The bytes of one shard: episodes generated in parallel batches, written in order.
+pub fn shard_bytes<S: EpisodeSource + Sync>(
+    config: &GenConfig,
+    source: &S,
+    plan: &crate::plan::DatasetPlan,
+    spec: &ShardSpec,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Vec<u8>, GenError> {
+    let meta = ShardMeta {
+        split: spec.split.name().to_string(),
+        shard: spec.shard,
+        num_shards: spec.num_shards,
+        first_episode: spec.episodes.start,
+        episodes: spec.episodes.end - spec.episodes.start,
+        tasks: source.tasks().to_vec(),
+        config: config.to_json(),
+        crate_version: env!("CARGO_PKG_VERSION").to_string(),
+        git_revision: GIT_REVISION.to_string(),
+        frames_tile_size: config.frames_tile_size,
+    };
+    let mut writer = ShardWriter::new(&meta).map_err(GenError::Config)?;
+    let mut batch: Vec<Episode> = Vec::new();
+    let mut start = spec.episodes.start;
+    while start < spec.episodes.end {
+        let end = (start + BATCH).min(spec.episodes.end);
+        batch.resize_with((end - start) as usize, Episode::default);
+        batch
+            .par_iter_mut()
+            .enumerate()
+            .try_for_each_init(
+                || source.clone(),
+                |src, (k, ep)| episode_into(src, plan, spec.split, start + k as u64, ep),
+            )
+            .map_err(GenError::Source)?;
+        for ep in &batch {
+            writer.write(ep).map_err(GenError::Config)?;
+        }
+        progress(end - start);
+        start = end;
+    }
+    writer.finish().map_err(GenError::Config)
+}
+
+/// One shard in the manifest.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShardEntry {
+    /// File name, relative to the dataset directory.
+    pub file: String,
+    /// Index of its first episode in the split.
+    pub first_episode: u64,
+    /// Episodes in it.
+    pub episodes: u64,
+    /// File size.
+    pub bytes: u64,
+    /// SHA-256 of the file, hex.
+    pub sha256: String,
+}
+
+/// Episode-length statistics (in actions).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LengthStats {
+    /// Mean.
+    pub mean: f64,
+    /// Standard deviation.
+    pub std: f64,
+    /// Shortest.
+    pub min: u32,
+    /// Longest.
+    pub max: u32,
+    /// Episodes by length: entry `n` counts episodes of `n` actions.
+    pub histogram: Vec<u64>,
+}
+
+/// One split in the manifest.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SplitSummary {
+    /// Episodes.
+    pub episodes: u64,
+    /// States stored (`length + 1` per episode).
+    pub states: u64,
+    /// Successful episodes.
+    pub successes: u64,
+    /// Episodes per task id.
+    pub task_histogram: Vec<u64>,
+    /// Lengths.
+    pub length: LengthStats,
+    /// Its shards, in order.
+    pub shards: Vec<ShardEntry>,
+}
+
+/// `manifest.json`: what the dataset is and how to check it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Always `nlgoals-episodes`.
+    pub format: String,
+    /// Shard layout version.
+    pub format_version: u32,
+    /// Crate version of the generator.
+    pub crate_version: String,
+    /// Git revision of the generator.
+    pub git_revision: String,
+    /// Task names, task id = index.
+    pub tasks: Vec<String>,
+    /// The generator configuration.
+    pub config: GenConfig,
+    /// `train` and `val`.
+    pub splits: BTreeMap<String, SplitSummary>,
+}
+
+fn sha256_file(path: &Path) -> Result<(u64, String), GenError> {
+    let bytes = std::fs::read(path).map_err(io(path))?;
+    let digest = Sha256::digest(&bytes);
+    Ok((bytes.len() as u64, digest.iter().map(|b| format!("{b:02x}")).collect()))
+}
+
+fn split_summary(shards: &[(Shard, ShardEntry)], tasks: usize) -> SplitSummary {
+    let entries: Vec<&IndexEntry> = shards.iter().flat_map(|(s, _)| s.index()).collect();
+    let n = entries.len() as u64;
+    let mut task_histogram = vec![0; tasks];
+    let mut histogram = Vec::new();
+    let (mut sum, mut sq) = (0f64, 0f64);
+    for e in &entries {
+        task_histogram[e.task as usize] += 1;
+        let l = e.length as usize;
+        if histogram.len() <= l {
+            histogram.resize(l + 1, 0);
+        }
+        histogram[l] += 1;
+        sum += e.length as f64;
+        sq += (e.length as f64).powi(2);
+    }
+    let mean = if n > 0 { sum / n as f64 } else { 0.0 };
+    let var = if n > 0 { (sq / n as f64 - mean * mean).max(0.0) } else { 0.0 };
+    SplitSummary {
+        episodes: n,
+        states: entries.iter().map(|e| e.length as u64 + 1).sum(),
+        successes: entries.iter().filter(|e| e.success).count() as u64,
+        task_histogram,
+        length: LengthStats {
+            mean,
+            std: var.sqrt(),
+            min: entries.iter().map(|e| e.length).min().unwrap_or(0),
+            max: entries.iter().map(|e| e.length).max().unwrap_or(0),
+            histogram,
+        },
+        shards: shards.iter().map(|(_, e)| e.clone()).collect(),
+    }
+}
+
+/// Check every shard of the dataset in `out` and write `manifest.json`.
+pub fn finalize(out: &Path) -> Result<Manifest, GenError> {
+    let path = out.join(CONFIG_FILE);
+    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    let config: GenConfig = serde_json::from_str(&text).map_err(|e| {
+        GenError::Conflict(format!("{}: not a generator configuration ({e})", path.display()))
+    })?;
+    let mut splits = BTreeMap::new();
+    let mut generator = None;
+    for split in ["train", "val"] {
+        let mut shards = Vec::new();
+        for spec in config.shards().into_iter().filter(|s| s.split.name() == split) {
+            let file = out.join(spec.file_name());
+            if !file.exists() {
+                return Err(GenError::Conflict(format!(
+                    "{} is missing: the dataset is not complete (run the remaining parts, or --resume)",
+                    file.display()
+                )));
+            }
+            let shard = Shard::open(&file)?;
+            if shard.meta().config != config.to_json() {
+                return Err(GenError::Conflict(format!(
+                    "{}: written with another configuration",
+                    file.display()
+                )));
+            }
+            generator.get_or_insert((shard.meta().crate_version.clone(), shard.meta().git_revision.clone()));
+            let (bytes, sha256) = sha256_file(&file)?;
+            let entry = ShardEntry {
+                file: spec.file_name(),
+                first_episode: spec.episodes.start,
+                episodes: shard.len() as u64,
+                bytes,
+                sha256,
+            };
+            shards.push((shard, entry));
+        }
+        if !shards.is_empty() {
+            splits.insert(split.to_string(), split_summary(&shards, config.levels.len()));
+        }
+    }
+    let (crate_version, git_revision) = generator.unwrap_or_default();
+    let manifest = Manifest {
+        format: "nlgoals-episodes".into(),
+        format_version: crate::shard::FORMAT_VERSION,
+        crate_version,
+        git_revision,
+        tasks: config.levels.clone(),
+        config,
+        splits,
+    };
+    let text = serde_json::to_string_pretty(&manifest).expect("manifest serialises") + "\n";
+    let path = out.join(MANIFEST_FILE);
+    write_atomic(&path, text.as_bytes()).map_err(io(&path))?;
+    Ok(manifest)
+}
+
+/// A dataset opened for reading: every shard mapped, episodes numbered train first, then val.
+#[derive(Debug)]
+pub struct Dataset {
+    root: PathBuf,
+    manifest: Option<Manifest>,
+    shards: Vec<Shard>,
+    starts: Vec<usize>,
+    tasks: Vec<String>,
+}
+
+impl Dataset {
+    /// Open a dataset directory (needs `manifest.json`) or a single shard file.
+    pub fn open(path: &Path) -> Result<Self, DataError> {
+        let (manifest, files) = if path.is_dir() {
+            let mpath = path.join(MANIFEST_FILE);
+            let text = std::fs::read_to_string(&mpath).map_err(|e| {
+                DataError::new(
+                    &mpath,
+                    None,
+                    format!(
+                        "cannot read ({e}); the dataset is incomplete or this is not a dataset directory"
+                    ),
+                )
+            })?;
+            let m: Manifest = serde_json::from_str(&text)
+                .map_err(|e| DataError::new(&mpath, None, format!("not a dataset manifest ({e})")))?;
+            let files: Vec<PathBuf> =
+                m.splits.values().flat_map(|s| &s.shards).map(|s| path.join(&s.file)).collect();
+            (Some(m), files)
+        } else {
+            (None, vec![path.to_path_buf()])
+        };
+        let shards = files.iter().map(|f| Shard::open(f)).collect::<Result<Vec<_>, _>>()?;
+        let tasks = match &manifest {
+            Some(m) => m.tasks.clone(),
+            None => shards[0].meta().tasks.clone(),
+        };
+        if let Some(s) = shards.iter().find(|s| s.meta().tasks != tasks) {
+            return Err(DataError::new(s.path(), None, "task list differs from the manifest's"));
+        }
+        let mut starts = vec![0];
+        for s in &shards {
+            starts.push(starts.last().expect("nonempty") + s.len());
+        }
+        Ok(Self { root: path.to_path_buf(), manifest, shards, starts, tasks })
+    }
+
+    /// The path it was opened from.
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// The manifest (none for a single shard).
+    pub fn manifest(&self) -> Option<&Manifest> {
+        self.manifest.as_ref()
+    }
+
+    /// Task names.
+    pub fn tasks(&self) -> &[String] {
+        &self.tasks
+    }
+
+    /// The shards, train first.
+    pub fn shards(&self) -> &[Shard] {
+        &self.shards
+    }
+
+    /// Number of episodes.
+    pub fn len(&self) -> usize {
+        *self.starts.last().expect("nonempty")
+    }
+
+    /// Whether there are no episodes.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// (shard, position in shard) of episode `i`.
+    pub fn locate(&self, i: usize) -> Option<(usize, usize)> {
+        if i >= self.len() {
+            return None;
+        }
+        let s = self.starts.partition_point(|&st| st <= i) - 1;
+        Some((s, i - self.starts[s]))
+    }
+
+    /// Index row and split of episode `i`.
+    pub fn entry(&self, i: usize) -> Option<(&str, IndexEntry)> {
+        self.locate(i).map(|(s, k)| (self.shards[s].meta().split.as_str(), self.shards[s].index()[k]))
+    }
+
+    /// Decode episode `i`.
+    pub fn episode(&self, i: usize) -> Result<Episode, DataError> {
+        let (s, k) = self.locate(i).ok_or_else(|| {
+            DataError::new(&self.root, None, format!("episode {i} out of range ({} episodes)", self.len()))
+        })?;
+        self.shards[s].episode(k)
+    }
+
+    /// Compare every shard's SHA-256 with the manifest.
+    pub fn verify(&self) -> Result<(), DataError> {
+        let Some(m) = &self.manifest else { return Ok(()) };
+        for entry in m.splits.values().flat_map(|s| &s.shards) {
+            let path = self.root.join(&entry.file);
+            let (bytes, sha) =
+                sha256_file(&path).map_err(|e| DataError::new(&path, None, format!("cannot hash ({e})")))?;
+            if (bytes, sha.as_str()) != (entry.bytes, entry.sha256.as_str()) {
+                return Err(DataError::new(
+                    &path,
+                    None,
+                    format!(
+                        "checksum mismatch: {bytes} bytes sha256 {sha}, the manifest says {} bytes {}",
+                        entry.bytes, entry.sha256
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}

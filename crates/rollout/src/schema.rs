@@ -1,0 +1,173 @@
+//! Protobuf schemas embedded in shards: `nlgoals.Episode` (the episodes) and Foxglove's
+//! `foxglove.RawImage` (optional rendered frames), as binary `FileDescriptorSet`s built here so
+//! that any protobuf reader (the official `mcap` Python reader with `mcap-protobuf-support`,
+//! Foxglove) decodes the messages without our code.
+
+use prost::Message;
+use prost_types::field_descriptor_proto::{Label, Type};
+use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
+use prost_types::{OneofDescriptorProto, Timestamp};
+
+/// Schema name of the episode messages.
+pub const EPISODE_SCHEMA: &str = "nlgoals.Episode";
+/// Schema name of the frame messages.
+pub const RAW_IMAGE_SCHEMA: &str = "foxglove.RawImage";
+
+/// Foxglove's raw image message (field numbers as in foxglove-sdk's `RawImage.proto`).
+#[derive(Clone, PartialEq, prost::Message)]
+pub struct RawImage {
+    /// Time of the frame.
+    #[prost(message, optional, tag = "1")]
+    pub timestamp: Option<Timestamp>,
+    /// Coordinate frame of the camera.
+    #[prost(string, tag = "7")]
+    pub frame_id: String,
+    /// Width in pixels.
+    #[prost(fixed32, tag = "2")]
+    pub width: u32,
+    /// Height in pixels.
+    #[prost(fixed32, tag = "3")]
+    pub height: u32,
+    /// Pixel encoding (`rgb8` here).
+    #[prost(string, tag = "4")]
+    pub encoding: String,
+    /// Bytes per row.
+    #[prost(fixed32, tag = "5")]
+    pub step: u32,
+    /// Pixels, row-major.
+    #[prost(bytes = "vec", tag = "6")]
+    pub data: Vec<u8>,
+}
+
+fn field(name: &str, number: i32, ty: Type, label: Label) -> FieldDescriptorProto {
+    FieldDescriptorProto {
+        name: Some(name.into()),
+        number: Some(number),
+        label: Some(label as i32),
+        r#type: Some(ty as i32),
+        json_name: Some(json_name(name)),
+        ..Default::default()
+    }
+}
+
+fn json_name(name: &str) -> String {
+    let mut out = String::new();
+    let mut upper = false;
+    for c in name.chars() {
+        if c == '_' {
+            upper = true;
+        } else if upper {
+            out.extend(c.to_uppercase());
+            upper = false;
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+fn scalar(name: &str, number: i32, ty: Type) -> FieldDescriptorProto {
+    field(name, number, ty, Label::Optional)
+}
+
+/// A proto3 `optional` field: a synthetic one-field oneof.
+fn optional(name: &str, number: i32, ty: Type, oneof_index: i32) -> FieldDescriptorProto {
+    FieldDescriptorProto {
+        oneof_index: Some(oneof_index),
+        proto3_optional: Some(true),
+        ..scalar(name, number, ty)
+    }
+}
+
+fn file(name: &str, package: &str, deps: &[&str], message: DescriptorProto) -> FileDescriptorProto {
+    FileDescriptorProto {
+        name: Some(name.into()),
+        package: Some(package.into()),
+        dependency: deps.iter().map(|d| d.to_string()).collect(),
+        message_type: vec![message],
+        syntax: Some("proto3".into()),
+        ..Default::default()
+    }
+}
+
+/// The `FileDescriptorSet` of `nlgoals.Episode` (mirrors [`crate::episode::Episode`]).
+pub fn episode_descriptor() -> Vec<u8> {
+    use Type::*;
+    let fields = vec![
+        scalar("index", 1, Uint64),
+        scalar("split", 2, String),
+        scalar("task", 3, Uint32),
+        scalar("level", 4, String),
+        scalar("seed", 5, Uint64),
+        scalar("retries", 6, Uint32),
+        scalar("mission", 7, String),
+        scalar("paraphrase", 8, String),
+        scalar("width", 9, Uint32),
+        scalar("height", 10, Uint32),
+        scalar("max_steps", 11, Uint32),
+        scalar("length", 12, Uint32),
+        scalar("grids", 13, Bytes),
+        scalar("poses", 14, Bytes),
+        scalar("carrying", 15, Bytes),
+        scalar("actions", 16, Bytes),
+        field("rewards", 17, Float, Label::Repeated),
+        scalar("success", 18, Bool),
+        optional("post_action", 19, Uint32, 0),
+        optional("post_reward", 20, Float, 1),
+    ];
+    let oneofs = ["_post_action", "_post_reward"]
+        .map(|n| OneofDescriptorProto { name: Some(n.into()), ..Default::default() });
+    let message = DescriptorProto {
+        name: Some("Episode".into()),
+        field: fields,
+        oneof_decl: oneofs.to_vec(),
+        ..Default::default()
+    };
+    FileDescriptorSet { file: vec![file("nlgoals/Episode.proto", "nlgoals", &[], message)] }.encode_to_vec()
+}
+
+/// The `FileDescriptorSet` of `foxglove.RawImage`, with `google.protobuf.Timestamp`.
+pub fn raw_image_descriptor() -> Vec<u8> {
+    use Type::*;
+    let timestamp = DescriptorProto {
+        name: Some("Timestamp".into()),
+        field: vec![scalar("seconds", 1, Int64), scalar("nanos", 2, Int32)],
+        ..Default::default()
+    };
+    let stamp_field = FieldDescriptorProto {
+        type_name: Some(".google.protobuf.Timestamp".into()),
+        ..scalar("timestamp", 1, Message)
+    };
+    let image = DescriptorProto {
+        name: Some("RawImage".into()),
+        field: vec![
+            stamp_field,
+            scalar("frame_id", 7, String),
+            scalar("width", 2, Fixed32),
+            scalar("height", 3, Fixed32),
+            scalar("encoding", 4, String),
+            scalar("step", 5, Fixed32),
+            scalar("data", 6, Bytes),
+        ],
+        ..Default::default()
+    };
+    let stamp_file = file("google/protobuf/timestamp.proto", "google.protobuf", &[], timestamp);
+    let image_file = file("foxglove/RawImage.proto", "foxglove", &["google/protobuf/timestamp.proto"], image);
+    FileDescriptorSet { file: vec![stamp_file, image_file] }.encode_to_vec()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn descriptors_decode_and_name_their_messages() {
+        let set = FileDescriptorSet::decode(&episode_descriptor()[..]).unwrap();
+        let ep = &set.file[0].message_type[0];
+        assert_eq!(ep.field.len(), 20);
+        assert_eq!(ep.field[10].json_name(), "maxSteps");
+        let set = FileDescriptorSet::decode(&raw_image_descriptor()[..]).unwrap();
+        assert_eq!(set.file[1].dependency, ["google/protobuf/timestamp.proto"]);
+        assert_eq!(set.file[1].message_type[0].name(), "RawImage");
+    }
+}

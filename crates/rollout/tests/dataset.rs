@@ -1,0 +1,221 @@
+//! Datasets on disk: the same bytes for any number of workers or parts, interrupted runs resume
+//! to the same bytes, conflicting runs are refused, and damaged shards give errors naming the file
+//! and offset (never a panic, never wrong data).
+
+use rollout::dataset::{run, RunOptions, CONFIG_FILE, MANIFEST_FILE};
+use rollout::{Dataset, GenConfig, GenError, Shard, BABYAI_SMALL};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+fn config(train: u64, val: u64, shards: u32) -> GenConfig {
+    GenConfig {
+        train_episodes: train,
+        val_episodes: val,
+        train_shards: shards,
+        val_shards: 1,
+        seed: 3,
+        ..GenConfig::from_preset(&BABYAI_SMALL)
+    }
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("rollout-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn opts(out: &Path, workers: usize) -> RunOptions {
+    RunOptions { out: out.to_path_buf(), resume: false, part: 0, num_parts: 1, workers }
+}
+
+fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap()))
+        .collect()
+}
+
+#[test]
+fn one_two_and_four_workers_and_three_parts_write_identical_bytes() {
+    let c = config(3000, 300, 5);
+    let mut outs = Vec::new();
+    for workers in [1, 2, 4] {
+        let out = tmp(&format!("workers{workers}"));
+        let report = run(&c, &opts(&out, workers), &|_| {}).unwrap();
+        assert!(report.complete && report.written.len() == 6 && report.episodes == 3300);
+        outs.push(files(&out));
+    }
+    assert_eq!(outs[0].len(), 8, "6 shards, config.json, manifest.json: {:?}", outs[0].keys());
+    assert_eq!(outs[0], outs[1]);
+    assert_eq!(outs[0], outs[2]);
+
+    let out = tmp("parts");
+    for part in [2, 0, 1] {
+        let report = run(&c, &RunOptions { part, num_parts: 3, ..opts(&out, 2) }, &|_| {}).unwrap();
+        assert_eq!(report.written.len(), 2);
+        assert_eq!(report.complete, part == 1, "the manifest waits for the last part");
+        assert_eq!(out.join(MANIFEST_FILE).exists(), part == 1);
+    }
+    assert_eq!(files(&out), outs[0]);
+
+    let other = tmp("seed");
+    run(&GenConfig { seed: 4, ..c }, &opts(&other, 2), &|_| {}).unwrap();
+    assert_ne!(files(&other)["train-00000-of-00005.mcap"], outs[0]["train-00000-of-00005.mcap"]);
+}
+
+#[test]
+fn the_manifest_counts_what_the_shards_hold() {
+    let out = tmp("manifest");
+    run(&config(1000, 100, 2), &opts(&out, 2), &|_| {}).unwrap();
+    let ds = Dataset::open(&out).unwrap();
+    ds.verify().unwrap();
+    let m = ds.manifest().unwrap();
+    assert_eq!(ds.len(), 1100);
+    let train = &m.splits["train"];
+    assert_eq!((train.episodes, train.shards.len()), (1000, 2));
+    assert_eq!(train.task_histogram.iter().sum::<u64>(), 1000);
+    assert_eq!(train.length.histogram.iter().sum::<u64>(), 1000);
+    let mut lengths = 0;
+    let mut tasks = vec![0u64; 6];
+    for i in 0..1000 {
+        let ep = ds.episode(i).unwrap();
+        assert_eq!((ep.split.as_str(), ep.index), ("train", i as u64));
+        lengths += ep.length as u64;
+        tasks[ep.task as usize] += 1;
+    }
+    assert_eq!(tasks, train.task_histogram);
+    assert!((lengths as f64 / 1000.0 - train.length.mean).abs() < 1e-9);
+    let val = ds.episode(1000).unwrap();
+    assert_eq!((val.split.as_str(), val.index), ("val", 0));
+    assert!(ds.episode(1100).unwrap_err().to_string().contains("out of range"));
+}
+
+#[test]
+fn resume_keeps_finished_shards_and_redoes_the_rest_to_the_same_bytes() {
+    let c = config(2000, 200, 4);
+    let whole = tmp("whole");
+    run(&c, &opts(&whole, 2), &|_| {}).unwrap();
+    let out = tmp("resumed");
+    run(&c, &opts(&out, 2), &|_| {}).unwrap();
+    // What a kill leaves: a missing shard, a half-written temp file, no manifest.
+    std::fs::remove_file(out.join("train-00002-of-00004.mcap")).unwrap();
+    std::fs::write(out.join("train-00002-of-00004.mcap.tmp"), b"partial").unwrap();
+    std::fs::remove_file(out.join(MANIFEST_FILE)).unwrap();
+    let e = run(&c, &opts(&out, 2), &|_| {}).unwrap_err();
+    assert!(matches!(e, GenError::Conflict(_)) && e.to_string().contains("--resume"), "{e}");
+    let report = run(&c, &RunOptions { resume: true, ..opts(&out, 1) }, &|_| {}).unwrap();
+    assert_eq!(report.written, ["train-00002-of-00004.mcap"]);
+    assert_eq!(report.kept.len(), 4);
+    assert_eq!(files(&out), files(&whole));
+    // A different configuration never mixes into an existing directory.
+    let e = run(
+        &GenConfig { paraphrase: true, ..c.clone() },
+        &RunOptions { resume: true, ..opts(&out, 1) },
+        &|_| {},
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("fields differing: paraphrase"), "{e}");
+    assert!(e.to_string().contains(CONFIG_FILE), "{e}");
+}
+
+#[test]
+fn sigkilled_generation_resumes_to_the_uninterrupted_bytes() {
+    let bin = env!("CARGO_BIN_EXE_gen-dataset");
+    let args = |out: &Path| {
+        let mut a: Vec<String> =
+            "--preset babyai-play --episodes 150000 --val-episodes 0 --shards 30 --workers 1 --quiet"
+                .split(' ')
+                .map(String::from)
+                .collect();
+        a.extend(["--out".to_string(), out.display().to_string()]);
+        a
+    };
+    let killed = tmp("killed");
+    let mut child = std::process::Command::new(bin).args(args(&killed)).spawn().unwrap();
+    let shard = |dir: &Path| {
+        std::fs::read_dir(dir).map_or(0, |d| {
+            d.filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "mcap")).count()
+        })
+    };
+    let t = std::time::Instant::now();
+    while shard(&killed) < 3 && t.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let done = shard(&killed);
+    assert!((3..30).contains(&done), "killed after {done} of 30 shards");
+    assert!(!killed.join(MANIFEST_FILE).exists());
+    let st = std::process::Command::new(bin).args(args(&killed)).arg("--resume").status().unwrap();
+    assert!(st.success());
+    let whole = tmp("unkilled");
+    assert!(std::process::Command::new(bin).args(args(&whole)).status().unwrap().success());
+    assert_eq!(files(&killed), files(&whole));
+}
+
+fn small_shard(name: &str) -> (PathBuf, Vec<u8>) {
+    let out = tmp(name);
+    run(&config(3, 0, 1), &opts(&out, 1), &|_| {}).unwrap();
+    let path = out.join("train-00000-of-00001.mcap");
+    let bytes = std::fs::read(&path).unwrap();
+    (path, bytes)
+}
+
+#[test]
+fn truncated_shards_are_errors_naming_the_file() {
+    let (path, bytes) = small_shard("truncated");
+    for keep in [0, 7, bytes.len() / 2, bytes.len() - 1] {
+        std::fs::write(&path, &bytes[..keep]).unwrap();
+        let e = Shard::open(&path).unwrap_err().to_string();
+        assert!(e.contains(&path.display().to_string()) && e.contains("truncated"), "{e}");
+    }
+}
+
+#[test]
+fn every_single_bit_flip_is_an_error_or_harmless_never_a_panic_or_wrong_data() {
+    let (path, bytes) = small_shard("flips");
+    let good: Vec<_> = {
+        let s = Shard::open(&path).unwrap();
+        (0..s.len()).map(|k| s.episode(k).unwrap()).collect()
+    };
+    let (mut errors, mut harmless) = (0, 0);
+    for at in 0..bytes.len() {
+        let mut bad = bytes.clone();
+        bad[at] ^= 0x10;
+        std::fs::write(&path, &bad).unwrap();
+        let outcome = std::panic::catch_unwind(|| match Shard::open(&path) {
+            Err(e) => Err(e.to_string()),
+            Ok(s) => {
+                (0..s.len()).map(|k| s.episode(k).map_err(|e| e.to_string())).collect::<Result<Vec<_>, _>>()
+            }
+        });
+        match outcome.unwrap_or_else(|_| panic!("panic on a flip at byte {at}")) {
+            Err(e) => {
+                assert!(e.contains(&path.display().to_string()), "{e}");
+                errors += 1;
+            }
+            Ok(eps) => {
+                assert_eq!(eps, good, "a flip at byte {at} of {} gave wrong data silently", bytes.len());
+                harmless += 1;
+            }
+        }
+    }
+    // Harmless flips fall in records the reader does not need (statistics, repeated schemas,
+    // message indexes, timestamps); everything it uses is checked.
+    assert!(errors > bytes.len() / 4, "{errors} errors, {harmless} harmless flips");
+}
+
+#[test]
+fn a_flip_inside_an_episode_names_the_episode_and_its_offset() {
+    let (path, mut bytes) = small_shard("chunkflip");
+    let s = Shard::open(&path).unwrap();
+    let at = s.index()[1].offset;
+    drop(s);
+    bytes[at as usize + 80] ^= 0x01; // inside the compressed records of episode 1
+    std::fs::write(&path, &bytes).unwrap();
+    let s = Shard::open(&path).unwrap();
+    assert!(s.episode(0).is_ok() && s.episode(2).is_ok());
+    let e = s.episode(1).unwrap_err().to_string();
+    assert!(e.contains(&format!("at byte offset {at}")) && e.contains("episode 1"), "{e}");
+}
