@@ -3,6 +3,8 @@
 //! Conventions: every error names the argument or value at fault and becomes a Python exception;
 //! calls that do real work release the GIL; arrays go out as numpy arrays of the documented shape.
 
+mod dataset;
+
 use gridworld::babyai::bot::{BotError as CoreBotError, BotMode};
 use gridworld::babyai::confound::Confound;
 use gridworld::babyai::levels::level_config;
@@ -1157,6 +1159,13 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(level_ids, m)?)?;
     m.add_function(wrap_pyfunction!(solve_seeds, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
+    m.add_class::<dataset::PyDataset>()?;
+    m.add("DatasetError", m.py().get_type::<dataset::DatasetError>())?;
+    m.add_function(wrap_pyfunction!(dataset::parse_gen_args, m)?)?;
+    m.add_function(wrap_pyfunction!(dataset::generate_dataset, m)?)?;
+    m.add_function(wrap_pyfunction!(dataset::gen_dataset_main, m)?)?;
+    m.add_function(wrap_pyfunction!(dataset::finalize_dataset, m)?)?;
+    m.add_function(wrap_pyfunction!(dataset::part_shards, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

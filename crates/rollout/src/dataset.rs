@@ -5,7 +5,7 @@
 use crate::config::{GenConfig, ShardSpec};
 use crate::episode::Episode;
 use crate::generate::episode_into;
-use crate::shard::{temp_path, write_atomic, DataError, IndexEntry, Shard, ShardMeta, ShardWriter};
+use crate::shard::{remove_temp_files, write_atomic, DataError, IndexEntry, Shard, ShardMeta, ShardWriter};
 use crate::source::{EpisodeSource, SourceError};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -123,7 +123,7 @@ pub fn run(
     for spec in specs {
         let path = opts.out.join(spec.file_name());
         report.episodes += spec.episodes.end - spec.episodes.start;
-        let _ = std::fs::remove_file(temp_path(&path));
+        remove_temp_files(&path).map_err(io(&path))?;
         if path.exists() {
             // --resume (checked above): a shard is complete iff it exists, thanks to atomic writes;
             // still make sure it opens and was made by this configuration.

@@ -10,6 +10,7 @@
 //! `manifest.json`, reading) with [`config`] (what determines the bytes) and [`render`] (frames
 //! from stored states).
 
+pub mod cli;
 pub mod config;
 pub mod dataset;
 pub mod episode;

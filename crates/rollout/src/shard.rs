@@ -338,9 +338,14 @@ impl ShardWriter {
 }
 
 /// Write `bytes` to `path` atomically: a temporary file beside it, fsync, rename, fsync the
-/// directory. A reader sees the old file or the whole new one, never a part.
+/// directory. A reader sees the old file or the whole new one, never a part; concurrent writers
+/// (parts of one dataset writing the same `config.json`) each use their own temporary file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = temp_path(path);
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let mut name = temp_prefix(path).into_os_string();
+    name.push(format!("{}-{n}", std::process::id()));
+    let tmp = PathBuf::from(name);
     let mut f = std::fs::File::create(&tmp)?;
     f.write_all(bytes)?;
     f.sync_all()?;
@@ -353,11 +358,25 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     Ok(())
 }
 
-/// The temporary name [`write_atomic`] writes to before renaming.
-pub fn temp_path(path: &Path) -> PathBuf {
+/// The prefix of [`write_atomic`]'s temporary files for `path` (`<name>.tmp-`).
+pub fn temp_prefix(path: &Path) -> PathBuf {
     let mut name = path.file_name().unwrap_or_default().to_os_string();
-    name.push(".tmp");
+    name.push(".tmp-");
     path.with_file_name(name)
+}
+
+/// Remove temporary files a killed [`write_atomic`] of `path` left behind.
+pub fn remove_temp_files(path: &Path) -> std::io::Result<()> {
+    let prefix = temp_prefix(path);
+    let (Some(dir), Some(prefix)) = (path.parent(), prefix.file_name()) else { return Ok(()) };
+    let prefix = prefix.to_string_lossy().into_owned();
+    for entry in std::fs::read_dir(if dir.as_os_str().is_empty() { Path::new(".") } else { dir })? {
+        let entry = entry?;
+        if entry.file_name().to_string_lossy().starts_with(&prefix) {
+            std::fs::remove_file(entry.path())?;
+        }
+    }
+    Ok(())
 }
 
 /// A shard opened for reading (memory-mapped).

@@ -100,7 +100,7 @@ fn resume_keeps_finished_shards_and_redoes_the_rest_to_the_same_bytes() {
     run(&c, &opts(&out, 2), &|_| {}).unwrap();
     // What a kill leaves: a missing shard, a half-written temp file, no manifest.
     std::fs::remove_file(out.join("train-00002-of-00004.mcap")).unwrap();
-    std::fs::write(out.join("train-00002-of-00004.mcap.tmp"), b"partial").unwrap();
+    std::fs::write(out.join("train-00002-of-00004.mcap.tmp-1-0"), b"partial").unwrap();
     std::fs::remove_file(out.join(MANIFEST_FILE)).unwrap();
     let e = run(&c, &opts(&out, 2), &|_| {}).unwrap_err();
     assert!(matches!(e, GenError::Conflict(_)) && e.to_string().contains("--resume"), "{e}");

@@ -1,10 +1,28 @@
 """Minigrid-exact BabyAI gridworld in Rust (native module of the nlgoals toolkit).
 
 Positions are ``(x, y)`` with y growing down; encodings are Minigrid's ``(type, colour, state)``
-triples laid out ``[x][y][channel]``. See ``GridEnv`` and ``Rng``.
+triples laid out ``[x][y][channel]``. See ``GridEnv``, ``VecEnv`` and ``Rng``; ``Dataset`` reads
+generated demonstrations (``gen-dataset``, ``python -m nlgoals.gen``).
 """
 
-from ._native import BotError, GridEnv, Rng, VecEnv, __version__, level_ids, make, render_tile, solve_seeds
+from ._native import (
+    BotError,
+    Dataset,
+    DatasetError,
+    GridEnv,
+    Rng,
+    VecEnv,
+    __version__,
+    finalize_dataset,
+    gen_dataset_main,
+    generate_dataset,
+    level_ids,
+    make,
+    parse_gen_args,
+    part_shards,
+    render_tile,
+    solve_seeds,
+)
 
 #: Minigrid's ``OBJECT_TO_IDX``.
 OBJECT_TO_IDX = {
@@ -36,12 +54,19 @@ __all__ = [
     "OBJECT_TO_IDX",
     "STATE_TO_IDX",
     "BotError",
+    "Dataset",
+    "DatasetError",
     "GridEnv",
     "Rng",
     "VecEnv",
     "__version__",
+    "finalize_dataset",
+    "gen_dataset_main",
+    "generate_dataset",
     "level_ids",
     "make",
+    "parse_gen_args",
+    "part_shards",
     "render_tile",
     "solve_seeds",
 ]

@@ -1,5 +1,6 @@
 """Type stubs for the native module ``nlgoals_rs._native``."""
 
+import os
 from typing import Any
 
 import numpy as np
@@ -196,3 +197,71 @@ class VecEnv:
         """The bot's action for every env, in parallel; ``-1`` where the bot failed."""
     def bot_error(self, i: int) -> str | None:
         """Why the bot failed on env ``i`` this episode, or None."""
+
+class DatasetError(ValueError):
+    """A dataset file is missing, incomplete or damaged."""
+
+    #: The file at fault.
+    path: str
+    #: Byte offset in it, when known.
+    offset: int | None
+
+class Dataset:
+    """Episodes of a generated dataset (a directory with ``manifest.json``, or one ``.mcap`` shard):
+    random access, filters and batched re-rendering in Rust. Picklable (re-opens by path), fork-safe."""
+
+    def __init__(self, path: str | os.PathLike[str]) -> None: ...
+    def __len__(self) -> int: ...
+    def __getitem__(self, i: int) -> dict[str, Any]:
+        """Episode ``i``: ``grids`` (L, W, H, 3) uint8 for the L = length + 1 states, ``agent_pos``
+        (L, 2), ``agent_dir`` (L,), ``carrying`` (L, 3), ``actions`` (length,), ``rewards`` (length,),
+        and ``mission``, ``paraphrase``, ``level``, ``task``, ``seed``, ``split``, ``index``, ``retries``,
+        ``success``, ``max_steps``, ``post_action``, ``post_reward``."""
+    @property
+    def path(self) -> str: ...
+    @property
+    def tasks(self) -> list[str]:
+        """Task (level) names; task id = index."""
+    @property
+    def manifest(self) -> dict[str, Any] | None:
+        """``manifest.json`` (None for a single shard)."""
+    def info(self) -> dict[str, npt.NDArray[Any]]:
+        """Per-episode ``id``, ``split`` (0 train / 1 val), ``task``, ``length``, ``success``, from the index."""
+    def filter(
+        self, split: str | None = None, levels: list[str] | None = None, tasks: list[int] | None = None
+    ) -> Dataset:
+        """A view with only the matching episodes (filters combine)."""
+    def render(self, i: int, tile_size: int = 28) -> npt.NDArray[np.uint8]:
+        """Episode ``i``'s frames (L, H, W, 3): Minigrid's full render of each stored state."""
+    def batch(
+        self,
+        indices: npt.NDArray[np.int64],
+        tile_size: int = 28,
+        frames: str = "all",
+        convention: str = "reference",
+        text: str = "mission",
+        threads: int = 0,
+    ) -> dict[str, Any]:
+        """A padded batch (padding repeats the last element): ``frames`` (B, S, H, W, 3), ``directions``,
+        ``actions``, ``rewards`` (B, S), ``seq_lens``, ``length``, ``task``, ``index`` (B,), ``text``.
+        ``frames='first_last'`` gives S = 2 and no actions/rewards. ``convention='reference'`` puts the
+        bot's post-success action in the final state's slot, ``'states'`` puts -1 there."""
+    def verify(self) -> None:
+        """Compare every shard's SHA-256 with the manifest."""
+
+def parse_gen_args(argv: list[str]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``gen-dataset`` flags to ``(config, options)``; ValueError with the usage on a bad flag."""
+
+def generate_dataset(
+    config: str, out: str | os.PathLike[str], part: int = 0, num_parts: int = 1, workers: int = 0, resume: bool = False
+) -> dict[str, Any]:
+    """Generate part ``part`` of ``num_parts`` of the dataset ``config`` (JSON) into ``out``."""
+
+def gen_dataset_main(argv: list[str]) -> tuple[list[str], list[str], int, bool]:
+    """Run ``gen-dataset`` with these flags (progress bar on stderr)."""
+
+def finalize_dataset(out: str | os.PathLike[str]) -> dict[str, Any]:
+    """Check every shard in ``out`` and write ``manifest.json``; returns it."""
+
+def part_shards(config: str, part: int, num_parts: int) -> list[str]:
+    """The shard files of one part, in order."""

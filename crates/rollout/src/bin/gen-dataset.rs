@@ -3,10 +3,10 @@
 //! `cargo run --release --bin gen-dataset -- --preset babyai-small --out data/babyai-small`
 
 use clap::{Args, Parser, Subcommand};
-use indicatif::{ProgressBar, ProgressStyle};
-use rollout::dataset::{finalize, part_shards, run, RunOptions};
+use rollout::cli::{generate, GenerateArgs};
+use rollout::dataset::finalize;
 use rollout::render::{frame_shape, render_state};
-use rollout::{Dataset, Episode, GenConfig, Preset, PRESETS};
+use rollout::{Dataset, Episode, PRESETS};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -17,7 +17,7 @@ struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
     #[command(flatten)]
-    generate: Generate,
+    generate: GenerateArgs,
 }
 
 #[derive(Subcommand)]
@@ -31,62 +31,6 @@ enum Command {
     },
     /// List the presets and every level id.
     Levels,
-}
-
-#[derive(Args)]
-struct Generate {
-    /// A named dataset: babyai-small (6 tasks, key<->red confound) or babyai-play (13 tasks).
-    #[arg(long)]
-    preset: Option<String>,
-    /// Levels with optional weights, e.g. `BabyAI-GoToLocal-v0=2,BabyAI-PickupLoc-v0` (replaces the
-    /// preset's).
-    #[arg(long)]
-    levels: Option<String>,
-    /// Confounded type:colour pairs, e.g. `key:red`, or `none` (replaces the preset's).
-    #[arg(long)]
-    confound: Option<String>,
-    /// Store a paraphrase of each mission (thesis Table 4.8 substitutions, seeded per episode).
-    #[arg(long)]
-    paraphrase: bool,
-    /// Training episodes [default: 700000].
-    #[arg(long)]
-    episodes: Option<u64>,
-    /// Validation episodes [default: 40000].
-    #[arg(long)]
-    val_episodes: Option<u64>,
-    /// Dataset seed.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Training shards (a multiple of GPUs x loader workers shards evenly).
-    #[arg(long, default_value_t = 16)]
-    shards: u32,
-    /// Validation shards [default: in proportion to the training shards, at least 1].
-    #[arg(long)]
-    val_shards: Option<u32>,
-    /// Also store rendered frames (foxglove.RawImage, rgb8) at this tile size, for viewing.
-    #[arg(long, value_name = "TILE")]
-    frames: Option<u32>,
-    /// Attempts per episode before giving up.
-    #[arg(long, default_value_t = 100)]
-    max_attempts: u32,
-    /// Worker threads (0: every core). The output does not depend on it.
-    #[arg(long, default_value_t = 0)]
-    workers: usize,
-    /// Output directory.
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Continue an interrupted run, keeping the shards it finished.
-    #[arg(long)]
-    resume: bool,
-    /// Split the dataset into this many parts (one per machine)...
-    #[arg(long, default_value_t = 1)]
-    num_parts: u32,
-    /// ...and generate this one (0-based).
-    #[arg(long, default_value_t = 0)]
-    part: u32,
-    /// No progress bar.
-    #[arg(long)]
-    quiet: bool,
 }
 
 #[derive(Args)]
@@ -108,123 +52,6 @@ struct Inspect {
     /// Also check every shard's checksum against the manifest.
     #[arg(long)]
     verify: bool,
-}
-
-fn parse_levels(spec: &str) -> Result<(Vec<String>, Vec<f64>), String> {
-    let mut levels = Vec::new();
-    let mut weights = Vec::new();
-    for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        let (name, w) = match item.split_once('=') {
-            Some((n, w)) => (n, w.parse::<f64>().map_err(|e| format!("--levels: weight {w:?} of {n}: {e}"))?),
-            None => (item, 1.0),
-        };
-        levels.push(name.to_string());
-        weights.push(w);
-    }
-    Ok((levels, weights))
-}
-
-fn parse_confound(spec: &str) -> Result<Vec<[String; 2]>, String> {
-    if spec == "none" {
-        return Ok(Vec::new());
-    }
-    spec.split(',')
-        .map(|p| match p.trim().split_once(':') {
-            Some((t, c)) => Ok([t.to_string(), c.to_string()]),
-            None => Err(format!("--confound: {p:?} is not type:colour (e.g. key:red) or none")),
-        })
-        .collect()
-}
-
-impl Generate {
-    fn config(&self) -> Result<GenConfig, String> {
-        let mut config = match &self.preset {
-            Some(name) => {
-                let p = Preset::named(name).ok_or_else(|| {
-                    let names: Vec<_> = PRESETS.iter().map(|p| p.name).collect();
-                    format!("--preset: unknown preset {name:?} (known: {})", names.join(", "))
-                })?;
-                GenConfig::from_preset(&p)
-            }
-            None if self.levels.is_some() => GenConfig {
-                preset: None,
-                levels: Vec::new(),
-                weights: Vec::new(),
-                confound: Vec::new(),
-                ..GenConfig::from_preset(&PRESETS[0])
-            },
-            None => return Err("give --preset or --levels (see `gen-dataset levels`)".into()),
-        };
-        if let Some(spec) = &self.levels {
-            (config.levels, config.weights) = parse_levels(spec)?;
-        }
-        if let Some(spec) = &self.confound {
-            config.confound = parse_confound(spec)?;
-        }
-        config.paraphrase = self.paraphrase;
-        config.seed = self.seed;
-        config.train_episodes = self.episodes.unwrap_or(config.train_episodes);
-        config.val_episodes = self.val_episodes.unwrap_or(config.val_episodes);
-        config.train_shards = self.shards;
-        config.val_shards = self.val_shards.unwrap_or_else(|| {
-            let (t, v) = (config.train_episodes.max(1), config.val_episodes);
-            if v == 0 {
-                0
-            } else {
-                (v * self.shards as u64).div_ceil(t).clamp(1, v) as u32
-            }
-        });
-        config.frames_tile_size = self.frames;
-        config.max_attempts = self.max_attempts;
-        config.validate()?;
-        Ok(config)
-    }
-
-    fn run(&self) -> Result<(), String> {
-        let out = self.out.clone().ok_or("--out: give an output directory")?;
-        let config = self.config()?;
-        let opts = RunOptions {
-            out: out.clone(),
-            resume: self.resume,
-            part: self.part,
-            num_parts: self.num_parts,
-            workers: self.workers,
-        };
-        let total: u64 = part_shards(&config, self.part, self.num_parts.max(1))
-            .iter()
-            .map(|s| s.episodes.end - s.episodes.start)
-            .sum();
-        let bar = if self.quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{elapsed_precise} [{bar:40}] {human_pos}/{human_len} demos  {per_sec}  ETA {eta}",
-            )
-            .expect("template")
-            .progress_chars("=> "),
-        );
-        let t = std::time::Instant::now();
-        let report = run(&config, &opts, &|n| bar.inc(n)).map_err(|e| e.to_string())?;
-        bar.finish_and_clear();
-        let dt = t.elapsed().as_secs_f64();
-        eprintln!(
-            "{}: wrote {} shards, kept {}, {} episodes in this part, {:.1} s ({:.0} demos/s)",
-            out.display(),
-            report.written.len(),
-            report.kept.len(),
-            report.episodes,
-            dt,
-            report.episodes as f64 / dt.max(1e-9)
-        );
-        if report.complete {
-            eprintln!("dataset complete: {}", out.join("manifest.json").display());
-        } else {
-            eprintln!(
-                "part {} of {} done; manifest.json is written when every part is",
-                self.part, self.num_parts
-            );
-        }
-        Ok(())
-    }
 }
 
 fn write_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> Result<(), String> {
@@ -344,7 +171,7 @@ fn main() -> ExitCode {
             }
             Ok(())
         }
-        None => cli.generate.run(),
+        None => generate(&cli.generate).map(|_| ()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
