@@ -34,12 +34,14 @@ setup: $(STAMP)
 develop: setup
 	$(BIN)/maturin develop --release --quiet -m py/Cargo.toml
 
-## bench: criterion benches, then the Minigrid-vs-ours ratio table
+## bench: criterion benches, then the ratio tables against Minigrid and the thesis reference
 bench: develop
 	cargo bench -p gridworld
 	$(BIN)/python bench/bench_gridworld.py
 	$(BIN)/python bench/bench_babyai.py
 	$(BIN)/python bench/bench_bot.py
+	$(BIN)/python bench/bench_gen.py
+	$(BIN)/python bench/bench_loader.py
 
 ## bench-quick: the same in a minute or two (CI; timings are informational)
 bench-quick: develop
@@ -47,6 +49,8 @@ bench-quick: develop
 	$(BIN)/python bench/bench_gridworld.py --quick
 	$(BIN)/python bench/bench_babyai.py --quick
 	$(BIN)/python bench/bench_bot.py --quick
+	$(BIN)/python bench/bench_gen.py --quick
+	$(BIN)/python bench/bench_loader.py --quick
 
 ## lint: formatting and lints, Rust and Python
 lint: setup
