@@ -283,3 +283,9 @@ def test_ray_parts_produce_the_cli_bytes(tmp_path):
     assert files == sorted(p.name for p in ray_out.iterdir()) and "manifest.json" in files
     for name in files:
         assert (cli / name).read_bytes() == (ray_out / name).read_bytes(), name
+
+
+@pytest.mark.slow
+def test_many_episodes_equal_minigrid_replaying_the_stored_seed(tmp_path):
+    out = gen(tmp_path / "ds", "--levels", STOCK, "--episodes", "3000", "--val-episodes", "300", "--shards", "2")
+    test_episodes_equal_minigrid_replaying_the_stored_seed(out)

@@ -219,3 +219,71 @@ fn a_flip_inside_an_episode_names_the_episode_and_its_offset() {
     let e = s.episode(1).unwrap_err().to_string();
     assert!(e.contains(&format!("at byte offset {at}")) && e.contains("episode 1"), "{e}");
 }
+
+#[test]
+fn inspect_summarises_and_writes_a_png_strip_and_a_gif() {
+    let bin = env!("CARGO_BIN_EXE_gen-dataset");
+    let out = tmp("inspect");
+    run(&config(40, 10, 1), &opts(&out, 1), &|_| {}).unwrap();
+    let text = |args: &[&str]| {
+        let o = std::process::Command::new(bin).args(args).output().unwrap();
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr),
+        )
+    };
+    let dir = out.display().to_string();
+    let (ok, summary) = text(&["inspect", &dir, "--verify"]);
+    assert!(ok, "{summary}");
+    assert!(
+        summary.contains("50 episodes in 2 shards") && summary.contains("checksums: all 2 shards match"),
+        "{summary}"
+    );
+    assert!(summary.contains("train: 40 episodes") && summary.contains("Custom-GoToObjK-v0"), "{summary}");
+    let (png, gif) = (out.join("ep.png"), out.join("ep.gif"));
+    let (ok, shown) = text(&[
+        "inspect",
+        &dir,
+        "--episode",
+        "41",
+        "--png",
+        &png.display().to_string(),
+        "--gif",
+        &gif.display().to_string(),
+        "--tile",
+        "5",
+    ]);
+    assert!(ok, "{shown}");
+    let ep = Dataset::open(&out).unwrap().episode(41).unwrap();
+    assert_eq!(ep.split, "val");
+    assert!(shown.contains(&format!("mission: {}", ep.mission)), "{shown}");
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    let info = decoder.read_info().unwrap().info().clone();
+    let states = ep.len() as u32 + 1;
+    assert_eq!((info.width, info.height), (states * 40 + (states - 1) * 2, 40));
+    let mut frames = 0;
+    let mut d = gif::DecodeOptions::new();
+    d.set_color_output(gif::ColorOutput::RGBA);
+    let mut reader = d.read_info(std::fs::File::open(&gif).unwrap()).unwrap();
+    while reader.read_next_frame().unwrap().is_some() {
+        frames += 1;
+    }
+    assert_eq!(frames, states);
+    let (ok, err) = text(&["inspect", &dir, "--episode", "50"]);
+    assert!(!ok && err.contains("out of range"), "{err}");
+    let (ok, err) = text(&[
+        "--preset",
+        "babyai-small",
+        "--out",
+        &dir,
+        "--episodes",
+        "40",
+        "--val-episodes",
+        "10",
+        "--shards",
+        "1",
+        "--seed",
+        "3",
+    ]);
+    assert!(!ok && err.contains("--resume"), "{err}");
+}
