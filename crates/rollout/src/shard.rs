@@ -542,17 +542,12 @@ impl ChunkBuffer {
     /// size is bounds-checked before use and the CRC of the decompressed bytes is verified — a
     /// damaged file gives an error, never a huge allocation or a panic.
     pub fn decompress<'a>(&'a mut self, file: &[u8], at: u64) -> Result<&'a [u8], String> {
-        let at = at as usize;
-        let head = file.get(at..).filter(|h| h.len() >= 9).ok_or("chunk header past the end of the file")?;
-        if head[0] != mcap::records::op::CHUNK {
-            return Err(format!("expected a chunk record, found opcode {:#04x}", head[0]));
+        let head =
+            file.get(at as usize..).filter(|h| !h.is_empty()).ok_or("chunk past the end of the file")?;
+        let (op, body, _) = record(head).map_err(|e| format!("chunk {e}"))?;
+        if op != mcap::records::op::CHUNK {
+            return Err(format!("expected a chunk record, found opcode {op:#04x}"));
         }
-        let len = u64::from_le_bytes(le(head, 1)?);
-        let body = head
-            .get(9..)
-            .filter(|b| b.len() as u64 >= len)
-            .map(|b| &b[..len as usize])
-            .ok_or_else(|| format!("chunk record claims {len} bytes, past the end of the file"))?;
         let uncompressed = u64::from_le_bytes(le(body, 16)?);
         let crc = u32::from_le_bytes(le(body, 24)?);
         let name_len = u32::from_le_bytes(le(body, 28)?) as usize;
@@ -599,21 +594,26 @@ impl ChunkBuffer {
     }
 }
 
+/// The MCAP record at the start of `bytes`: (opcode, body, what follows), its length checked.
+fn record(bytes: &[u8]) -> Result<(u8, &[u8], &[u8]), String> {
+    let len = u64::from_le_bytes(le(bytes, 1)?);
+    let rest = &bytes[9..];
+    if (rest.len() as u64) < len {
+        return Err(format!("record claims {len} bytes, only {} remain", rest.len()));
+    }
+    let (body, after) = rest.split_at(len as usize);
+    Ok((bytes[0], body, after))
+}
+
 /// The data of the first message on `channel` among chunk `records`.
 fn message_on(mut records: &[u8], channel: u16) -> Result<&[u8], String> {
     while !records.is_empty() {
-        let op = records[0];
-        let len = u64::from_le_bytes(le(records, 1)?);
-        let body = records
-            .get(9..)
-            .filter(|b| b.len() as u64 >= len)
-            .map(|b| &b[..len as usize])
-            .ok_or_else(|| format!("record of {len} bytes runs past its chunk"))?;
+        let (op, body, after) = record(records)?;
         if op == mcap::records::op::MESSAGE && u16::from_le_bytes(le(body, 0)?) == channel {
             // channel u16, sequence u32, log_time u64, publish_time u64, then the data.
             return body.get(22..).ok_or_else(|| "message record truncated".to_string());
         }
-        records = &records[9 + len as usize..];
+        records = after;
     }
     Err(format!("chunk holds no {EPISODE_TOPIC} message"))
 }
