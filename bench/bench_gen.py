@@ -91,21 +91,26 @@ def main() -> None:
 
     ref_s, ref_bytes = reference(n_ref)
     levels = ",".join(LEVELS)
-    dt, size = ours(binary, scratch / "one-core", ["--levels", levels, "--episodes", str(n_ours), "--val-episodes", "0", "--shards", "4", "--workers", "1"])  # fmt: skip
+    one_core = ["--levels", levels, "--episodes", str(n_ours), "--val-episodes", "0", "--shards", "4", "--workers", "1"]
+    dt, size = ours(binary, scratch / "one-core", one_core)
     our_s = dt / n_ours
     print(f"\n## One core, {' + '.join(LEVELS)} (equal weights)\n")
     print("| | per episode | bytes per episode | episodes |")
     print("|---|---|---|---|")
-    print(f"| reference procedure (Minigrid bot, 224px frames, blosc, pickle) | {ref_s * 1e3:.2f} ms | {ref_bytes / n_ref:,.0f} | {n_ref} |")
-    print(f"| gen-dataset --workers 1 | {our_s * 1e6:.1f} µs | {size / n_ours:,.0f} | {n_ours:,} |")
-    print(f"| **ratio** | **{ref_s / our_s:,.0f}x faster** | **{ref_bytes / n_ref / (size / n_ours):.0f}x smaller** | |")
+    ref_b, our_b = ref_bytes / n_ref, size / n_ours
+    anchor = "reference procedure (Minigrid bot, 224px frames, blosc, pickle)"
+    print(f"| {anchor} | {ref_s * 1e3:.2f} ms | {ref_b:,.0f} | {n_ref} |")
+    print(f"| gen-dataset --workers 1 | {our_s * 1e6:.1f} µs | {our_b:,.0f} | {n_ours:,} |")
+    print(f"| **ratio** | **{ref_s / our_s:,.0f}x faster** | **{ref_b / our_b:.0f}x smaller** | |")
 
     train, val = full
-    dt, size = ours(binary, scratch / "babyai-small", ["--preset", "babyai-small", "--episodes", str(train), "--val-episodes", str(val)])  # fmt: skip
+    full_flags = ["--preset", "babyai-small", "--episodes", str(train), "--val-episodes", str(val)]
+    dt, size = ours(binary, scratch / "babyai-small", full_flags)
     n = train + val
     print(f"\n## BabyAISmall, {train:,} + {val:,} episodes, all {os.cpu_count()} cores\n")
-    print(f"- gen-dataset: **{dt:.1f} s** wall ({n / dt:,.0f} episodes/s), **{size / 1e6:.0f} MB** on disk ({size / n:.0f} B/episode)")
-    print(f"- the reference procedure at the rate above: {ref_s * n / 3600:.1f} CPU-hours, {ref_bytes / n_ref * n / 1e9:.1f} GB")
+    print(f"- gen-dataset: **{dt:.1f} s** wall ({n / dt:,.0f} episodes/s), **{size / 1e6:.0f} MB** on disk", end="")
+    print(f" ({size / n:.0f} B/episode)")
+    print(f"- the reference procedure at the rate above: {ref_s * n / 3600:.1f} CPU-hours, {ref_b * n / 1e9:.1f} GB")
     if args.out is None:
         shutil.rmtree(scratch, ignore_errors=True)
 

@@ -3,7 +3,8 @@
 Reference (spec §3.5, `BabyAIDataset`): the whole pickle in memory, then per episode
 `blosc.unpack_array` of its 224x224 frames and `torch.from_numpy`, padded into a batch by repeating
 the last frame. Ours: `nlgoals_rs.Dataset.batch` decoding zstd chunks and re-rendering the stored
-states in Rust (any tile size), into a numpy buffer that `torch.from_numpy` shares. Frames/s count
+states in Rust (any tile size), into a fresh numpy buffer that `torch.from_numpy` shares, or into a
+reused one (`out=`, padded to the dataset's longest episode). Frames/s count
 real (unpadded) frames; "per core" rows use one Rust thread.
 
     python bench/bench_loader.py [--quick]
@@ -55,12 +56,14 @@ def reference_rate(blob: bytes, batches: int) -> tuple[float, float]:
     return frames / (time.perf_counter() - t), unpickle
 
 
-def our_rate(ds: nlgoals_rs.Dataset, tile: int, frames: str, threads: int, seconds: float) -> float:
+def our_rate(ds: nlgoals_rs.Dataset, tile: int, frames: str, threads: int, seconds: float, reuse: bool) -> float:
     rng = np.random.default_rng(0)
     ds.batch(rng.integers(0, len(ds), BATCH), tile_size=tile, frames=frames, threads=threads)  # warm caches
+    steps = ds.manifest["splits"]["train"]["length"]["max"] + 1 if frames == "all" else 2
+    out = np.empty((BATCH, steps, 8 * tile, 8 * tile, 3), np.uint8) if reuse else None
     n, t = 0, time.perf_counter()
     while time.perf_counter() - t < seconds:
-        b = ds.batch(rng.integers(0, len(ds), BATCH), tile_size=tile, frames=frames, threads=threads)
+        b = ds.batch(rng.integers(0, len(ds), BATCH), tile_size=tile, frames=frames, threads=threads, out=out)
         torch.from_numpy(b["frames"]).permute(0, 1, 4, 2, 3)
         n += int(b["seq_lens"].sum())
     return n / (time.perf_counter() - t)
@@ -75,7 +78,19 @@ def main() -> None:
     try:
         out = scratch / "ds"
         nlgoals_rs.gen_dataset_main(
-            ["--preset", "babyai-small", "--episodes", "20000", "--val-episodes", "0", "--shards", "4", "--out", str(out), "--quiet"]
+            [
+                "--preset",
+                "babyai-small",
+                "--episodes",
+                "20000",
+                "--val-episodes",
+                "0",
+                "--shards",
+                "4",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
         )
         ds = nlgoals_rs.Dataset(out)
         n_ref = 300 if args.quick else 2000
@@ -88,12 +103,15 @@ def main() -> None:
         print(f"| reference (blosc + pickle) | 224x224 | all | 1 | {ref_fps:,.0f} | 1x |")
         for tile in (8, 28):
             for frames in ("all", "first_last"):
-                for threads in (1, 0):
-                    fps = our_rate(ds, tile, frames, threads, seconds)
-                    px = 8 * tile
-                    label = "1" if threads == 1 else str(os.cpu_count())
-                    ratio = f"{fps / ref_fps:.1f}x" if (tile, frames) == (28, "all") else ""
-                    print(f"| nlgoals_rs.Dataset.batch | {px}x{px} | {frames} | {label} | {fps:,.0f} | {ratio} |")
+                for reuse in (False, True):
+                    for threads in (1, 0):
+                        fps = our_rate(ds, tile, frames, threads, seconds, reuse)
+                        px = 8 * tile
+                        label = "1" if threads == 1 else str(os.cpu_count())
+                        ratio = f"{fps / ref_fps:.1f}x" if (tile, frames) == (28, "all") else ""
+                        name = "batch(out=buffer)" if reuse else "batch"
+                        row = f"| nlgoals_rs.Dataset.{name} | {px}x{px} | {frames} | {label}"
+                        print(f"{row} | {fps:,.0f} | {ratio} |")
         size = len(blob) / n_ref
         print(
             f"\nThe reference also unpickles its whole file first: {unpickle * 1e3:.0f} ms for {n_ref} episodes "

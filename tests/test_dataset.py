@@ -171,6 +171,45 @@ def test_batches_pad_by_repeating_and_follow_both_conventions(small):
         np.testing.assert_array_equal(fl["frames"][k], frames[[0, -1]])
 
 
+def test_batches_render_into_a_reused_buffer(small):
+    ds = nlgoals_rs.Dataset(small)
+    idx = np.array([1, 2, 3])
+    fresh = ds.batch(idx, tile_size=3)
+    s = fresh["frames"].shape[1]
+    out = np.zeros((3, s + 4, 24, 24, 3), np.uint8)
+    b = ds.batch(idx, tile_size=3, out=out)
+    assert b["frames"] is out and b["actions"].shape == (3, s + 4)
+    np.testing.assert_array_equal(out[:, :s], fresh["frames"])
+    assert (out[:, s:] == out[:, s - 1 : s]).all()
+    assert (b["seq_lens"] == fresh["seq_lens"]).all()
+    fl = np.zeros((3, 2, 24, 24, 3), np.uint8)
+    assert ds.batch(idx, tile_size=3, frames="first_last", out=fl)["frames"] is fl
+    for bad in [np.zeros((3, s - 1, 24, 24, 3), np.uint8), np.zeros((2, s, 24, 24, 3), np.uint8), out[:, ::2]]:
+        with pytest.raises(ValueError, match="out"):
+            ds.batch(idx, tile_size=3, out=bad)
+
+
+def test_frame_size_batches_mixed_grid_sizes(tmp_path):
+    levels = "BabyAI-PickupDist-v0,BabyAI-GoToObj-v0"
+    out = gen(tmp_path / "mixed", "--levels", levels, "--episodes", "40", "--val-episodes", "0", "--shards", "1")
+    ds = nlgoals_rs.Dataset(out)
+    sizes = {ds[i]["grids"].shape[1] for i in range(len(ds))}
+    assert sizes == {7, 8}
+    with pytest.raises(ValueError, match="frame_size"):
+        ds.batch(np.arange(len(ds)), tile_size=4)
+    b = ds.batch(np.arange(len(ds)), frame_size=224, frames="first_last")
+    assert b["frames"].shape == (40, 2, 224, 224, 3)
+    small = ds.batch(np.arange(len(ds)), frame_size=64, frames="first_last")
+    for i in range(len(ds)):
+        n = ds[i]["grids"].shape[1]
+        np.testing.assert_array_equal(b["frames"][i], ds.render(i, tile_size=224 // n)[[0, -1]])
+        if n == 7:  # tile 9: 63 pixels, centred in 64 with a black border
+            np.testing.assert_array_equal(small["frames"][i, :, :63, :63], ds.render(i, tile_size=9)[[0, -1]])
+            assert (small["frames"][i, :, 63] == 0).all() and (small["frames"][i, :, :, 63] == 0).all()
+    with pytest.raises(ValueError, match="smaller than"):
+        ds.batch(np.arange(3), frame_size=5)
+
+
 def test_filters_info_and_pickling(small):
     ds = nlgoals_rs.Dataset(small)
     assert len(ds) == 360 and ds.tasks[0] == "Custom-GoToObjK-v0"

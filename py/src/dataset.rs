@@ -2,7 +2,7 @@
 //! entry points the Python launcher (`python -m nlgoals.gen`, Ray) calls.
 
 use numpy::ndarray::{Array1, Array2, Array4, Array5, ArrayD, IxDyn};
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArray1, PyArray5, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyIndexError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -130,17 +130,16 @@ fn parse_frames(frames: &str) -> PyResult<Frames> {
     }
 }
 
-/// Per batch item: decoded episode.
-fn decode_all(ds: &Dataset, ids: &[usize], threads: usize) -> PyResult<Result<Vec<Episode>, DataError>> {
-    let pool = pool(threads)?;
-    Ok(pool.install(|| {
+/// Decode the episodes `ids` on `pool`.
+fn decode_all(pool: &rayon::ThreadPool, ds: &Dataset, ids: &[usize]) -> Result<Vec<Episode>, DataError> {
+    pool.install(|| {
         ids.par_iter()
             .map(|&i| {
                 let (s, k) = ds.locate(i).expect("checked");
                 WORKSPACE.with_borrow_mut(|(_, buf)| ds.shards()[s].episode_with(k, buf))
             })
             .collect()
-    }))
+    })
 }
 
 #[pymethods]
@@ -326,8 +325,13 @@ impl PyDataset {
     /// thesis' layout) or -1 with reward 0 (`convention='states'`).
     /// `frames='first_last'`: `frames` (B, 2, H, W, 3), `directions` (B, 2), `seq_lens` all 2.
     /// Always: `task`, `index` (global id), `length` (B,) and `text` (list of B missions, or
-    /// their paraphrases with `text='paraphrase'`).
-    #[pyo3(signature = (indices, tile_size=28, frames="all", convention="reference", text="mission", threads=0))]
+    /// their paraphrases with `text='paraphrase'`). `out`: a C-contiguous uint8 array
+    /// (B, S', H, W, 3) to render into (S' >= S, padding up to S'; 2 for 'first_last'), returned
+    /// as `frames` — reusing one buffer saves the page faults of a fresh one per batch.
+    /// `frame_size`: square frames of this many pixels for grids of any size (BabyAIPlay mixes
+    /// 7x7 and 8x8): each episode at the largest tile size that fits, centred, black border
+    /// (224: 8x8 grids at tile 28, 7x7 at tile 32); overrides `tile_size`.
+    #[pyo3(signature = (indices, tile_size=28, frames="all", convention="reference", text="mission", threads=0, out=None, frame_size=None))]
     #[allow(clippy::too_many_arguments)]
     fn batch<'py>(
         &self,
@@ -338,7 +342,14 @@ impl PyDataset {
         convention: &str,
         text: &str,
         threads: usize,
+        out: Option<Bound<'py, PyArray5<u8>>>,
+        frame_size: Option<usize>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        if let Some(fs) = frame_size {
+            if !(1..=4096).contains(&fs) {
+                return Err(PyValueError::new_err(format!("frame_size must be in 1..=4096, got {fs}")));
+            }
+        }
         check_tile(tile_size)?;
         let mode = parse_frames(frames)?;
         let reference = match convention {
@@ -364,11 +375,30 @@ impl PyDataset {
             return Err(PyValueError::new_err("indices is empty"));
         }
         let ds = self.inner.clone();
-        let eps = py.detach(|| decode_all(&ds, &ids, threads))?.map_err(|e| data_err(py, &e))?;
-        let (h, w) = frame_shape(&eps[0], tile_size);
-        if let Some(e) = eps.iter().find(|e| frame_shape(e, tile_size) != (h, w)) {
+        // The pool is looked up with the GIL held: no Python thread can fork while its lock is taken.
+        let pool = pool(threads)?;
+        let eps = py.detach(|| decode_all(&pool, &ds, &ids)).map_err(|e| data_err(py, &e))?;
+        // Frame geometry: one tile size, or per episode the largest tile that fits `frame_size`.
+        let tiles: Vec<usize> = match frame_size {
+            None => vec![tile_size; eps.len()],
+            Some(fs) => eps.iter().map(|e| fs / e.width.max(e.height) as usize).collect(),
+        };
+        if let Some((e, _)) = eps.iter().zip(&tiles).find(|(_, &t)| t == 0) {
             return Err(PyValueError::new_err(format!(
-                "episodes of different grid sizes in one batch ({}x{} and {}x{}): filter by level",
+                "frame_size {} is smaller than the {}x{} grid of {}",
+                frame_size.unwrap_or(0),
+                e.width,
+                e.height,
+                e.level
+            )));
+        }
+        let (h, w) = match frame_size {
+            Some(fs) => (fs, fs),
+            None => frame_shape(&eps[0], tile_size),
+        };
+        if let Some(e) = eps.iter().find(|e| frame_size.is_none() && frame_shape(e, tile_size) != (h, w)) {
+            return Err(PyValueError::new_err(format!(
+                "episodes of different grid sizes in one batch ({}x{} and {}x{}): pass frame_size, or filter by level",
                 eps[0].width, eps[0].height, e.width, e.height
             )));
         }
@@ -381,39 +411,73 @@ impl PyDataset {
             }
         }
         let b = eps.len();
-        let s = match mode {
+        let mut s = match mode {
             Frames::All => eps.iter().map(|e| e.len() + 1).max().expect("nonempty"),
             Frames::FirstLast => 2,
         };
         let frame = h * w * 3;
-        let pool = pool(threads)?;
-        let pixels = py.detach(|| {
-            let mut px = vec![0u8; b * s * frame];
+        if let Some(buf) = &out {
+            let shape = buf.shape();
+            let fits = shape.len() == 5
+                && shape[0] == b
+                && shape[2..] == [h, w, 3]
+                && if mode == Frames::All { shape[1] >= s } else { shape[1] == 2 };
+            if !fits {
+                return Err(PyValueError::new_err(format!(
+                    "out has shape {shape:?}; this batch needs ({b}, {}{s}, {h}, {w}, 3) uint8",
+                    if mode == Frames::All { ">= " } else { "" }
+                )));
+            }
+            if !buf.is_c_contiguous() {
+                return Err(PyValueError::new_err("out must be C-contiguous"));
+            }
+            // Pad to the buffer's length.
+            s = shape[1];
+        }
+        let fill = |px: &mut [u8]| {
             pool.install(|| {
-                px.par_chunks_mut(s * frame).zip(&eps).for_each_init(
-                    gridworld::Renderer::new,
-                    |r, (out, ep)| {
-                        let states: Vec<usize> = match mode {
-                            Frames::All => (0..s).map(|t| t.min(ep.len())).collect(),
-                            Frames::FirstLast => vec![0, ep.len()],
+                px.par_chunks_mut(s * frame).zip(eps.par_iter().zip(&tiles)).for_each(|(dst, (ep, &tile))| {
+                    WORKSPACE.with_borrow_mut(|(r, _)| {
+                        let state = |slot: usize| match mode {
+                            Frames::All => slot.min(ep.len()),
+                            Frames::FirstLast => [0, ep.len()][slot],
                         };
-                        for (slot, &t) in states.iter().enumerate() {
-                            // Padding repeats the last frame; render it once and copy.
-                            if slot > 0 && states[slot - 1] == t {
-                                out.copy_within((slot - 1) * frame..slot * frame, slot * frame);
+                        for slot in 0..s {
+                            // Padding repeats the last frame: render it once, then copy.
+                            if slot > 0 && state(slot - 1) == state(slot) {
+                                dst.copy_within((slot - 1) * frame..slot * frame, slot * frame);
                             } else {
-                                out[slot * frame..(slot + 1) * frame]
-                                    .copy_from_slice(render_state(r, ep, t, tile_size));
+                                let (eh, ew) = frame_shape(ep, tile);
+                                let target = &mut dst[slot * frame..(slot + 1) * frame];
+                                blit(target, (h, w), render_state(r, ep, state(slot), tile), (eh, ew));
                             }
                         }
-                    },
-                )
-            });
-            px
-        });
+                    })
+                })
+            })
+        };
         let d = PyDict::new(py);
-        let px = Array5::from_shape_vec((b, s, h, w, 3), pixels).expect("shape");
-        d.set_item("frames", px.into_pyarray(py))?;
+        match out {
+            Some(buf) => {
+                {
+                    let mut rw =
+                        buf.try_readwrite().map_err(|e| PyValueError::new_err(format!("out: {e}")))?;
+                    let slice =
+                        rw.as_slice_mut().map_err(|_| PyValueError::new_err("out must be C-contiguous"))?;
+                    py.detach(|| fill(slice));
+                }
+                d.set_item("frames", buf)?;
+            }
+            None => {
+                let pixels = py.detach(|| {
+                    let mut px = vec![0u8; b * s * frame];
+                    fill(&mut px);
+                    px
+                });
+                let px = Array5::from_shape_vec((b, s, h, w, 3), pixels).expect("shape");
+                d.set_item("frames", px.into_pyarray(py))?;
+            }
+        }
         let mut dirs = Array2::<i64>::zeros((b, s));
         for (k, ep) in eps.iter().enumerate() {
             for slot in 0..s {
@@ -460,6 +524,20 @@ impl PyDataset {
     /// Check every shard's SHA-256 against the manifest (raises `DatasetError` on a mismatch).
     fn verify(&self, py: Python<'_>) -> PyResult<()> {
         py.detach(|| self.inner.verify()).map_err(|e| data_err(py, &e))
+    }
+}
+
+/// Copy an `eh x ew` RGB frame into the centre of an `h x w` one, the border black.
+fn blit(dst: &mut [u8], (h, w): (usize, usize), src: &[u8], (eh, ew): (usize, usize)) {
+    if (eh, ew) == (h, w) {
+        dst.copy_from_slice(src);
+        return;
+    }
+    dst.fill(0);
+    let (top, left) = ((h - eh) / 2, (w - ew) / 2);
+    for y in 0..eh {
+        let o = ((top + y) * w + left) * 3;
+        dst[o..o + ew * 3].copy_from_slice(&src[y * ew * 3..(y + 1) * ew * 3]);
     }
 }
 

@@ -128,12 +128,7 @@ pub fn run(
             // --resume (checked above): a shard is complete iff it exists, thanks to atomic writes;
             // still make sure it opens and was made by this configuration.
             let shard = Shard::open(&path)?;
-            if shard.meta().config != config.to_json() {
-                return Err(GenError::Conflict(format!(
-                    "{}: written with another configuration",
-                    path.display()
-                )));
-            }
+            shard.check_is(&spec, &config.to_json()).map_err(|e| GenError::Conflict(e.to_string()))?;
             progress(shard.len() as u64);
             report.kept.push(spec.file_name());
         } else {
@@ -365,9 +360,10 @@ pub fn finalize(out: &Path) -> Result<Manifest, GenError> {
                 )));
             }
             let shard = Shard::open(&file)?;
-            if shard.meta().config != config.to_json() {
+            shard.check_is(&spec, &config.to_json()).map_err(|e| GenError::Conflict(e.to_string()))?;
+            if shard.meta().tasks != config.levels {
                 return Err(GenError::Conflict(format!(
-                    "{}: written with another configuration",
+                    "{}: task list differs from the configuration's",
                     file.display()
                 )));
             }
@@ -435,6 +431,24 @@ impl Dataset {
             (None, vec![path.to_path_buf()])
         };
         let shards = files.iter().map(|f| Shard::open(f)).collect::<Result<Vec<_>, _>>()?;
+        if let Some(m) = &manifest {
+            let entries = m.splits.iter().flat_map(|(split, s)| s.shards.iter().map(move |e| (split, e)));
+            for (shard, (split, e)) in shards.iter().zip(entries) {
+                let meta = shard.meta();
+                if (meta.split.as_str(), meta.first_episode, meta.episodes)
+                    != (split.as_str(), e.first_episode, e.episodes)
+                {
+                    return Err(DataError::new(
+                        shard.path(),
+                        None,
+                        format!(
+                            "holds {} episodes {}.. x{}, the manifest lists {split} episodes {}.. x{}",
+                            meta.split, meta.first_episode, meta.episodes, e.first_episode, e.episodes
+                        ),
+                    ));
+                }
+            }
+        }
         let tasks = match &manifest {
             Some(m) => m.tasks.clone(),
             None => shards[0].meta().tasks.clone(),

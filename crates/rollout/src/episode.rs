@@ -11,6 +11,11 @@
 //! `k + 1` encodings of the carried object (`(0, 0, 0)` for none) — everything needed to re-render
 //! a frame exactly.
 
+use gridworld::grid::decode_object;
+
+/// Minigrid's encoding of an empty cell.
+const EMPTY_CELL: [u8; 3] = [1, 0, 0];
+
 /// A demonstration, as stored (protobuf `nlgoals.Episode`; field numbers are part of the format).
 #[derive(Clone, PartialEq, prost::Message)]
 pub struct Episode {
@@ -143,6 +148,28 @@ impl Episode {
             if x as u32 >= self.width || y as u32 >= self.height || d > 3 {
                 return Err(format!("field poses: state {t} has pose ({x}, {y}, dir {d}) outside the grid"));
             }
+        }
+        // Every cell must be something the renderer draws: an empty cell or a world object.
+        for (c, cell) in self.grids.chunks_exact(3).enumerate() {
+            let t = [cell[0], cell[1], cell[2]];
+            let ok = t == EMPTY_CELL || matches!(decode_object(t, "cell"), Ok(Some(_)));
+            if !ok {
+                let (state, at) = (c / (self.grid_bytes() / 3), c % (self.grid_bytes() / 3));
+                let (x, y) = (at / self.height as usize, at % self.height as usize);
+                return Err(format!(
+                    "field grids: state {state} cell ({x}, {y}) holds {t:?}, not an object encoding"
+                ));
+            }
+        }
+        for (state, cell) in self.carrying.chunks_exact(3).enumerate() {
+            let t = [cell[0], cell[1], cell[2]];
+            let ok = t == [0; 3] || matches!(decode_object(t, "carried"), Ok(Some(o)) if o.can_pickup());
+            if !ok {
+                return Err(format!("field carrying: state {state} holds {t:?}, not a carriable object"));
+            }
+        }
+        if let Some(a) = self.post_action.filter(|&a| a > 6) {
+            return Err(format!("field post_action is {a}, not a Minigrid action (0..6)"));
         }
         if self.split != "train" && self.split != "val" {
             return Err(format!("field split is {:?}, expected \"train\" or \"val\"", self.split));

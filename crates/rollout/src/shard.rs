@@ -342,11 +342,21 @@ impl ShardWriter {
 /// (parts of one dataset writing the same `config.json`) each use their own temporary file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let mut name = temp_prefix(path).into_os_string();
-    name.push(format!("{}-{n}", std::process::id()));
-    let tmp = PathBuf::from(name);
-    let mut f = std::fs::File::create(&tmp)?;
+    // Unique even across machines sharing the directory (containers often share a pid): pid,
+    // counter and clock, and `create_new` so a collision is retried, never shared.
+    let (tmp, mut f) = loop {
+        let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let nanos =
+            std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+        let mut name = temp_prefix(path).into_os_string();
+        name.push(format!("{}-{n}-{nanos:x}", std::process::id()));
+        let tmp = PathBuf::from(name);
+        match std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp) {
+            Ok(f) => break (tmp, f),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e),
+        }
+    };
     f.write_all(bytes)?;
     f.sync_all()?;
     drop(f);
@@ -427,13 +437,13 @@ impl Shard {
         let attachment = mcap::read::attachment(&map, at_index)
             .map_err(|e| err(Some(at_index.offset), format!("episode index unreadable ({e})")))?;
         let data = &attachment.data;
-        if data.len() as u64 != meta.episodes * INDEX_ENTRY_BYTES as u64 {
+        let want = meta.episodes.checked_mul(INDEX_ENTRY_BYTES as u64);
+        if want != Some(data.len() as u64) {
             return Err(err(
                 Some(at_index.offset),
                 format!(
-                    "episode index has {} bytes, expected {} for {} episodes",
+                    "episode index has {} bytes, expected 16 per episode for {} episodes",
                     data.len(),
-                    meta.episodes * INDEX_ENTRY_BYTES as u64,
                     meta.episodes
                 ),
             ));
@@ -459,6 +469,43 @@ impl Shard {
             .map(|c| c.id)
             .ok_or_else(|| err(None, format!("no {EPISODE_TOPIC} channel")))?;
         Ok(Self { path: path.to_path_buf(), map, summary, meta, index, episode_channel })
+    }
+
+    /// Check that the shard is the one `spec` of a dataset made with `config_json` by this very
+    /// build: a copied, renamed or foreign shard would duplicate or mix episodes.
+    pub fn check_is(&self, spec: &crate::config::ShardSpec, config_json: &str) -> Result<(), DataError> {
+        let m = &self.meta;
+        let found = (m.split.as_str(), m.shard, m.num_shards, m.first_episode, m.episodes);
+        let want = (
+            spec.split.name(),
+            spec.shard,
+            spec.num_shards,
+            spec.episodes.start,
+            spec.episodes.end - spec.episodes.start,
+        );
+        let fail = |what: String| Err(DataError::new(&self.path, None, what));
+        if found != want {
+            return fail(format!(
+                "holds {} shard {} of {} (episodes {}.. x{}), expected {} shard {} of {} (episodes {}.. x{})",
+                found.0, found.1, found.2, found.3, found.4, want.0, want.1, want.2, want.3, want.4
+            ));
+        }
+        if m.config != config_json {
+            return fail("written with another configuration".into());
+        }
+        if (m.crate_version.as_str(), m.git_revision.as_str())
+            != (env!("CARGO_PKG_VERSION"), crate::dataset::GIT_REVISION)
+        {
+            return fail(format!(
+                "written by rollout {} (git {}), this is {} (git {}); shards record their generator, so \
+                 mixing builds would change the bytes: use the same build, or another --out",
+                m.crate_version,
+                m.git_revision,
+                env!("CARGO_PKG_VERSION"),
+                crate::dataset::GIT_REVISION
+            ));
+        }
+        Ok(())
     }
 
     /// The file.

@@ -108,6 +108,16 @@ fn resume_keeps_finished_shards_and_redoes_the_rest_to_the_same_bytes() {
     assert_eq!(report.written, ["train-00002-of-00004.mcap"]);
     assert_eq!(report.kept.len(), 4);
     assert_eq!(files(&out), files(&whole));
+    // A shard copied over another is caught, not counted twice.
+    std::fs::copy(out.join("train-00001-of-00004.mcap"), out.join("train-00002-of-00004.mcap")).unwrap();
+    let e = run(&c, &RunOptions { resume: true, ..opts(&out, 1) }, &|_| {}).unwrap_err();
+    assert!(
+        e.to_string().contains("holds train shard 1 of 4")
+            && e.to_string().contains("expected train shard 2"),
+        "{e}"
+    );
+    assert!(rollout::finalize(&out).unwrap_err().to_string().contains("expected train shard 2"));
+    std::fs::copy(whole.join("train-00002-of-00004.mcap"), out.join("train-00002-of-00004.mcap")).unwrap();
     // A different configuration never mixes into an existing directory.
     let e = run(
         &GenConfig { paraphrase: true, ..c.clone() },

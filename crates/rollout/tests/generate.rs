@@ -119,6 +119,10 @@ fn validation_names_the_bad_field_and_unknown_levels_are_errors() {
     assert!(bad(&|e| e.actions[0] = 9).contains("field actions"));
     assert!(bad(&|e| e.poses[0] = 200).contains("field poses"));
     assert!(bad(&|e| e.split = "test".into()).contains("field split"));
+    assert!(bad(&|e| e.grids[0] = 250).contains("field grids: state 0 cell (0, 0)"));
+    assert!(bad(&|e| e.grids[3 * 9 + 1] = 6).contains("cell (1, 1)"));
+    assert!(bad(&|e| e.carrying[0] = 2).contains("field carrying"));
+    assert!(bad(&|e| e.post_action = Some(9)).contains("field post_action"));
     assert!(bad(&|e| {
         e.rewards.pop();
     })

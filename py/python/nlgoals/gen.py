@@ -15,6 +15,7 @@ import json
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
 import nlgoals_rs
 
@@ -37,7 +38,12 @@ def run_on_ray(config: dict, opts: dict, *, address: str | None, cpus_per_task: 
     if opts["out"] is None:
         raise ValueError("--out: give an output directory")
     config_json = json.dumps(config)
-    num_shards = len(nlgoals_rs.part_shards(config_json, 0, 1))
+    files = nlgoals_rs.part_shards(config_json, 0, 1)
+    num_shards = len(files)
+    if not opts["resume"] and any((Path(opts["out"]) / f).exists() for f in files):
+        raise ValueError(
+            f"{opts['out']} already holds shards of this dataset; pass --resume to continue it or choose another --out"
+        )
     num_parts = opts["num_parts"] if opts["num_parts"] > 1 else num_shards
     started_here = not ray.is_initialized()
     if started_here:
@@ -45,10 +51,10 @@ def run_on_ray(config: dict, opts: dict, *, address: str | None, cpus_per_task: 
     try:
         task = ray.remote(num_cpus=cpus_per_task)(_generate_part)
         # Parts are independent: each writes only its own shards (config.json is written
-        # atomically with the same content by whichever part comes first).
+        # atomically with the same content by whichever part comes first). Tasks run with resume
+        # on, checked above, so a task Ray retries keeps the shards its first try finished.
         pending = [
-            task.remote(config_json, opts["out"], part, num_parts, cpus_per_task, opts["resume"])
-            for part in range(num_parts)
+            task.remote(config_json, opts["out"], part, num_parts, cpus_per_task, True) for part in range(num_parts)
         ]
         done = 0
         while pending:

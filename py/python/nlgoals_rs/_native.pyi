@@ -241,11 +241,13 @@ class Dataset:
         convention: str = "reference",
         text: str = "mission",
         threads: int = 0,
+        out: npt.NDArray[np.uint8] | None = None,
     ) -> dict[str, Any]:
         """A padded batch (padding repeats the last element): ``frames`` (B, S, H, W, 3), ``directions``,
         ``actions``, ``rewards`` (B, S), ``seq_lens``, ``length``, ``task``, ``index`` (B,), ``text``.
         ``frames='first_last'`` gives S = 2 and no actions/rewards. ``convention='reference'`` puts the
-        bot's post-success action in the final state's slot, ``'states'`` puts -1 there."""
+        bot's post-success action in the final state's slot, ``'states'`` puts -1 there. ``out``: a
+        (B, S' >= S, H, W, 3) uint8 buffer to render into (padded to S'), returned as ``frames``."""
     def verify(self) -> None:
         """Compare every shard's SHA-256 with the manifest."""
 

@@ -34,6 +34,9 @@ class EpisodeOptions:
 
     frames: str = "all"
     tile_size: int = 28
+    #: Square frames of this size for any grid size (overrides tile_size; needed when a dataset
+    #: mixes grid sizes, as babyai-play does: 7x7 PickupDist and 8x8 levels).
+    frame_size: int | None = None
     convention: str = "reference"
     text: str = "mission"
     split: str | None = None
@@ -95,6 +98,7 @@ class EpisodeDataset(Dataset):
         batch = self._ds.batch(
             np.asarray(indices, dtype=np.int64),
             tile_size=o.tile_size,
+            frame_size=o.frame_size,
             frames=o.frames,
             convention=o.convention,
             text=o.text,
@@ -225,6 +229,7 @@ class EpisodeStream(IterableDataset):
                 self._ds.batch(
                     chunk.astype(np.int64),
                     tile_size=o.tile_size,
+                    frame_size=o.frame_size,
                     frames=o.frames,
                     convention=o.convention,
                     text=o.text,
