@@ -61,6 +61,8 @@ def our_rate(ds: nlgoals_rs.Dataset, tile: int, frames: str, threads: int, secon
     ds.batch(rng.integers(0, len(ds), BATCH), tile_size=tile, frames=frames, threads=threads)  # warm caches
     steps = ds.manifest["splits"]["train"]["length"]["max"] + 1 if frames == "all" else 2
     out = np.empty((BATCH, steps, 8 * tile, 8 * tile, 3), np.uint8) if reuse else None
+    if out is not None:  # first touch of the buffer's pages, outside the timing
+        ds.batch(rng.integers(0, len(ds), BATCH), tile_size=tile, frames=frames, threads=threads, out=out)
     n, t = 0, time.perf_counter()
     while time.perf_counter() - t < seconds:
         b = ds.batch(rng.integers(0, len(ds), BATCH), tile_size=tile, frames=frames, threads=threads, out=out)

@@ -157,6 +157,13 @@ pub fn run(
 /// `config.json`: written by the first run; later runs (resumes, other parts) must match it.
 fn check_config_file(config: &GenConfig, opts: &RunOptions, specs: &[ShardSpec]) -> Result<(), GenError> {
     let path = opts.out.join(CONFIG_FILE);
+    let started = specs.iter().any(|s| opts.out.join(s.file_name()).exists());
+    if started && !opts.resume {
+        return Err(GenError::Conflict(format!(
+            "{} already holds shards of this dataset; pass --resume to continue it or choose another --out",
+            opts.out.display()
+        )));
+    }
     if path.exists() {
         let text = std::fs::read_to_string(&path).map_err(io(&path))?;
         let existing: GenConfig = serde_json::from_str(&text).map_err(|e| {
@@ -167,13 +174,6 @@ fn check_config_file(config: &GenConfig, opts: &RunOptions, specs: &[ShardSpec])
                 "{} holds a different configuration ({}); choose another --out",
                 path.display(),
                 config_difference(&existing, config)
-            )));
-        }
-        let started = specs.iter().any(|s| opts.out.join(s.file_name()).exists());
-        if started && !opts.resume {
-            return Err(GenError::Conflict(format!(
-                "{} already holds shards of this dataset; pass --resume to continue it or choose another --out",
-                opts.out.display()
             )));
         }
     } else {

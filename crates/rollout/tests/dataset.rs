@@ -104,6 +104,9 @@ fn resume_keeps_finished_shards_and_redoes_the_rest_to_the_same_bytes() {
     std::fs::remove_file(out.join(MANIFEST_FILE)).unwrap();
     let e = run(&c, &opts(&out, 2), &|_| {}).unwrap_err();
     assert!(matches!(e, GenError::Conflict(_)) && e.to_string().contains("--resume"), "{e}");
+    std::fs::remove_file(out.join(CONFIG_FILE)).unwrap();
+    let e = run(&c, &opts(&out, 2), &|_| {}).unwrap_err();
+    assert!(e.to_string().contains("--resume"), "shards without config.json are still a started run: {e}");
     let report = run(&c, &RunOptions { resume: true, ..opts(&out, 1) }, &|_| {}).unwrap();
     assert_eq!(report.written, ["train-00002-of-00004.mcap"]);
     assert_eq!(report.kept.len(), 4);
