@@ -328,3 +328,18 @@ def test_ray_parts_produce_the_cli_bytes(tmp_path):
 def test_many_episodes_equal_minigrid_replaying_the_stored_seed(tmp_path):
     out = gen(tmp_path / "ds", "--levels", STOCK, "--episodes", "3000", "--val-episodes", "300", "--shards", "2")
     test_episodes_equal_minigrid_replaying_the_stored_seed(out)
+
+
+def test_the_launcher_refuses_to_overwrite_and_resumes(tmp_path, capsys):
+    from nlgoals.gen import main
+
+    flags = ["--preset", "babyai-small", "--episodes", "50", "--val-episodes", "0", "--shards", "2", "--quiet"]
+    out = tmp_path / "ds"
+    assert main([*flags, "--out", str(out)]) == 0
+    for extra in ([], ["--ray", "--num-parts", "2"]):
+        assert main([*flags, "--out", str(out), *extra]) == 2
+        assert "--resume" in capsys.readouterr().err
+    assert main([*flags, "--out", str(out), "--resume"]) == 0
+    assert main([*flags, "--seed", "1", "--out", str(out), "--resume"]) == 2
+    assert "fields differing: seed" in capsys.readouterr().err
+    assert main(["--help"]) == 0 and "--ray-address" in capsys.readouterr().out
