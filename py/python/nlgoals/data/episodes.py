@@ -70,6 +70,20 @@ def _to_torch(batch: dict) -> dict:
     return out
 
 
+def _fetch(ds: nlgoals_rs.Dataset, indices, o: EpisodeOptions) -> dict:
+    """One native batch call with the options, as torch tensors."""
+    batch = ds.batch(
+        np.asarray(indices, dtype=np.int64),
+        tile_size=o.tile_size,
+        frame_size=o.frame_size,
+        frames=o.frames,
+        convention=o.convention,
+        text=o.text,
+        threads=_threads(o),
+    )
+    return _to_torch(batch)
+
+
 def padding_mask(seq_lens: torch.Tensor, steps: int) -> torch.Tensor:
     """(B, steps) bool, True on real (not padded) positions."""
     return torch.arange(steps, device=seq_lens.device)[None, :] < seq_lens[:, None]
@@ -94,17 +108,7 @@ class EpisodeDataset(Dataset):
         return self.__getitems__([i])
 
     def __getitems__(self, indices: Sequence[int]) -> dict:
-        o = self.options
-        batch = self._ds.batch(
-            np.asarray(indices, dtype=np.int64),
-            tile_size=o.tile_size,
-            frame_size=o.frame_size,
-            frames=o.frames,
-            convention=o.convention,
-            text=o.text,
-            threads=_threads(o),
-        )
-        return _to_torch(batch)
+        return _fetch(self._ds, indices, self.options)
 
     @property
     def native(self) -> nlgoals_rs.Dataset:
@@ -220,22 +224,11 @@ class EpisodeStream(IterableDataset):
 
     def __iter__(self) -> Iterator[dict]:
         idx = self._indices()
-        o = self.options
         for start in range(0, len(idx), self.batch_size):
             chunk = idx[start : start + self.batch_size]
             if self.drop_last and len(chunk) < self.batch_size:
                 return
-            yield _to_torch(
-                self._ds.batch(
-                    chunk.astype(np.int64),
-                    tile_size=o.tile_size,
-                    frame_size=o.frame_size,
-                    frames=o.frames,
-                    convention=o.convention,
-                    text=o.text,
-                    threads=_threads(o),
-                )
-            )
+            yield _fetch(self._ds, chunk, self.options)
 
     def __getstate__(self):
         state = dict(self.__dict__)
