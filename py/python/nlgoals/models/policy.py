@@ -1,0 +1,107 @@
+"""The CBC policymaker (thesis §3.3): per step [spec ; v_perc ; v_proprio] into a single-layer GRU
+over packed sequences, then an action head. Padding never reaches the GRU, the head or the loss."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+from torch.nn.utils.rnn import pack_padded_sequence
+
+from nlgoals.models.actors import DiscreteActor, DLMLActor
+from nlgoals.models.perception import ProprioEncoder, VisionEncoder
+
+
+@dataclass
+class PolicyConfig:
+    """Sizes of a CBC policy (thesis defaults)."""
+
+    #: Width of the specification vector (768 for CLIPT goals; the number of tasks for RCBC).
+    spec_dim: int = 768
+    #: GRU hidden size (thesis 2048).
+    hidden_dim: int = 2048
+    #: Perception output width.
+    perception_dim: int = 64
+    #: Proprioceptive indices (BabyAI: 1, the direction).
+    proprio: int = 1
+    #: "discrete" (BabyAI, 7 actions) or "dlml" (CALVIN, 7-D continuous).
+    actor: str = "discrete"
+    num_actions: int = 7
+    num_mixtures: int = 10
+
+
+def pack_targets(targets: torch.Tensor, seq_lens: torch.Tensor) -> torch.Tensor:
+    """(B, S, ...) padded targets in the row order of the policy's packed outputs."""
+    return pack_padded_sequence(targets, seq_lens.cpu(), batch_first=True, enforce_sorted=False).data
+
+
+def rcbc_spec(final_reward: torch.Tensor, task: torch.Tensor, num_tasks: int) -> torch.Tensor:
+    """RCBC's specification vector: the reward times the one-hot task, (B, num_tasks)."""
+    return final_reward.float().unsqueeze(-1) * nn.functional.one_hot(task.long(), num_tasks).float()
+
+
+class CBCPolicy(nn.Module):
+    """A conditioned behaviour-cloning policy: sequences in training (``forward`` on packed
+    steps), one step at a time in rollouts (``step``, with the GRU state carried until ``reset``)."""
+
+    def __init__(self, config: PolicyConfig):
+        super().__init__()
+        self.config = config
+        self.vision = VisionEncoder(out_dim=config.perception_dim)
+        self.proprio = ProprioEncoder(config.proprio)
+        in_dim = config.spec_dim + config.perception_dim + self.proprio.out_dim
+        self.gru = nn.GRU(in_dim, config.hidden_dim, num_layers=1, batch_first=True)
+        if config.actor == "discrete":
+            self.actor: nn.Module = DiscreteActor(config.hidden_dim, config.num_actions)
+        elif config.actor == "dlml":
+            self.actor = DLMLActor(config.hidden_dim, config.num_actions, config.num_mixtures)
+        else:
+            raise ValueError(f"actor must be 'discrete' or 'dlml', got {config.actor!r}")
+        self.hidden: torch.Tensor | None = None
+
+    def _inputs(self, frames: torch.Tensor, proprio: torch.Tensor, spec: torch.Tensor) -> torch.Tensor:
+        lead = frames.shape[:-3]
+        v = self.vision(frames.reshape(-1, *frames.shape[-3:])).reshape(*lead, -1)
+        return torch.cat([spec.float(), v, self.proprio(proprio)], dim=-1)
+
+    def forward(self, frames: torch.Tensor, proprio: torch.Tensor, spec: torch.Tensor, seq_lens: torch.Tensor):
+        """Actor outputs for every real step, in packed row order (see ``pack_targets``).
+
+        ``frames`` (B, S, 3, H, W) normalised floats, ``proprio`` (B, S, P), ``spec`` (B, spec_dim)
+        (one per sequence) or (B, S, spec_dim), ``seq_lens`` (B,). Only real frames are encoded."""
+        b, s = frames.shape[:2]
+        if spec.dim() == 2:
+            spec = spec.unsqueeze(1).expand(b, s, spec.shape[-1])
+        lens = seq_lens.cpu()
+        if int(lens.max()) > s or int(lens.min()) < 1:
+            raise ValueError(f"seq_lens must be in 1..{s}, got {lens.tolist()}")
+        # Encode only the real steps, packed; the GRU consumes them packed too.
+        rows = pack_padded_sequence(torch.arange(b * s).reshape(b, s), lens, batch_first=True, enforce_sorted=False)
+        flat = rows.data
+        inputs = self._inputs(
+            frames.reshape(b * s, *frames.shape[2:])[flat],
+            proprio.reshape(b * s, -1)[flat],
+            spec.reshape(b * s, -1)[flat],
+        )
+        packed = torch.nn.utils.rnn.PackedSequence(inputs, rows.batch_sizes, rows.sorted_indices, rows.unsorted_indices)
+        out, _ = self.gru(packed)
+        return self.actor(out.data)
+
+    def loss(self, out, actions: torch.Tensor, seq_lens: torch.Tensor) -> torch.Tensor:
+        """The actor's loss against padded ``actions`` (B, S, ...), packed like the outputs."""
+        return self.actor.loss(out, pack_targets(actions, seq_lens))
+
+    def reset(self, mask: torch.Tensor | None = None) -> None:
+        """Forget the GRU state: all of it, or the rows where ``mask`` (B,) is True."""
+        if mask is None or self.hidden is None:
+            self.hidden = None
+        else:
+            self.hidden = self.hidden * (~mask.bool()).to(self.hidden.dtype).view(1, -1, 1)
+
+    def step(self, frame: torch.Tensor, proprio: torch.Tensor, spec: torch.Tensor):
+        """One rollout step for a batch of envs: ``frame`` (B, 3, H, W), ``proprio`` (B, P),
+        ``spec`` (B, spec_dim); returns the actor's output. The GRU state carries over."""
+        x = self._inputs(frame.unsqueeze(1), proprio.unsqueeze(1), spec.unsqueeze(1))
+        out, self.hidden = self.gru(x, self.hidden)
+        return self.actor(out[:, 0])
