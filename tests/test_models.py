@@ -10,12 +10,15 @@ import pytest
 import torch
 
 from nlgoals.models import (
+    CLIPT,
     CBCPolicy,
+    CLIPTConfig,
     DiscreteActor,
     DLMLActor,
     PolicyConfig,
     SpatialSoftmax,
     VisionEncoder,
+    contrastive_loss,
     dlml_log_prob,
     pack_targets,
     rcbc_spec,
@@ -191,3 +194,45 @@ def test_step_by_step_rollout_equals_the_packed_forward_and_resets_per_env():
         policy(frames, proprio, spec, torch.tensor([5, 1]))
     with pytest.raises(ValueError, match="actor"):
         CBCPolicy(PolicyConfig(actor="continuous"))
+
+
+def test_contrastive_loss_is_the_symmetric_cross_entropy_of_scaled_cosines():
+    v, t = torch.randn(5, 8, dtype=torch.float64), torch.randn(5, 8, dtype=torch.float64)
+    scale = torch.tensor(3.0, dtype=torch.float64)
+    cos = torch.tensor([[torch.nn.functional.cosine_similarity(v[i], t[j], dim=0) for j in range(5)] for i in range(5)])
+    logits = 3.0 * cos
+    rows = -sum(torch.log_softmax(logits[i], 0)[i] for i in range(5)) / 5
+    cols = -sum(torch.log_softmax(logits[:, j], 0)[j] for j in range(5)) / 5
+    assert contrastive_loss(v, t, scale).item() == pytest.approx(0.5 * (rows + cols).item(), rel=1e-12)
+    assert contrastive_loss(v, t, scale).item() == pytest.approx(contrastive_loss(t, v, scale).item(), rel=1e-12)
+    assert contrastive_loss(v, v * 2, torch.tensor(100.0, dtype=torch.float64)).item() < 1e-6
+
+
+def test_clipt_phases_heads_order_and_temperature():
+    from nlgoals.models.clipt import INIT_LOGIT_SCALE, MAX_LOGIT_SCALE
+
+    u = 16
+    start, end, text = torch.randn(4, u), torch.randn(4, u), torch.randn(4, u)
+    one = CLIPT(CLIPTConfig(emb_dim=u))
+    assert torch.equal(one.textual(text, start), text)  # phase 1: the backbone's text feature
+    assert one.visual(start, end).shape == (4, u)
+    assert one.scale().item() == pytest.approx(1 / 0.07, rel=1e-6)
+    two = CLIPT(CLIPTConfig(emb_dim=u, contextualize_text=True))
+    two.visual_head.load_state_dict(one.visual_head.state_dict())
+    two.freeze_visual()
+    two.loss(start, end, text).backward()
+    assert all(p.grad is None for p in two.visual_head.parameters())
+    assert all(p.grad is not None for p in two.textual_head.parameters()) and two.temperature.grad is not None
+    # The thesis' order [start ; text] and the reference's [text ; start] differ by a swapped input.
+    ref = CLIPT(CLIPTConfig(emb_dim=u, contextualize_text=True, text_first=True))
+    ref.textual_head.load_state_dict(two.textual_head.state_dict())
+    assert torch.allclose(ref.textual(text, start), two.textual(start, text))
+    compat = CLIPT(CLIPTConfig(emb_dim=u, exp_temperature=False))
+    assert compat.scale().item() == pytest.approx(INIT_LOGIT_SCALE)
+    with torch.no_grad():
+        compat.temperature.fill_(-1.0)
+        one.temperature.fill_(9.0)
+    compat.after_step()
+    one.after_step()
+    assert compat.temperature.item() == 0.0 and one.temperature.item() == pytest.approx(MAX_LOGIT_SCALE)
+    assert one.scale().item() == pytest.approx(100.0)

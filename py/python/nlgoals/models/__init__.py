@@ -1,18 +1,23 @@
-"""Policy building blocks (thesis §3.3, reference spec §2): the perception encoder, the GRU
-policymaker over packed sequences, and the discrete and DLML action heads."""
+"""Model building blocks: CLIPT's trajectory heads and loss (thesis §3.4), and the CBC policy
+(thesis §3.3): the perception encoder, the GRU policymaker over packed sequences, and the discrete
+and DLML action heads."""
 
 from nlgoals.models.actors import DiscreteActor, DLMLActor, dlml_log_prob
+from nlgoals.models.clipt import CLIPT, CLIPTConfig, contrastive_loss
 from nlgoals.models.perception import ProprioEncoder, SpatialSoftmax, VisionEncoder
 from nlgoals.models.policy import CBCPolicy, PolicyConfig, pack_targets, rcbc_spec
 
 __all__ = [
+    "CLIPT",
     "CBCPolicy",
+    "CLIPTConfig",
     "DLMLActor",
     "DiscreteActor",
     "PolicyConfig",
     "ProprioEncoder",
     "SpatialSoftmax",
     "VisionEncoder",
+    "contrastive_loss",
     "dlml_log_prob",
     "pack_targets",
     "rcbc_spec",
