@@ -184,3 +184,26 @@ def test_vec_env_errors_name_the_env():
         vec.step(np.array([0, 0]))
     with pytest.raises(ValueError, match="num_envs"):
         nlgoals_rs.VecEnv("BabyAI-GoToObj-v0", 0)
+
+
+@pytest.mark.parametrize("level_id", ["BabyAI-GoToLocal-v0", "BabyAI-BossLevel-v0"])
+def test_vec_env_render_equals_minigrid_frames(level_id):
+    n = 6
+    vec = nlgoals_rs.VecEnv(level_id, num_envs=n, seed=11)
+    vec.reset(seed=11)
+    refs = [gym.make(level_id).unwrapped for _ in range(n)]
+    for i, env in enumerate(refs):
+        with contextlib.redirect_stdout(io.StringIO()):
+            env.reset(seed=11 + i)
+    for _ in range(3):
+        for highlight in (False, True):
+            frames = vec.render(tile_size=5, highlight=highlight)
+            for i, env in enumerate(refs):
+                np.testing.assert_array_equal(frames[i], env.get_frame(highlight=highlight, tile_size=5))
+        vec.step(np.ones(n, np.int64))  # turn right: never ends an episode
+        for env in refs:
+            env.step(1)
+    out = np.zeros_like(frames)
+    assert vec.render(tile_size=5, highlight=True, out=out) is out
+    with pytest.raises(ValueError, match="out has shape"):
+        vec.render(tile_size=4, out=out)

@@ -1120,6 +1120,41 @@ impl PyVecEnv {
         Ok(out)
     }
 
+    /// Every env's full top-down frame, (num_envs, H, W, 3) uint8, rendered in parallel with the
+    /// GIL released (Minigrid's `get_frame(highlight, tile_size)` per env). Fills `out` if given.
+    #[pyo3(signature = (tile_size=28, highlight=false, out=None))]
+    fn render<'py>(
+        &mut self,
+        py: Python<'py>,
+        tile_size: usize,
+        highlight: bool,
+        out: Option<Bound<'py, PyArray4<u8>>>,
+    ) -> PyResult<Bound<'py, PyArray4<u8>>> {
+        check_tile_size(tile_size)?;
+        let n = self.inner.len();
+        let (h, w) = self
+            .inner
+            .frame_shape(tile_size)
+            .ok_or_else(|| PyValueError::new_err("envs differ in grid size"))?;
+        let out = match out {
+            Some(o) if o.shape() == [n, h, w, 3] => o,
+            Some(o) => {
+                return Err(PyValueError::new_err(format!(
+                    "out has shape {:?}, expected ({n}, {h}, {w}, 3)",
+                    o.shape()
+                )))
+            }
+            None => PyArray4::zeros(py, [n, h, w, 3], false),
+        };
+        {
+            let mut rw = out.readwrite();
+            let buf = rw.as_slice_mut().map_err(|_| PyValueError::new_err("out must be C-contiguous"))?;
+            let inner = &mut self.inner;
+            py.detach(|| inner.render_into(tile_size, highlight, buf));
+        }
+        Ok(out)
+    }
+
     /// Why the bot failed on env `i` this episode (a message), or None.
     fn bot_error(&mut self, i: usize) -> PyResult<Option<String>> {
         if i >= self.inner.len() {

@@ -195,6 +195,10 @@ class VecEnv:
         """Step every env; arrays are owned by the VecEnv and overwritten by the next call."""
     def bot_actions(self, out: npt.NDArray[np.int64] | None = None) -> npt.NDArray[np.int64]:
         """The bot's action for every env, in parallel; ``-1`` where the bot failed."""
+    def render(
+        self, tile_size: int = 28, highlight: bool = False, out: npt.NDArray[np.uint8] | None = None
+    ) -> npt.NDArray[np.uint8]:
+        """Every env's full frame (num_envs, H, W, 3), in parallel; Minigrid's ``get_frame`` per env."""
     def bot_error(self, i: int) -> str | None:
         """Why the bot failed on env ``i`` this episode, or None."""
 

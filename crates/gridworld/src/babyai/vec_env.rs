@@ -184,6 +184,28 @@ impl VecEnv {
         });
     }
 
+    /// `(height, width)` in pixels of every env's full frame at `tile_size`, or `None` if the
+    /// envs' grids differ in size.
+    pub fn frame_shape(&self, tile_size: usize) -> Option<(usize, usize)> {
+        let first = self.envs.first()?.env.frame_shape(tile_size);
+        self.envs.iter().all(|e| e.env.frame_shape(tile_size) == first).then_some(first)
+    }
+
+    /// Every env's full top-down frame (Minigrid's `get_frame`), rendered in parallel into `out`
+    /// (`num_envs x H x W x 3`). Panics if the frames differ in shape or `out` has the wrong length
+    /// (check [`VecEnv::frame_shape`] first).
+    pub fn render_into(&mut self, tile_size: usize, highlight: bool, out: &mut [u8]) {
+        let (h, w) = self.frame_shape(tile_size).expect("envs render frames of one shape");
+        assert_eq!(
+            out.len(),
+            self.envs.len() * h * w * 3,
+            "render_into: buffer length must be num_envs x H x W x 3"
+        );
+        self.envs.par_iter_mut().zip(out.par_chunks_mut(h * w * 3)).for_each(|(env, frame)| {
+            env.env.render_into(tile_size, highlight, frame);
+        });
+    }
+
     /// Use bots in `mode` from the next [`VecEnv::bot_actions`] on.
     pub fn set_bot_mode(&mut self, mode: BotMode) {
         self.envs.iter_mut().for_each(|e| e.set_bot_mode(mode));
