@@ -13,6 +13,11 @@ def build_parser() -> argparse.ArgumentParser:
     from nlgoals import demo
 
     demo.add_arguments(sub.add_parser("demo", help=demo.__doc__.splitlines()[0], description=demo.__doc__))
+    from nlgoals.train import cbc
+
+    cbc.add_arguments(
+        sub.add_parser("train-rcbc", help="behaviour-clone an RCBC policy on a dataset", description=cbc.__doc__)
+    )
     return parser
 
 

@@ -1,0 +1,212 @@
+"""Behaviour cloning of a CBC policy on a generated dataset.
+
+Today this trains RCBC (thesis §3.3.2, spec §2.5): the specification is the success reward times
+the one-hot task, the post-success step is dropped, every kept frame is trained on its action.
+GCBC plugs in the same loop once CLIPT goals exist. Checkpoints are self-contained (weights, the
+full config, optimiser and RNG state) so training resumes exactly and loading needs no network.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader
+from tqdm import tqdm
+
+from nlgoals.data import EpisodeDataset, collate
+from nlgoals.models import CBCPolicy, PolicyConfig, rcbc_spec
+
+#: Per-channel statistics frames are normalised with (CLIP's, as the reference fed CLIP-normalised
+#: frames to the CNN).
+FRAME_MEAN = (0.48145466, 0.4578275, 0.40821073)
+FRAME_STD = (0.26862954, 0.26130258, 0.27577711)
+
+
+@dataclass
+class CBCTrainConfig:
+    """One training run."""
+
+    #: Dataset directory (``gen-dataset`` output).
+    data: str
+    #: Output directory (checkpoint, CSV log, config).
+    out: str
+    #: "reward" (RCBC). ("goal", GCBC, arrives with CLIPT.)
+    conditioning: str = "reward"
+    policy: PolicyConfig = field(default_factory=lambda: PolicyConfig(spec_dim=0, hidden_dim=2048))
+    #: Frames are rendered at this tile size (8: 64x64 frames for 8x8 grids).
+    tile_size: int = 8
+    batch_size: int = 64
+    epochs: int = 10
+    #: Adam learning rate (the reference's RCBC default 5e-4; the thesis says GCBC's 5e-5).
+    lr: float = 5e-4
+    seed: int = 1
+    #: Stop after this many optimiser steps (None: full epochs).
+    max_steps: int | None = None
+    num_workers: int = 0
+    log_every: int = 50
+
+
+def normalise_frames(frames: torch.Tensor) -> torch.Tensor:
+    """uint8 (..., 3, H, W) -> float, scaled to [0, 1] then standardised per channel."""
+    mean = torch.tensor(FRAME_MEAN, device=frames.device).view(3, 1, 1)
+    std = torch.tensor(FRAME_STD, device=frames.device).view(3, 1, 1)
+    return (frames.float() / 255.0 - mean) / std
+
+
+def rcbc_batch(batch: dict, num_tasks: int) -> tuple[torch.Tensor, ...]:
+    """RCBC's view of a batch (``convention='states'``): the k frames before success with their
+    actions, and reward x one-hot task from the final kept step's reward."""
+    lens = batch["length"]  # k actions -> k kept frames (the post-success state is dropped)
+    frames = normalise_frames(batch["frames"])
+    proprio = batch["directions"].unsqueeze(-1)
+    actions = batch["actions"]
+    final_reward = batch["rewards"].gather(1, (lens - 1).unsqueeze(1)).squeeze(1)
+    spec = rcbc_spec(final_reward, batch["task"], num_tasks)
+    return frames, proprio, spec, lens, actions
+
+
+def _config_to_dict(config: CBCTrainConfig) -> dict:
+    return dataclasses.asdict(config)
+
+
+def _config_from_dict(d: dict) -> CBCTrainConfig:
+    d = dict(d)
+    d["policy"] = PolicyConfig(**d["policy"])
+    return CBCTrainConfig(**d)
+
+
+def load_checkpoint(path: str | os.PathLike) -> tuple[CBCPolicy, CBCTrainConfig, dict]:
+    """A trained policy, its config and the raw checkpoint (offline: everything is in the file)."""
+    ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    config = _config_from_dict(ckpt["config"])
+    policy = CBCPolicy(config.policy)
+    policy.load_state_dict(ckpt["policy"])
+    return policy, config, ckpt
+
+
+def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = True) -> Path:
+    """Train, writing ``out/checkpoint.pt`` after every epoch and ``out/log.csv`` as it goes;
+    resumes from the checkpoint if there is one. Returns the checkpoint path."""
+    if config.conditioning != "reward":
+        raise ValueError(f"conditioning {config.conditioning!r}: only 'reward' (RCBC) is implemented yet")
+    out = Path(config.out)
+    out.mkdir(parents=True, exist_ok=True)
+    dataset = EpisodeDataset(config.data, split="train", tile_size=config.tile_size, convention="states")
+    num_tasks = len(dataset.native.tasks)
+    config = dataclasses.replace(config, policy=dataclasses.replace(config.policy, spec_dim=num_tasks))
+    torch.manual_seed(config.seed)
+    policy = CBCPolicy(config.policy)
+    optimiser = torch.optim.Adam([p for p in policy.parameters() if p.requires_grad], lr=config.lr)
+    ckpt_path = out / "checkpoint.pt"
+    epoch, step = 0, 0
+    if resume and ckpt_path.exists():
+        _, saved_config, ckpt = load_checkpoint(ckpt_path)
+        if _config_to_dict(saved_config) != _config_to_dict(config):
+            raise ValueError(f"{ckpt_path} was trained with another configuration; use another out")
+        policy.load_state_dict(ckpt["policy"])
+        optimiser.load_state_dict(ckpt["optimiser"])
+        epoch, step = ckpt["epoch"], ckpt["step"]
+        torch.set_rng_state(ckpt["torch_rng"])
+    (out / "config.json").write_text(json.dumps(_config_to_dict(config), indent=2) + "\n")
+    log_new = not (out / "log.csv").exists() or step == 0
+    with open(out / "log.csv", "w" if log_new else "a", newline="") as log_file:
+        log = csv.writer(log_file)
+        if log_new:
+            log.writerow(["epoch", "step", "loss", "action_acc", "frames_per_s"])
+        while epoch < config.epochs and (config.max_steps is None or step < config.max_steps):
+            generator = torch.Generator().manual_seed(config.seed * 1_000_003 + epoch)
+            loader = DataLoader(
+                dataset,
+                batch_size=config.batch_size,
+                shuffle=True,
+                generator=generator,
+                num_workers=config.num_workers,
+                collate_fn=collate,
+                drop_last=True,
+            )
+            policy.train()
+            bar = tqdm(loader, desc=f"epoch {epoch + 1}/{config.epochs}", disable=not progress, leave=False)
+            losses, correct, total, frames_seen, t0 = [], 0, 0, 0, time.perf_counter()
+            for batch in bar:
+                frames, proprio, spec, lens, actions = rcbc_batch(batch, num_tasks)
+                out_ = policy(frames, proprio, spec, lens)
+                loss = policy.loss(out_, actions, lens)
+                optimiser.zero_grad(set_to_none=True)
+                loss.backward()
+                optimiser.step()
+                step += 1
+                losses.append(loss.item())
+                with torch.no_grad():
+                    target = torch.nn.utils.rnn.pack_padded_sequence(
+                        actions, lens.cpu(), batch_first=True, enforce_sorted=False
+                    ).data
+                    correct += int((policy.actor.act(out_) == target).sum())
+                    total += int(lens.sum())
+                frames_seen += int(lens.sum())
+                last = step == config.max_steps or len(losses) == len(loader)
+                if step % config.log_every == 0 or last:
+                    rate = frames_seen / (time.perf_counter() - t0)
+                    log.writerow(
+                        [epoch, step, float(np.mean(losses[-config.log_every :])), correct / max(total, 1), rate]
+                    )
+                    log_file.flush()
+                    bar.set_postfix(
+                        loss=f"{np.mean(losses[-config.log_every :]):.3f}", acc=f"{correct / max(total, 1):.3f}"
+                    )
+                if config.max_steps is not None and step >= config.max_steps:
+                    break
+            epoch += 1
+            torch.save(
+                {
+                    "config": _config_to_dict(config),
+                    "policy": policy.state_dict(),
+                    "optimiser": optimiser.state_dict(),
+                    "epoch": epoch,
+                    "step": step,
+                    "epoch_loss": float(np.mean(losses)) if losses else None,
+                    "torch_rng": torch.get_rng_state(),
+                },
+                ckpt_path,
+            )
+    return ckpt_path
+
+
+def add_arguments(p) -> None:
+    """``nlgoals train-rcbc`` flags."""
+    p.add_argument("--data", required=True, help="dataset directory (gen-dataset output)")
+    p.add_argument("--out", required=True, help="run directory (checkpoint.pt, log.csv, config.json)")
+    p.add_argument("--epochs", type=int, default=10)
+    p.add_argument("--batch-size", type=int, default=64)
+    p.add_argument("--lr", type=float, default=5e-4)
+    p.add_argument("--hidden", type=int, default=2048, help="GRU hidden size (thesis 2048)")
+    p.add_argument("--tile-size", type=int, default=8, help="frame tile size (8: 64x64 frames)")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--max-steps", type=int, default=None)
+    p.add_argument("--num-workers", type=int, default=0, help="DataLoader workers")
+    p.set_defaults(run=_run)
+
+
+def _run(args) -> int:
+    config = CBCTrainConfig(
+        data=args.data,
+        out=args.out,
+        policy=PolicyConfig(spec_dim=0, hidden_dim=args.hidden),
+        tile_size=args.tile_size,
+        batch_size=args.batch_size,
+        epochs=args.epochs,
+        lr=args.lr,
+        seed=args.seed,
+        max_steps=args.max_steps,
+        num_workers=args.num_workers,
+    )
+    path = train_cbc(config)
+    print(f"wrote {path}")
+    return 0

@@ -1,0 +1,94 @@
+"""The behaviour-cloning loop: RCBC learns on a tiny dataset, checkpoints hold everything needed to
+reload the policy, and an interrupted run resumes to the same weights as an uninterrupted one."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+
+import pytest
+import torch
+
+import nlgoals_rs
+from nlgoals.models import PolicyConfig
+from nlgoals.train import CBCTrainConfig, load_checkpoint, train_cbc
+from nlgoals.train.cbc import rcbc_batch
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    out = tmp_path_factory.mktemp("train") / "ds"
+    nlgoals_rs.gen_dataset_main(
+        [
+            "--preset",
+            "babyai-small",
+            "--episodes",
+            "256",
+            "--val-episodes",
+            "0",
+            "--shards",
+            "1",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
+    return str(out)
+
+
+def config(data, out, **kw):
+    policy = PolicyConfig(spec_dim=0, hidden_dim=32, perception_dim=16)
+    return CBCTrainConfig(
+        data=data, out=str(out), policy=policy, tile_size=5, batch_size=32, lr=3e-3, log_every=4, **kw
+    )
+
+
+def test_rcbc_batches_drop_the_post_success_step_and_condition_on_reward_and_task(data):
+    ds = nlgoals_rs.Dataset(data)
+    from nlgoals.data import EpisodeDataset
+
+    batch = EpisodeDataset(data, tile_size=5, convention="states").__getitems__([0, 1, 2])
+    frames, proprio, spec, lens, actions = rcbc_batch(batch, 6)
+    for i in range(3):
+        ep = ds[i]
+        k = len(ep["actions"])
+        assert lens[i] == k and actions[i, :k].tolist() == list(ep["actions"])
+        assert spec[i].nonzero().flatten().tolist() == [ep["task"]]
+        assert spec[i, ep["task"]].item() == pytest.approx(float(ep["rewards"][-1]))
+    assert frames.dtype == torch.float32 and frames.shape[2] == 3 and proprio.shape[-1] == 1
+
+
+def test_rcbc_learns_and_its_checkpoint_reloads(data, tmp_path):
+    path = train_cbc(config(data, tmp_path / "run", epochs=4), progress=False)
+    policy, cfg, ckpt = load_checkpoint(path)
+    assert cfg.policy.spec_dim == 6 and ckpt["epoch"] == 4
+    with open(tmp_path / "run" / "log.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert rows, "the log has rows"
+    losses = [float(r["loss"]) for r in rows]
+    assert losses[-1] < 0.8 * losses[0], losses
+    assert float(rows[-1]["action_acc"]) > float(rows[0]["action_acc"])
+    # Reloaded weights act exactly as the saved ones.
+    policy.eval()
+    x = torch.randn(1, 3, 40, 40)
+    policy.reset()
+    a = policy.step(x, torch.zeros(1, 1), torch.zeros(1, 6))
+    again, _, _ = load_checkpoint(path)
+    again.eval()
+    assert torch.equal(a, again.step(x, torch.zeros(1, 1), torch.zeros(1, 6)))
+
+
+def test_an_interrupted_run_resumes_to_the_same_weights(data, tmp_path):
+    whole = train_cbc(config(data, tmp_path / "whole", epochs=2), progress=False)
+    part = config(data, tmp_path / "part", epochs=2)
+    train_cbc(dataclasses.replace(part, epochs=1), progress=False)  # "killed" after one epoch
+    with pytest.raises(ValueError, match="another configuration"):
+        train_cbc(part, progress=False)  # epochs differ from the saved run's: refused
+    ckpt = torch.load(tmp_path / "part" / "checkpoint.pt", weights_only=False)
+    ckpt["config"]["epochs"] = 2  # the same run, asked to go on to 2 epochs
+    torch.save(ckpt, tmp_path / "part" / "checkpoint.pt")
+    resumed = train_cbc(part, progress=False)
+    a, b = torch.load(whole, weights_only=False), torch.load(resumed, weights_only=False)
+    assert a["step"] == b["step"]
+    for k, v in a["policy"].items():
+        assert torch.equal(v, b["policy"][k]), k
