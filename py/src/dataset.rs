@@ -300,7 +300,7 @@ impl PyDataset {
     /// top-down render of each stored state.
     #[pyo3(signature = (i, tile_size=28))]
     fn render<'py>(&self, py: Python<'py>, i: isize, tile_size: usize) -> PyResult<Bound<'py, PyAny>> {
-        check_tile(tile_size)?;
+        crate::check_tile_size(tile_size)?;
         let g = self.global(i)?;
         let ep = py.detach(|| self.inner.episode(g)).map_err(|e| data_err(py, &e))?;
         let (h, w) = frame_shape(&ep, tile_size);
@@ -350,7 +350,7 @@ impl PyDataset {
                 return Err(PyValueError::new_err(format!("frame_size must be in 1..=4096, got {fs}")));
             }
         }
-        check_tile(tile_size)?;
+        crate::check_tile_size(tile_size)?;
         let mode = parse_frames(frames)?;
         let reference = match convention {
             "reference" => true,
@@ -538,14 +538,6 @@ fn blit(dst: &mut [u8], (h, w): (usize, usize), src: &[u8], (eh, ew): (usize, us
     for y in 0..eh {
         let o = ((top + y) * w + left) * 3;
         dst[o..o + ew * 3].copy_from_slice(&src[y * ew * 3..(y + 1) * ew * 3]);
-    }
-}
-
-fn check_tile(tile_size: usize) -> PyResult<()> {
-    if (1..=64).contains(&tile_size) {
-        Ok(())
-    } else {
-        Err(PyValueError::new_err(format!("tile_size must be in 1..=64, got {tile_size}")))
     }
 }
 

@@ -769,7 +769,8 @@ fn describe_array(obj: &Bound<'_, PyAny>) -> String {
 /// Largest frame `render` will allocate; beyond it an allocation failure would abort the process.
 const MAX_FRAME_BYTES: usize = 1 << 31;
 
-fn check_tile_size(tile_size: usize) -> PyResult<()> {
+/// `tile_size` in 1..=1024, or a ValueError naming it.
+pub(crate) fn check_tile_size(tile_size: usize) -> PyResult<()> {
     if tile_size == 0 || tile_size > 1024 {
         return Err(PyValueError::new_err(format!("tile_size must be in 1..=1024, got {tile_size}")));
     }

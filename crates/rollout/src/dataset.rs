@@ -165,10 +165,7 @@ fn check_config_file(config: &GenConfig, opts: &RunOptions, specs: &[ShardSpec])
         )));
     }
     if path.exists() {
-        let text = std::fs::read_to_string(&path).map_err(io(&path))?;
-        let existing: GenConfig = serde_json::from_str(&text).map_err(|e| {
-            GenError::Conflict(format!("{}: not a generator configuration ({e})", path.display()))
-        })?;
+        let existing = read_config(&path)?;
         if existing != *config {
             return Err(GenError::Conflict(format!(
                 "{} holds a different configuration ({}); choose another --out",
@@ -181,6 +178,13 @@ fn check_config_file(config: &GenConfig, opts: &RunOptions, specs: &[ShardSpec])
         write_atomic(&path, text.as_bytes()).map_err(io(&path))?;
     }
     Ok(())
+}
+
+/// A dataset's `config.json`.
+fn read_config(path: &Path) -> Result<GenConfig, GenError> {
+    let text = std::fs::read_to_string(path).map_err(io(path))?;
+    serde_json::from_str(&text)
+        .map_err(|e| GenError::Conflict(format!("{}: not a generator configuration ({e})", path.display())))
 }
 
 fn config_difference(a: &GenConfig, b: &GenConfig) -> String {
@@ -342,11 +346,7 @@ fn split_summary(shards: &[(Shard, ShardEntry)], tasks: usize) -> SplitSummary {
 
 /// Check every shard of the dataset in `out` and write `manifest.json`.
 pub fn finalize(out: &Path) -> Result<Manifest, GenError> {
-    let path = out.join(CONFIG_FILE);
-    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
-    let config: GenConfig = serde_json::from_str(&text).map_err(|e| {
-        GenError::Conflict(format!("{}: not a generator configuration ({e})", path.display()))
-    })?;
+    let config = read_config(&out.join(CONFIG_FILE))?;
     let mut splits = BTreeMap::new();
     let mut generator = None;
     for split in ["train", "val"] {
