@@ -343,3 +343,5 @@ def test_the_launcher_refuses_to_overwrite_and_resumes(tmp_path, capsys):
     assert main([*flags, "--seed", "1", "--out", str(out), "--resume"]) == 2
     assert "fields differing: seed" in capsys.readouterr().err
     assert main(["--help"]) == 0 and "--ray-address" in capsys.readouterr().out
+    assert main([*flags, "--out", str(out), "--ray", "--num-parts", "2", "--part", "1"]) == 2
+    assert "--part" in capsys.readouterr().err

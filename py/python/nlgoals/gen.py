@@ -37,6 +37,8 @@ def run_on_ray(config: dict, opts: dict, *, address: str | None, cpus_per_task: 
 
     if opts["out"] is None:
         raise ValueError("--out: give an output directory")
+    if opts["part"] != 0:
+        raise ValueError("--part: with --ray every part runs as its own task; give only --num-parts")
     config_json = json.dumps(config)
     files = nlgoals_rs.part_shards(config_json, 0, 1)
     num_shards = len(files)
