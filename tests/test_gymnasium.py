@@ -176,6 +176,38 @@ def test_vec_env_equals_single_envs_seeded_seed_plus_i():
             assert (r[i], te[i], tr[i]) == (ri, tei, tri)
 
 
+def test_vec_env_without_autoreset_per_env_seeds_and_front_cells_equal_minigrid():
+    # Evaluation's view of a VecEnv: arbitrary seeds, envs that stay ended, and the faced cell.
+    seeds = [7, 1_000_000_000, 3, 123_456]
+    vec = nlgoals_rs.VecEnv("BabyAI-GoToLocal-v0", len(seeds), autoreset=False, max_steps=30)
+    assert not vec.autoreset
+    vec.reset(seeds=seeds)
+    refs = [gym.make("BabyAI-GoToLocal-v0", max_steps=30).unwrapped for _ in seeds]
+    for env, s in zip(refs, seeds, strict=True):
+        with contextlib.redirect_stdout(io.StringIO()):
+            env.reset(seed=s)
+    assert vec.missions() == [e.mission for e in refs]
+    rng = np.random.default_rng(5)
+    ended = 0
+    for _ in range(40):
+        a = rng.integers(0, 7, size=len(seeds))
+        o, r, te, tr, _ = vec.step(a)
+        fronts = vec.front_cells()
+        for i, env in enumerate(refs):
+            obs_i, ri, tei, tri, _ = env.step(int(a[i]))
+            np.testing.assert_array_equal(o["image"][i], obs_i["image"])
+            assert (r[i], te[i], tr[i]) == (ri, tei, tri)
+            cell = env.grid.get(*env.front_pos)
+            expected = cell.encode() if cell is not None else (1, 0, 0)
+            assert tuple(fronts[i]) == tuple(expected)
+            ended += int(tei or tri)
+    assert ended > 0, "some episode must end (and stay ended)"
+    with pytest.raises(ValueError, match="not both"):
+        vec.reset(seed=1, seeds=seeds)
+    with pytest.raises(ValueError, match="invalid seeds: has length 2"):
+        vec.reset(seeds=[1, 2])
+
+
 def test_vec_env_errors_name_the_env():
     vec = nlgoals_rs.VecEnv("BabyAI-GoToObj-v0", 3, seed=0)
     with pytest.raises(ValueError, match=r"env 1 \(actions\[1\]\)"):

@@ -969,7 +969,7 @@ struct PyVecEnv {
 impl PyVecEnv {
     #[new]
     #[pyo3(signature = (level_id, num_envs, seed=None, max_steps=None, agent_view_size=7, done_actions=false,
-                        confound=None, decorrelate=false, bot_mode="faithful"))]
+                        confound=None, decorrelate=false, bot_mode="faithful", autoreset=true))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -982,6 +982,7 @@ impl PyVecEnv {
         confound: Option<Vec<(String, String)>>,
         decorrelate: bool,
         bot_mode: &str,
+        autoreset: bool,
     ) -> PyResult<Self> {
         let (config, options) =
             level_setup(level_id, max_steps, agent_view_size, done_actions, confound, decorrelate)?;
@@ -989,6 +990,7 @@ impl PyVecEnv {
         let bot_mode = parse_bot_mode(bot_mode)?;
         let mut inner = py.detach(|| VecEnv::new(config, options, num_envs, seed)).map_err(env_err)?;
         inner.set_bot_mode(bot_mode);
+        inner.set_autoreset(autoreset);
         let v = agent_view_size;
         Self {
             inner,
@@ -1018,19 +1020,25 @@ impl PyVecEnv {
         self.inner.envs().iter().map(|e| e.env.mission.clone()).collect()
     }
 
-    /// Reset every env (env `i` with `seed + i`); returns `(obs, info)`.
-    #[pyo3(signature = (seed=None))]
+    /// Reset every env (env `i` with `seed + i`, or with `seeds[i]`); returns `(obs, info)`.
+    #[pyo3(signature = (seed=None, seeds=None))]
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
         seed: Option<&Bound<'py, PyAny>>,
+        seeds: Option<Vec<Bound<'py, PyAny>>>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let seed = seed.map(seed_u128).transpose()?;
+        let seeds = seeds.map(|s| s.iter().map(seed_u128).collect::<PyResult<Vec<_>>>()).transpose()?;
         {
             let mut obs = self.obs.bind(py).readwrite();
             let buf = obs.as_slice_mut().map_err(|_| PyValueError::new_err("obs buffer not contiguous"))?;
             let inner = &mut self.inner;
-            py.detach(|| inner.reset(seed, Some(buf))).map_err(env_err)?;
+            match (seed, seeds) {
+                (Some(_), Some(_)) => return Err(PyValueError::new_err("give seed or seeds, not both")),
+                (_, Some(seeds)) => py.detach(|| inner.reset_seeds(&seeds, Some(buf))).map_err(env_err)?,
+                (seed, None) => py.detach(|| inner.reset(seed, Some(buf))).map_err(env_err)?,
+            }
         }
         self.missions = PyList::new(py, self.missions())?.unbind();
         {
@@ -1154,6 +1162,39 @@ impl PyVecEnv {
             py.detach(|| inner.render_into(tile_size, highlight, buf));
         }
         Ok(out)
+    }
+
+    /// Minigrid's encoding of the cell each agent faces, (num_envs, 3) uint8 (type, colour,
+    /// state); fills `out` if given.
+    #[pyo3(signature = (out=None))]
+    fn front_cells<'py>(
+        &self,
+        py: Python<'py>,
+        out: Option<Bound<'py, PyArray2<u8>>>,
+    ) -> PyResult<Bound<'py, PyArray2<u8>>> {
+        let n = self.inner.len();
+        let out = match out {
+            Some(o) if o.shape() == [n, 3] => o,
+            Some(o) => {
+                return Err(PyValueError::new_err(format!(
+                    "out has shape {:?}, expected ({n}, 3)",
+                    o.shape()
+                )))
+            }
+            None => PyArray2::zeros(py, [n, 3], false),
+        };
+        {
+            let mut rw = out.readwrite();
+            let buf = rw.as_slice_mut().map_err(|_| PyValueError::new_err("out must be C-contiguous"))?;
+            self.inner.front_cells(buf);
+        }
+        Ok(out)
+    }
+
+    /// Whether ended episodes reset within `step` (see the constructor's `autoreset`).
+    #[getter]
+    fn autoreset(&self) -> bool {
+        self.inner.autoreset()
     }
 
     /// Why the bot failed on env `i` this episode (a message), or None.

@@ -1,6 +1,7 @@
 """Type stubs for the native module ``nlgoals_rs._native``."""
 
 import os
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -181,14 +182,20 @@ class VecEnv:
         confound: list[tuple[str, str]] | None = None,
         decorrelate: bool = False,
         bot_mode: str = "faithful",
+        autoreset: bool = True,
     ) -> None: ...
     @property
     def num_envs(self) -> int: ...
+    @property
+    def autoreset(self) -> bool:
+        """Whether ended episodes reset within ``step``; without, an ended env stays as it ended."""
     def __len__(self) -> int: ...
     def missions(self) -> list[str]:
         """Current missions (a fresh list)."""
-    def reset(self, seed: int | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
-        """Reset all envs (env ``i`` with ``seed + i``); returns ``(obs, info)``."""
+    def reset(
+        self, seed: int | None = None, seeds: Sequence[int] | None = None
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Reset all envs (env ``i`` with ``seed + i``, or with ``seeds[i]``); returns ``(obs, info)``."""
     def step(
         self, actions: npt.NDArray[np.int64]
     ) -> tuple[dict[str, Any], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_], dict[str, Any]]:
@@ -199,6 +206,8 @@ class VecEnv:
         self, tile_size: int = 28, highlight: bool = False, out: npt.NDArray[np.uint8] | None = None
     ) -> npt.NDArray[np.uint8]:
         """Every env's full frame (num_envs, H, W, 3), in parallel; Minigrid's ``get_frame`` per env."""
+    def front_cells(self, out: npt.NDArray[np.uint8] | None = None) -> npt.NDArray[np.uint8]:
+        """Minigrid's (type, colour, state) encoding of the cell each agent faces, (num_envs, 3)."""
     def bot_error(self, i: int) -> str | None:
         """Why the bot failed on env ``i`` this episode, or None."""
 

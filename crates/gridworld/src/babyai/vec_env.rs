@@ -51,6 +51,7 @@ const MIN_ENVS_PER_TASK: usize = 32;
 pub struct VecEnv {
     envs: Vec<BabyAiEnv>,
     view: usize,
+    autoreset: bool,
 }
 
 /// Per-env output buffers of one `step`, each of length `num_envs` (images `num_envs * V * V * 3`).
@@ -84,7 +85,7 @@ impl VecEnv {
         }
         let view = options.agent_view_size;
         let proto = BabyAiEnv::new(config, options)?;
-        let mut v = Self { envs: vec![proto; num_envs], view };
+        let mut v = Self { envs: vec![proto; num_envs], view, autoreset: true };
         v.reset(seed, None)?;
         Ok(v)
     }
@@ -107,6 +108,59 @@ impl VecEnv {
     /// The envs, mutably (e.g. for an expert to act on).
     pub fn envs_mut(&mut self) -> &mut [BabyAiEnv] {
         &mut self.envs
+    }
+
+    /// Whether ended episodes reset within `step` (the default). Without it an ended env stays as it
+    /// ended and can be stepped further, as a Minigrid env can (evaluation stops each env itself).
+    pub fn set_autoreset(&mut self, autoreset: bool) {
+        self.autoreset = autoreset;
+    }
+
+    /// Whether ended episodes reset within `step`.
+    pub fn autoreset(&self) -> bool {
+        self.autoreset
+    }
+
+    /// Reset env `i` with `seeds[i]`, in parallel (observations into `obs` if given), e.g. for
+    /// evaluation seeds that are not consecutive.
+    pub fn reset_seeds(&mut self, seeds: &[u128], obs: Option<&mut [u8]>) -> Result<(), EnvError> {
+        if seeds.len() != self.envs.len() {
+            return Err(EnvError::InvalidArgument {
+                name: "seeds",
+                reason: format!("has length {}, expected num_envs = {}", seeds.len(), self.envs.len()),
+            });
+        }
+        let n = self.view * self.view * 3;
+        let reset_one = |(env, &s): (&mut BabyAiEnv, &u128), out: Option<&mut [u8]>| {
+            env.reset(Some(&seed_words(s, 0)), out)
+        };
+        match obs {
+            Some(obs) => {
+                assert_eq!(obs.len(), n * self.envs.len(), "reset_seeds: wrong obs buffer length");
+                self.envs
+                    .par_iter_mut()
+                    .zip(seeds.par_iter())
+                    .zip(obs.par_chunks_mut(n))
+                    .map(|(e, o)| reset_one(e, Some(o)))
+                    .collect()
+            }
+            None => self.envs.par_iter_mut().zip(seeds.par_iter()).map(|e| reset_one(e, None)).collect(),
+        }
+    }
+
+    /// Minigrid's encoding `(type, colour, state)` of the cell in front of each agent, into `out`
+    /// (`num_envs * 3`): what the agent faces, e.g. to score reaching a distractor.
+    pub fn front_cells(&self, out: &mut [u8]) {
+        assert_eq!(out.len(), 3 * self.envs.len(), "front_cells: buffer length must be 3 x num_envs");
+        for (env, slot) in self.envs.iter().zip(out.chunks_mut(3)) {
+            let (x, y) = env.env.front_pos();
+            let code = if env.env.grid.in_bounds(x, y) {
+                env.env.grid.encode_cell(x as usize, y as usize)
+            } else {
+                [0, 0, 0]
+            };
+            slot.copy_from_slice(&code);
+        }
     }
 
     /// Reset every env (env `i` with `seed + i` if a seed is given), in parallel; observations go
@@ -149,6 +203,7 @@ impl VecEnv {
             "step: buffer lengths must match num_envs"
         );
         let StepBuffers { obs, directions, rewards, terminated, truncated, final_obs } = out;
+        let autoreset = self.autoreset;
         self.envs
             .par_iter_mut()
             .with_min_len(MIN_ENVS_PER_TASK)
@@ -165,7 +220,7 @@ impl VecEnv {
                 let res = env.step(act).map_err(|e| (i, e))?;
                 (*r, *te, *tr) = (res.reward, res.terminated, res.truncated);
                 env.env.observe_into(o);
-                if res.terminated || res.truncated {
+                if (res.terminated || res.truncated) && autoreset {
                     fo.copy_from_slice(o);
                     env.reset(None, Some(o)).map_err(|e| (i, e))?;
                 }
