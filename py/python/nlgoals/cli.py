@@ -18,6 +18,23 @@ def build_parser() -> argparse.ArgumentParser:
     cbc.add_arguments(
         sub.add_parser("train-rcbc", help="behaviour-clone an RCBC policy on a dataset", description=cbc.__doc__)
     )
+    from nlgoals.backbones import embedded
+
+    embedded.add_arguments(
+        sub.add_parser(
+            "pretrain-backbone",
+            help="pre-train the embedded image+text backbone on a babyai-play dataset",
+            description=embedded.__doc__,
+        )
+    )
+    reproduce = sub.add_parser("reproduce", help="run a whole experiment of the thesis").add_subparsers(
+        dest="experiment", required=True
+    )
+    from nlgoals.experiments import gmg
+
+    gmg.add_arguments(
+        reproduce.add_parser("gmg", help="the BabyAI goal-misgeneralization experiment", description=gmg.__doc__)
+    )
     return parser
 
 

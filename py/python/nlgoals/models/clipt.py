@@ -36,6 +36,12 @@ class CLIPTConfig:
     text_first: bool = False
 
 
+#: Input parts the masking ablation (thesis Table 4.3) can zero: the visual head's end frame, the
+#: textual head's text, or its start-frame context. "second_half" zeroes the second half of both
+#: heads' inputs in the thesis order (v_end and v_text), the thesis' "masked" row.
+MASKS = ("none", "vis_end", "txt_text", "txt_context", "second_half")
+
+
 def mlp(emb_dim: int) -> nn.Sequential:
     """Linear(2u -> u) -> ReLU -> Linear(u -> u)."""
     return nn.Sequential(nn.Linear(2 * emb_dim, emb_dim), nn.ReLU(), nn.Linear(emb_dim, emb_dim))
@@ -58,16 +64,30 @@ class CLIPT(nn.Module):
         self.visual_head = mlp(config.emb_dim)
         self.textual_head = mlp(config.emb_dim) if config.contextualize_text else None
         self.temperature = nn.Parameter(torch.tensor(INIT_LOGIT_SCALE))
+        #: The masking ablation in force (evaluation only; see ``MASKS``).
+        self.mask = "none"
+
+    def set_mask(self, mask: str) -> None:
+        """Zero part of the heads' inputs from now on (``MASKS``)."""
+        if mask not in MASKS:
+            raise ValueError(f"mask must be one of {MASKS}, got {mask!r}")
+        self.mask = mask
 
     def visual(self, start: torch.Tensor, end: torch.Tensor) -> torch.Tensor:
         """Visual trajectory embedding from the start and end frames' features (B, u)."""
+        if self.mask in ("vis_end", "second_half"):
+            end = torch.zeros_like(end)
         return self.visual_head(torch.cat([start, end], dim=-1).float())
 
     def textual(self, text: torch.Tensor, start: torch.Tensor) -> torch.Tensor:
         """Textual trajectory embedding: the text feature (phase 1) or the head over it and the
         start frame (phase 2)."""
+        if self.mask in ("txt_text", "second_half"):
+            text = torch.zeros_like(text)
         if self.textual_head is None:
             return text.float()
+        if self.mask == "txt_context":
+            start = torch.zeros_like(start)
         pair = [text, start] if self.config.text_first else [start, text]
         return self.textual_head(torch.cat(pair, dim=-1).float())
 

@@ -1,9 +1,16 @@
-"""Behaviour cloning of a CBC policy on a generated dataset.
+"""Behaviour cloning of a CBC policy on a generated dataset (thesis §3.3, spec §2.3-2.5).
 
-Today this trains RCBC (thesis §3.3.2, spec §2.5): the specification is the success reward times
-the one-hot task, the post-success step is dropped, every kept frame is trained on its action.
-GCBC plugs in the same loop once CLIPT goals exist. Checkpoints are self-contained (weights, the
-full config, optimiser and RNG state) so training resumes exactly and loading needs no network.
+Every episode is seen as its k states before success and their k actions (the post-success step is
+dropped). What conditions the policy:
+
+- ``reward`` (RCBC): the success reward times the one-hot task;
+- ``goal`` (GCBC): CLIPT's visual embedding of [first frame ; final frame], computed once per
+  episode through the frozen backbone (the reference trained GCBC on visual goals only);
+- ``multimodal`` (GCBC^MM, thesis §4.3.2): a fair coin per batch picks the visual embedding or the
+  textual one (CLIPT-1P: the backbone's text feature of the mission).
+
+Checkpoints are self-contained (weights, the full config, CLIPT and its backbone, optimiser and RNG
+state) so training resumes exactly and loading needs no network.
 """
 
 from __future__ import annotations
@@ -24,6 +31,8 @@ from tqdm import tqdm
 from nlgoals.data import EpisodeDataset, collate
 from nlgoals.models import CBCPolicy, PolicyConfig, rcbc_spec
 
+CONDITIONINGS = ("reward", "goal", "multimodal")
+
 #: Per-channel statistics frames are normalised with (CLIP's, as the reference fed CLIP-normalised
 #: frames to the CNN).
 FRAME_MEAN = (0.48145466, 0.4578275, 0.40821073)
@@ -38,8 +47,12 @@ class CBCTrainConfig:
     data: str
     #: Output directory (checkpoint, CSV log, config).
     out: str
-    #: "reward" (RCBC). ("goal", GCBC, arrives with CLIPT.)
+    #: "reward" (RCBC), "goal" (GCBC on visual goals) or "multimodal" (GCBC on both).
     conditioning: str = "reward"
+    #: The CLIPT checkpoint for "goal"/"multimodal" (2P for GCBC, 1P for the multimodal one).
+    clipt: str | None = None
+    #: Where backbone features of the dataset are cached (default: ``out/features``).
+    feature_cache: str | None = None
     policy: PolicyConfig = field(default_factory=lambda: PolicyConfig(spec_dim=0, hidden_dim=2048))
     #: Frames are rendered at this tile size (8: 64x64 frames for 8x8 grids).
     tile_size: int = 8
@@ -73,6 +86,28 @@ def rcbc_batch(batch: dict, num_tasks: int) -> tuple[torch.Tensor, ...]:
     return frames, proprio, spec, lens, actions
 
 
+class GoalTable:
+    """CLIPT goal embeddings of every episode, visual and textual, looked up by global id."""
+
+    def __init__(self, clipt_path: str, data: str, cache_dir: str, progress: bool):
+        from nlgoals.backbones import load_backbone
+        from nlgoals.features import cached_features
+        from nlgoals.train.clipt import load_clipt
+
+        self.clipt, self.clipt_ckpt = load_clipt(clipt_path)
+        backbone = load_backbone(self.clipt_ckpt["backbone"])
+        feats = cached_features(backbone, data, cache_dir, progress=progress)
+        with torch.no_grad():
+            start, end, text = (torch.from_numpy(a) for a in (feats.start, feats.end, feats.text))
+            self.visual = self.clipt.visual(start, end)
+            self.textual = self.clipt.textual(text, start)
+        self.dim = self.visual.shape[1]
+
+    def spec(self, ids: torch.Tensor, modality: str) -> torch.Tensor:
+        """(B, dim) goal embeddings of the episodes ``ids``."""
+        return (self.visual if modality == "visual" else self.textual)[ids]
+
+
 def _config_to_dict(config: CBCTrainConfig) -> dict:
     return dataclasses.asdict(config)
 
@@ -84,8 +119,14 @@ def _config_from_dict(d: dict) -> CBCTrainConfig:
 
 
 def load_checkpoint(path: str | os.PathLike) -> tuple[CBCPolicy, CBCTrainConfig, dict]:
-    """A trained policy, its config and the raw checkpoint (offline: everything is in the file)."""
-    ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    """A trained policy, its config and the raw checkpoint (offline: everything is in the file,
+    including, for GCBC, the CLIPT checkpoint under ``"clipt"`` with its backbone)."""
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"policy checkpoint {path} does not exist") from None
+    if not isinstance(ckpt, dict) or "policy" not in ckpt:
+        raise ValueError(f"{path} is not a policy checkpoint (no 'policy' field)")
     config = _config_from_dict(ckpt["config"])
     policy = CBCPolicy(config.policy)
     policy.load_state_dict(ckpt["policy"])
@@ -95,13 +136,22 @@ def load_checkpoint(path: str | os.PathLike) -> tuple[CBCPolicy, CBCTrainConfig,
 def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = True) -> Path:
     """Train, writing ``out/checkpoint.pt`` after every epoch and ``out/log.csv`` as it goes;
     resumes from the checkpoint if there is one. Returns the checkpoint path."""
-    if config.conditioning != "reward":
-        raise ValueError(f"conditioning {config.conditioning!r}: only 'reward' (RCBC) is implemented yet")
+    if config.conditioning not in CONDITIONINGS:
+        raise ValueError(f"conditioning must be one of {CONDITIONINGS}, got {config.conditioning!r}")
+    if config.conditioning != "reward" and config.clipt is None:
+        raise ValueError(f"conditioning {config.conditioning!r} needs a CLIPT checkpoint (clipt=...)")
     out = Path(config.out)
     out.mkdir(parents=True, exist_ok=True)
     dataset = EpisodeDataset(config.data, split="train", tile_size=config.tile_size, convention="states")
-    num_tasks = len(dataset.native.tasks)
-    config = dataclasses.replace(config, policy=dataclasses.replace(config.policy, spec_dim=num_tasks))
+    tasks = list(dataset.native.tasks)
+    goals = None
+    if config.conditioning == "reward":
+        spec_dim = len(tasks)
+    else:
+        goals = GoalTable(config.clipt, config.data, config.feature_cache or str(out / "features"), progress)
+        spec_dim = goals.dim
+    config = dataclasses.replace(config, policy=dataclasses.replace(config.policy, spec_dim=spec_dim))
+    coin = np.random.default_rng(config.seed + 99)
     torch.manual_seed(config.seed)
     policy = CBCPolicy(config.policy)
     optimiser = torch.optim.Adam([p for p in policy.parameters() if p.requires_grad], lr=config.lr)
@@ -115,6 +165,7 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
         optimiser.load_state_dict(ckpt["optimiser"])
         epoch, step = ckpt["epoch"], ckpt["step"]
         torch.set_rng_state(ckpt["torch_rng"])
+        coin = ckpt["coin_rng"]
     (out / "config.json").write_text(json.dumps(_config_to_dict(config), indent=2) + "\n")
     log_new = not (out / "log.csv").exists() or step == 0
     with open(out / "log.csv", "w" if log_new else "a", newline="") as log_file:
@@ -136,7 +187,10 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
             bar = tqdm(loader, desc=f"epoch {epoch + 1}/{config.epochs}", disable=not progress, leave=False)
             losses, correct, total, frames_seen, t0 = [], 0, 0, 0, time.perf_counter()
             for batch in bar:
-                frames, proprio, spec, lens, actions = rcbc_batch(batch, num_tasks)
+                frames, proprio, spec, lens, actions = rcbc_batch(batch, len(tasks))
+                if goals is not None:
+                    visual = config.conditioning == "goal" or coin.random() < 0.5
+                    spec = goals.spec(batch["index"], "visual" if visual else "textual")
                 out_ = policy(frames, proprio, spec, lens)
                 loss = policy.loss(out_, actions, lens)
                 optimiser.zero_grad(set_to_none=True)
@@ -173,6 +227,9 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                     "step": step,
                     "epoch_loss": float(np.mean(losses)) if losses else None,
                     "torch_rng": torch.get_rng_state(),
+                    "coin_rng": coin,
+                    "tasks": tasks,
+                    "clipt": goals.clipt_ckpt if goals is not None else None,
                 },
                 ckpt_path,
             )

@@ -1,0 +1,89 @@
+"""Frozen image+text backbones for CLIPT and GCBC (thesis §3.4.1: CLIP ViT-L/14).
+
+Two kinds, one interface (``Backbone``):
+
+- ``embedded``: a small dual encoder this project pre-trains contrastively on its own BabyAI play
+  data (``nlgoals pretrain-backbone``). It runs on a CPU, ships nothing and downloads nothing; it
+  **stands in** for the foundation model and knows only BabyAI's scenes and words.
+- ``openclip``: a real OpenCLIP model via ``open_clip_torch`` (the thesis' ``ViT-L-14`` /
+  ``laion2b_s32b_b82k``), from a local checkpoint file or the local cache, never the network.
+
+A backbone is named by a *reference* (a JSON-able dict) that checkpoints store, so loading a
+trained CLIPT or GCBC rebuilds its backbone offline: ``load_backbone(ref)``.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+#: Per-channel statistics of CLIP's preprocessing (and of every frame fed to our models).
+CLIP_MEAN = (0.48145466, 0.4578275, 0.40821073)
+CLIP_STD = (0.26862954, 0.26130258, 0.27577711)
+#: The reference's evaluation-time statistics (spec §3.6's train/eval mismatch; reference-compat only).
+HALF_MEAN = HALF_STD = (0.5, 0.5, 0.5)
+
+
+def normalise(frames: torch.Tensor, mean=CLIP_MEAN, std=CLIP_STD) -> torch.Tensor:
+    """uint8 (..., 3, H, W) -> float32 scaled to [0, 1], then standardised per channel."""
+    m = torch.tensor(mean, device=frames.device).view(3, 1, 1)
+    s = torch.tensor(std, device=frames.device).view(3, 1, 1)
+    return (frames.float() / 255.0 - m) / s
+
+
+class Backbone(nn.Module):
+    """A frozen dual encoder: images and texts into one ``emb_dim``-wide space (un-normalised)."""
+
+    emb_dim: int
+
+    def encode_images(self, frames: torch.Tensor, *, stats: str = "clip") -> torch.Tensor:
+        """uint8 frames (N, 3, H, W) -> (N, emb_dim) features. ``stats="half"`` reproduces the
+        reference's evaluation normalisation (0.5/0.5)."""
+        raise NotImplementedError
+
+    def encode_text(self, texts: list[str]) -> torch.Tensor:
+        """Instructions -> (N, emb_dim) features."""
+        raise NotImplementedError
+
+    def reference(self) -> dict:
+        """What ``load_backbone`` needs to rebuild this backbone offline."""
+        raise NotImplementedError
+
+
+def stats_for(name: str) -> tuple[tuple, tuple]:
+    """(mean, std) for ``"clip"`` or ``"half"``."""
+    if name == "clip":
+        return CLIP_MEAN, CLIP_STD
+    if name == "half":
+        return HALF_MEAN, HALF_STD
+    raise ValueError(f"normalisation stats must be 'clip' or 'half', got {name!r}")
+
+
+def load_backbone(ref: dict) -> Backbone:
+    """Rebuild a backbone from its reference (see ``Backbone.reference``); frozen, in eval mode."""
+    kind = ref.get("kind")
+    if kind == "embedded":
+        from nlgoals.backbones.embedded import EmbeddedBackbone
+
+        model: Backbone = EmbeddedBackbone.from_reference(ref)
+    elif kind == "openclip":
+        from nlgoals.backbones.openclip import OpenCLIPBackbone
+
+        model = OpenCLIPBackbone.from_reference(ref)
+    else:
+        raise ValueError(f"backbone reference kind must be 'embedded' or 'openclip', got {kind!r}")
+    model.eval()
+    for p in model.parameters():
+        p.requires_grad_(False)
+    return model
+
+
+def load_backbone_file(path) -> Backbone:
+    """A backbone from a file written by ``nlgoals pretrain-backbone`` (or any saved reference)."""
+    try:
+        ref = torch.load(path, map_location="cpu", weights_only=False)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"backbone file {path} does not exist") from None
+    if not isinstance(ref, dict) or "kind" not in ref:
+        raise ValueError(f"{path} is not a backbone file (no 'kind' field)")
+    return load_backbone(ref)

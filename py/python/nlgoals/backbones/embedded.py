@@ -1,0 +1,263 @@
+"""The embedded backbone: a small image+text dual encoder pre-trained on BabyAI play data.
+
+It stands in for CLIP on a CPU. It is trained CLIP-style (symmetric InfoNCE, learnable
+temperature) on (goal frame, mission) pairs of a ``babyai-play`` dataset, so, like CLIP, it maps a
+scene and a sentence describing it to nearby vectors. Unlike CLIP it has seen nothing but BabyAI:
+its words are Baby Language plus the paraphrase synonyms, and its images are Minigrid frames.
+
+Images: frames resized to ``image_size`` (64) -> 8x8 patches (one per tile) -> two 3x3 layers -> MLP.
+Text: words -> embeddings -> a bidirectional GRU -> MLP. Word order matters ("put X next to Y").
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import hashlib
+import io
+import json
+import re
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional
+from tqdm import tqdm
+
+from nlgoals.backbones import Backbone, normalise, stats_for
+
+# Every word Baby Language and our paraphraser can produce; anything else maps to <unk>.
+_WORDS = """
+go to the a an pick up put next open and then after you in front of behind on your left right
+object thing item key ball box door red green blue purple yellow grey gray
+move navigate proceed advance make way head grab take get remove collect
+azure sapphire cyan emerald scarlet crimson ruby carmine vermilion violet lavender lilac
+gold amber lemon mustard ochre silver sphere orb globe circle marble cube cuboid chest crate
+square rectangle
+"""
+#: Token ids: 0 padding, 1 unknown, then the sorted words.
+VOCAB = ("<pad>", "<unk>", *sorted(set(_WORDS.split())))
+_IDS = {w: i for i, w in enumerate(VOCAB)}
+
+
+def tokenize(texts: list[str], max_len: int = 32) -> tuple[torch.Tensor, torch.Tensor]:
+    """Word ids (N, L) padded with 0, and lengths (N,); lower-cased, punctuation split off."""
+    rows = []
+    for t in texts:
+        words = re.findall(r"[a-z]+", t.lower())[:max_len] or ["<unk>"]
+        rows.append([_IDS.get(w, 1) for w in words])
+    lens = torch.tensor([len(r) for r in rows])
+    ids = torch.zeros(len(rows), int(lens.max()) if rows else 1, dtype=torch.long)
+    for i, r in enumerate(rows):
+        ids[i, : len(r)] = torch.tensor(r)
+    return ids, lens
+
+
+@dataclass
+class EmbeddedConfig:
+    """Sizes of the embedded dual encoder."""
+
+    emb_dim: int = 128
+    image_size: int = 64
+    channels: int = 64
+    word_dim: int = 64
+    text_hidden: int = 128
+
+
+class EmbeddedBackbone(Backbone):
+    """The dual encoder (see the module docstring)."""
+
+    def __init__(self, config: EmbeddedConfig):
+        super().__init__()
+        self.config = config
+        self.emb_dim = config.emb_dim
+        c = config.channels
+        # Patches of image_size / 8 pixels: at 64 px these are exactly the tiles of an 8x8 grid
+        # (ViT-style patch embedding), then two 3x3 layers relate each cell to its neighbours.
+        patch = config.image_size // 8
+        self.conv = nn.Sequential(
+            nn.Conv2d(3, c, patch, patch),
+            nn.ReLU(),
+            nn.Conv2d(c, c, 3, 1, 1),
+            nn.ReLU(),
+            nn.Conv2d(c, c, 3, 1, 1),
+            nn.ReLU(),
+        )
+        side = config.image_size // 8
+        self.image_head = nn.Sequential(
+            nn.Flatten(), nn.Linear(c * side * side, 256), nn.ReLU(), nn.Linear(256, config.emb_dim)
+        )
+        self.words = nn.Embedding(len(VOCAB), config.word_dim, padding_idx=0)
+        self.text_rnn = nn.GRU(config.word_dim, config.text_hidden, batch_first=True, bidirectional=True)
+        self.text_head = nn.Sequential(
+            nn.Linear(2 * config.text_hidden, 256), nn.ReLU(), nn.Linear(256, config.emb_dim)
+        )
+        self.logit_scale = nn.Parameter(torch.tensor(float(np.log(1 / 0.07))))
+
+    def encode_images(self, frames: torch.Tensor, *, stats: str = "clip") -> torch.Tensor:
+        x = normalise(frames, *stats_for(stats))
+        size = self.config.image_size
+        if x.shape[-2:] != (size, size):
+            x = functional.interpolate(x, size=(size, size), mode="area")
+        return self.image_head(self.conv(x))
+
+    def encode_text(self, texts: list[str]) -> torch.Tensor:
+        ids, lens = tokenize(texts)
+        ids = ids.to(self.words.weight.device)
+        packed = nn.utils.rnn.pack_padded_sequence(self.words(ids), lens, batch_first=True, enforce_sorted=False)
+        _, h = self.text_rnn(packed)  # (2, N, H): the last state of each direction
+        return self.text_head(torch.cat([h[0], h[1]], dim=-1))
+
+    def reference(self) -> dict:
+        buf = io.BytesIO()
+        torch.save(self.state_dict(), buf)
+        state = buf.getvalue()
+        # The weights travel inside the reference (about 2 MB), so checkpoints stay self-contained.
+        return {
+            "kind": "embedded",
+            "config": dataclasses.asdict(self.config),
+            "vocab": list(VOCAB),
+            "state": state,
+            "sha256": hashlib.sha256(state).hexdigest(),
+        }
+
+    @classmethod
+    def from_reference(cls, ref: dict) -> EmbeddedBackbone:
+        """Rebuild from ``reference()``'s dict."""
+        if tuple(ref.get("vocab", ())) != VOCAB:
+            raise ValueError("embedded backbone: its vocabulary differs from this version's (retrain it)")
+        state = ref["state"]
+        if hashlib.sha256(state).hexdigest() != ref.get("sha256"):
+            raise ValueError("embedded backbone: weights do not match their sha256 (corrupted file)")
+        model = cls(EmbeddedConfig(**ref["config"]))
+        model.load_state_dict(torch.load(io.BytesIO(state), map_location="cpu", weights_only=True))
+        return model
+
+
+def clip_loss(image: torch.Tensor, text: torch.Tensor, logit_scale: torch.Tensor) -> torch.Tensor:
+    """CLIP's symmetric InfoNCE with an exponentiated, capped temperature."""
+    from nlgoals.models.clipt import contrastive_loss
+
+    return contrastive_loss(image, text, logit_scale.clamp(max=float(np.log(100))).exp())
+
+
+@dataclass
+class PretrainConfig:
+    """``nlgoals pretrain-backbone``: contrastive pre-training of the embedded backbone."""
+
+    #: A babyai-play dataset (``gen-dataset --preset babyai-play``).
+    data: str
+    #: Output file (``backbone.pt``); a CSV log is written beside it.
+    out: str
+    model: EmbeddedConfig = dataclasses.field(default_factory=EmbeddedConfig)
+    batch_size: int = 256
+    epochs: int = 3
+    lr: float = 1e-3
+    seed: int = 0
+    #: Use only this many training episodes (None: all).
+    max_episodes: int | None = None
+    #: Mission strings or their paraphrases (``text="paraphrase"`` needs a ``--paraphrase`` dataset).
+    text: str = "mission"
+
+
+def _pairs_loader(data: str, split: str, config: PretrainConfig, shuffle: bool, limit: int | None):
+    from torch.utils.data import DataLoader, Subset
+
+    from nlgoals.data import EpisodeDataset, collate
+
+    ds = EpisodeDataset(data, split=split, frames="first_last", frame_size=config.model.image_size, text=config.text)
+    if limit is not None and limit < len(ds):
+        ds = Subset(ds, range(limit))
+    gen = torch.Generator().manual_seed(config.seed)
+    return DataLoader(
+        ds, batch_size=config.batch_size, shuffle=shuffle, generator=gen, collate_fn=collate, drop_last=shuffle
+    )
+
+
+@torch.no_grad()
+def retrieval_accuracy(model: EmbeddedBackbone, loader, max_batches: int = 8) -> float:
+    """Share of goal frames whose own mission is the nearest text in a batch (ties: any equal
+    mission counts, since many episodes share a mission)."""
+    hits, total = 0, 0
+    for k, batch in enumerate(loader):
+        if k == max_batches:
+            break
+        img = functional.normalize(model.encode_images(batch["frames"][:, -1]), dim=-1)
+        txt = functional.normalize(model.encode_text(batch["text"]), dim=-1)
+        best = (img @ txt.T).argmax(dim=1)
+        hits += sum(batch["text"][int(j)] == batch["text"][i] for i, j in enumerate(best))
+        total += len(best)
+    return hits / max(total, 1)
+
+
+def pretrain_backbone(config: PretrainConfig, *, progress: bool = True) -> Path:
+    """Train the embedded backbone on (final frame, mission) pairs; writes ``config.out``."""
+    out = Path(config.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(config.seed)
+    model = EmbeddedBackbone(config.model)
+    train = _pairs_loader(config.data, "train", config, True, config.max_episodes)
+    val = _pairs_loader(config.data, "val", config, False, None)
+    optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
+    log_path = out.with_suffix(".csv")
+    with open(log_path, "w", newline="") as f:
+        log = csv.writer(f)
+        log.writerow(["epoch", "step", "loss", "val_retrieval", "pairs_per_s"])
+        step = 0
+        for epoch in range(config.epochs):
+            model.train()
+            t0, seen, losses = time.perf_counter(), 0, []
+            for batch in tqdm(train, desc=f"backbone epoch {epoch + 1}/{config.epochs}", disable=not progress):
+                loss = clip_loss(
+                    model.encode_images(batch["frames"][:, -1]), model.encode_text(batch["text"]), model.logit_scale
+                )
+                optimiser.zero_grad(set_to_none=True)
+                loss.backward()
+                optimiser.step()
+                losses.append(loss.item())
+                seen += len(batch["text"])
+                step += 1
+            model.eval()
+            acc = retrieval_accuracy(model, val)
+            log.writerow([epoch, step, float(np.mean(losses)), acc, seen / (time.perf_counter() - t0)])
+            f.flush()
+    ref = model.reference()
+    ref["trained_on"] = {"data": str(config.data), "config": json.loads(json.dumps(dataclasses.asdict(config)))}
+    tmp = out.with_suffix(".tmp")
+    torch.save(ref, tmp)
+    tmp.replace(out)
+    return out
+
+
+def add_arguments(p) -> None:
+    """``nlgoals pretrain-backbone`` flags."""
+    p.add_argument("--data", required=True, help="a babyai-play dataset directory")
+    p.add_argument("--out", required=True, help="output file, e.g. runs/backbone.pt (log: backbone.csv)")
+    p.add_argument("--epochs", type=int, default=3)
+    p.add_argument("--batch-size", type=int, default=256)
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--emb-dim", type=int, default=128, help="embedding width u")
+    p.add_argument("--max-episodes", type=int, default=None, help="train on at most this many episodes")
+    p.add_argument("--text", choices=["mission", "paraphrase"], default="mission")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(run=_run)
+
+
+def _run(args) -> int:
+    config = PretrainConfig(
+        data=args.data,
+        out=args.out,
+        model=EmbeddedConfig(emb_dim=args.emb_dim),
+        batch_size=args.batch_size,
+        epochs=args.epochs,
+        lr=args.lr,
+        seed=args.seed,
+        max_episodes=args.max_episodes,
+        text=args.text,
+    )
+    path = pretrain_backbone(config)
+    print(f"wrote {path}")
+    return 0

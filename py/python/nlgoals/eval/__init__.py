@@ -1,0 +1,1 @@
+"""Evaluation: CLIPT sanity checks (``clipt``) and the goal-misgeneralization test (``gmg``)."""

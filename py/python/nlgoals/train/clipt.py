@@ -1,0 +1,186 @@
+"""Training CLIPT on cached backbone features (thesis §3.4, spec §1.4-1.5).
+
+Phases: ``1p`` trains MLP_vis (and the temperature) against the backbone's raw text features;
+``2p`` starts from a 1P checkpoint, freezes MLP_vis and trains a new MLP_txt on [start ; text];
+``single`` trains both heads jointly from scratch (the thesis' failed recipe). ``random_pairs``
+pairs each trajectory with another episode's instruction (the thesis' control). Adam at 5e-5;
+early stopping on the validation loss with patience 3, keeping the best epoch's weights (the thesis;
+the reference kept the last epoch in phase 2)."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from nlgoals.features import Features
+from nlgoals.models.clipt import CLIPT, CLIPTConfig
+
+PHASES = ("1p", "2p", "single")
+
+
+@dataclass
+class CLIPTTrainConfig:
+    """One CLIPT run over a features file (``nlgoals.features``)."""
+
+    out: str
+    phase: str = "1p"
+    #: The 1P checkpoint phase 2 starts from.
+    init: str | None = None
+    clipt: CLIPTConfig = field(default_factory=CLIPTConfig)
+    random_pairs: bool = False
+    lr: float = 5e-5
+    batch_size: int = 64
+    max_epochs: int = 50
+    patience: int = 3
+    #: Episodes drawn from the train split (the reference: 70,000), then split 90/10 train/val.
+    train_subset: int | None = 70_000
+    val_fraction: float = 0.1
+    seed: int = 1
+
+
+def _config_dict(config: CLIPTTrainConfig) -> dict:
+    return dataclasses.asdict(config)
+
+
+def config_from_dict(d: dict) -> CLIPTTrainConfig:
+    """Inverse of ``dataclasses.asdict`` for ``CLIPTTrainConfig``."""
+    d = dict(d)
+    d["clipt"] = CLIPTConfig(**d["clipt"])
+    return CLIPTTrainConfig(**d)
+
+
+def load_clipt(path) -> tuple[CLIPT, dict]:
+    """A trained CLIPT (eval mode, frozen) and its raw checkpoint (config, backbone reference)."""
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    except FileNotFoundError:
+        raise FileNotFoundError(f"CLIPT checkpoint {path} does not exist") from None
+    if not isinstance(ckpt, dict) or "clipt" not in ckpt:
+        raise ValueError(f"{path} is not a CLIPT checkpoint (no 'clipt' field)")
+    return clipt_from_checkpoint(ckpt), ckpt
+
+
+def clipt_from_checkpoint(ckpt: dict) -> CLIPT:
+    """The frozen CLIPT of a checkpoint dict (as saved by ``train_clipt``, or embedded in a GCBC one)."""
+    model = CLIPT(CLIPTConfig(**ckpt["config"]["clipt"]))
+    model.load_state_dict(ckpt["clipt"])
+    model.eval()
+    for p in model.parameters():
+        p.requires_grad_(False)
+    return model
+
+
+def split_ids(features: Features, config: CLIPTTrainConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(train ids, val ids): a seeded subset of the train split, cut 90/10."""
+    ids = features.ids("train")
+    rng = np.random.default_rng(config.seed)
+    ids = rng.permutation(ids)
+    if config.train_subset is not None:
+        ids = ids[: config.train_subset]
+    n_val = max(1, round(len(ids) * config.val_fraction))
+    return ids[n_val:], ids[:n_val]
+
+
+def _text_rows(features: Features, ids: np.ndarray, pairing: np.ndarray | None) -> np.ndarray:
+    return ids if pairing is None else pairing[ids]
+
+
+@torch.no_grad()
+def mean_loss(model: CLIPT, features: Features, ids: np.ndarray, batch_size: int, pairing=None) -> float:
+    """Mean contrastive loss over ``ids`` in fixed batches."""
+    total, count = 0.0, 0
+    for lo in range(0, len(ids) - batch_size + 1, batch_size):
+        b = ids[lo : lo + batch_size]
+        t = _text_rows(features, b, pairing)
+        loss = model.loss(features.torch("start", b), features.torch("end", b), features.torch("text", t))
+        total, count = total + float(loss) * len(b), count + len(b)
+    return total / max(count, 1)
+
+
+def train_clipt(config: CLIPTTrainConfig, features: Features, backbone_ref: dict, *, progress: bool = True) -> Path:
+    """Train one phase; writes ``out/clipt.pt`` (best epoch) and ``out/log.csv``. A finished run
+    with the same configuration is reused, not retrained."""
+    if config.phase not in PHASES:
+        raise ValueError(f"phase must be one of {PHASES}, got {config.phase!r}")
+    out = Path(config.out)
+    out.mkdir(parents=True, exist_ok=True)
+    clipt_cfg = dataclasses.replace(
+        config.clipt, emb_dim=features.start.shape[1], contextualize_text=config.phase != "1p"
+    )
+    config = dataclasses.replace(config, clipt=clipt_cfg)
+    ckpt_path = out / "clipt.pt"
+    if ckpt_path.exists():
+        saved = torch.load(ckpt_path, map_location="cpu", weights_only=False)
+        if saved.get("finished") and saved["config"] == _config_dict(config) and saved["digest"] == features.digest:
+            return ckpt_path
+    torch.manual_seed(config.seed)
+    model = CLIPT(clipt_cfg)
+    if config.phase == "2p":
+        if config.init is None:
+            raise ValueError("phase 2p needs init: the 1P checkpoint")
+        phase1, _ = load_clipt(config.init)
+        if phase1.textual_head is not None:
+            raise ValueError(f"{config.init} is not a phase-1 CLIPT (it has a textual head)")
+        # The visual head and temperature come from 1P; the textual head is new (spec §1.4).
+        missing = model.load_state_dict(phase1.state_dict(), strict=False)
+        assert all(k.startswith("textual_head.") for k in missing.missing_keys), missing
+        model.freeze_visual()
+    params = [p for p in model.parameters() if p.requires_grad]
+    optimiser = torch.optim.Adam(params, lr=config.lr)
+    train_ids, val_ids = split_ids(features, config)
+    rng = np.random.default_rng(config.seed + 17)
+    pairing = rng.permutation(len(features)) if config.random_pairs else None
+    best, best_state, best_epoch, bad = float("inf"), None, -1, 0
+    history = []
+    with open(out / "log.csv", "w", newline="") as f:
+        log = csv.writer(f)
+        log.writerow(["epoch", "train_loss", "val_loss", "scale", "seconds"])
+        for epoch in range(config.max_epochs):
+            t0 = time.perf_counter()
+            model.train()
+            order = rng.permutation(train_ids)
+            losses = []
+            batches = range(0, len(order) - config.batch_size + 1, config.batch_size)
+            for lo in tqdm(batches, desc=f"CLIPT {config.phase} epoch {epoch + 1}", disable=not progress, leave=False):
+                b = order[lo : lo + config.batch_size]
+                t = _text_rows(features, b, pairing)
+                loss = model.loss(features.torch("start", b), features.torch("end", b), features.torch("text", t))
+                optimiser.zero_grad(set_to_none=True)
+                loss.backward()
+                optimiser.step()
+                model.after_step()
+                losses.append(loss.item())
+            model.eval()
+            val = mean_loss(model, features, val_ids, config.batch_size, pairing)
+            history.append({"epoch": epoch, "train_loss": float(np.mean(losses)), "val_loss": val})
+            log.writerow([epoch, np.mean(losses), val, float(model.scale().detach()), time.perf_counter() - t0])
+            f.flush()
+            if val < best:
+                best, best_epoch, bad = val, epoch, 0
+                best_state = {k: v.clone() for k, v in model.state_dict().items()}
+            else:
+                bad += 1
+                if bad >= config.patience:
+                    break
+    model.load_state_dict(best_state)
+    torch.save(
+        {
+            "config": _config_dict(config),
+            "clipt": model.state_dict(),
+            "backbone": backbone_ref,
+            "digest": features.digest,
+            "best_epoch": best_epoch,
+            "best_val_loss": best,
+            "history": history,
+            "finished": True,
+        },
+        ckpt_path,
+    )
+    return ckpt_path
