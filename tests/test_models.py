@@ -236,3 +236,18 @@ def test_clipt_phases_heads_order_and_temperature():
     one.after_step()
     assert compat.temperature.item() == 0.0 and one.temperature.item() == pytest.approx(MAX_LOGIT_SCALE)
     assert one.scale().item() == pytest.approx(100.0)
+
+
+def test_uint8_frames_are_normalised_inside_the_policy_like_the_backbone_does():
+    from nlgoals.backbones import CLIP_MEAN, CLIP_STD, normalise
+
+    torch.manual_seed(0)
+    policy = CBCPolicy(PolicyConfig(spec_dim=3, hidden_dim=16))
+    frames = torch.randint(0, 256, (2, 4, 3, 40, 40), dtype=torch.uint8)
+    direct = (frames.float() / 255 - torch.tensor(CLIP_MEAN).view(3, 1, 1)) / torch.tensor(CLIP_STD).view(3, 1, 1)
+    torch.testing.assert_close(normalise(frames), direct)
+    # Channels-last memory (what the loader hands out) gives the same numbers.
+    nhwc = frames.permute(0, 1, 3, 4, 2).contiguous().permute(0, 1, 4, 2, 3)
+    torch.testing.assert_close(normalise(nhwc), direct)
+    args = (torch.zeros(2, 4, 1), torch.randn(2, 3), torch.tensor([4, 2]))
+    torch.testing.assert_close(policy(frames, *args), policy(direct, *args))

@@ -55,7 +55,8 @@ def test_rcbc_batches_drop_the_post_success_step_and_condition_on_reward_and_tas
         assert lens[i] == k and actions[i, :k].tolist() == list(ep["actions"])
         assert spec[i].nonzero().flatten().tolist() == [ep["task"]]
         assert spec[i, ep["task"]].item() == pytest.approx(float(ep["rewards"][-1]))
-    assert frames.dtype == torch.float32 and frames.shape[2] == 3 and proprio.shape[-1] == 1
+    # Frames stay uint8: the policy normalises the real ones after dropping padding.
+    assert frames.dtype == torch.uint8 and frames.shape[2] == 3 and proprio.shape[-1] == 1
 
 
 def test_rcbc_learns_and_its_checkpoint_reloads(data, tmp_path):

@@ -26,9 +26,13 @@ HALF_MEAN = HALF_STD = (0.5, 0.5, 0.5)
 
 def normalise(frames: torch.Tensor, mean=CLIP_MEAN, std=CLIP_STD) -> torch.Tensor:
     """uint8 (..., 3, H, W) -> float32 scaled to [0, 1], then standardised per channel."""
-    m = torch.tensor(mean, device=frames.device).view(3, 1, 1)
-    s = torch.tensor(std, device=frames.device).view(3, 1, 1)
-    return (frames.float() / 255.0 - m) / s
+    std_t = torch.tensor(std, device=frames.device)
+    scale = 1.0 / (255.0 * std_t)
+    shift = -torch.tensor(mean, device=frames.device) / std_t
+    # Channels last for the arithmetic: frames from the loader and the envs are NHWC in memory,
+    # where this is a contiguous pass (about 10x faster than broadcasting over a strided layout).
+    nhwc = frames.movedim(-3, -1)
+    return torch.addcmul(shift, nhwc.float(), scale).movedim(-1, -3)
 
 
 class Backbone(nn.Module):

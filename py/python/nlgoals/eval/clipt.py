@@ -80,3 +80,86 @@ def top_k_table(rows: dict[str, dict[int, float]], ks=TOP_K) -> str:
     for name, acc in rows.items():
         lines.append(f"| {name} | " + " | ".join(f"{acc[k]:.3f}" for k in ks) + " |")
     return "\n".join(lines)
+
+
+#: Minigrid's index -> name tables for the goal-object labels of the UMAP plots.
+OBJECT_TYPES = {5: "key", 6: "ball", 7: "box"}
+COLORS = {0: "red", 1: "green", 2: "blue", 3: "purple", 4: "yellow", 5: "grey"}
+_DIR_VEC = ((1, 0), (0, 1), (-1, 0), (0, -1))
+
+
+def goal_objects(data, ids: np.ndarray) -> tuple[list[str], list[str]]:
+    """The (type, colour) of the object each episode ends facing (its goal, for GoTo tasks)."""
+    import nlgoals_rs
+
+    ds = nlgoals_rs.Dataset(data)
+    types, colors = [], []
+    for i in ids:
+        ep = ds[int(i)]
+        (x, y), d = ep["agent_pos"][-1], int(ep["agent_dir"][-1])
+        dx, dy = _DIR_VEC[d]
+        t, c, _ = ep["grids"][-1][x + dx, y + dy]
+        types.append(OBJECT_TYPES.get(int(t), "none"))
+        colors.append(COLORS.get(int(c), "none") if int(t) in OBJECT_TYPES else "none")
+    return types, colors
+
+
+def plot_umap(visual: np.ndarray, textual: np.ndarray, labels: dict[str, list[str]], path, seed: int = 0) -> None:
+    """Fig 4.5/4.6: UMAP fitted on the visual embeddings, textual ones mapped into the same plane;
+    one column per modality, one row per labelling (goal colour, goal type)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import umap
+
+    reducer = umap.UMAP(n_neighbors=15, min_dist=0.1, metric="cosine", random_state=seed)
+    v2 = reducer.fit_transform(visual)
+    t2 = reducer.transform(textual)
+    fig, axes = plt.subplots(len(labels), 2, figsize=(10, 4.2 * len(labels)), squeeze=False)
+    for row, (name, lab) in enumerate(labels.items()):
+        lab = np.asarray(lab)
+        for col, (pts, modality) in enumerate(((v2, "visual"), (t2, "textual"))):
+            ax = axes[row][col]
+            for value in sorted(set(lab)):
+                m = lab == value
+                ax.scatter(pts[m, 0], pts[m, 1], s=3, label=value, alpha=0.6)
+            ax.set_title(f"{modality} trajectories, by goal {name}")
+            ax.set_xticks([])
+            ax.set_yticks([])
+        axes[row][1].legend(markerscale=4, fontsize=8, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def task_classifier(clipt, features: Features, train_ids, val_ids, test_ids, *, seed: int = 0, epochs: int = 20):
+    """Appendix A.3: a three-layer MLP trained to name the task from *visual* trajectory
+    embeddings, then tested on visual and on textual ones. Returns accuracies per split/modality."""
+    torch.manual_seed(seed)
+    tasks = features.task
+    num = int(tasks.max()) + 1
+    u = features.start.shape[1]
+    net = torch.nn.Sequential(
+        torch.nn.Linear(u, 256), torch.nn.ReLU(), torch.nn.Linear(256, 256), torch.nn.ReLU(), torch.nn.Linear(256, num)
+    )
+    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
+    v_train, _ = embeddings(clipt, features, train_ids)
+    y_train = torch.from_numpy(tasks[train_ids])
+    rng = np.random.default_rng(seed)
+    for _ in range(epochs):
+        order = rng.permutation(len(train_ids))
+        for lo in range(0, len(order), 256):
+            b = order[lo : lo + 256]
+            loss = functional.cross_entropy(net(v_train[b]), y_train[b])
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+    out = {}
+    with torch.no_grad():
+        for split, ids in (("val", val_ids), ("test", test_ids)):
+            v, t = embeddings(clipt, features, ids)
+            y = torch.from_numpy(tasks[ids])
+            out[f"{split}_visual"] = float((net(v).argmax(-1) == y).float().mean())
+            out[f"{split}_textual"] = float((net(t).argmax(-1) == y).float().mean())
+    return out

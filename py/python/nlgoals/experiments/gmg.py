@@ -68,6 +68,8 @@ class CLIPTStageConfig:
     patience: int = 3
     train_subset: int | None = 70_000
     sample: int = 256
+    #: Held-out GoTo episodes embedded for the UMAP plots.
+    umap_points: int = 6000
 
 
 @dataclass
@@ -243,7 +245,42 @@ def _clipt_stage(exp: GMGExperiment, out: Path, feats, ref: dict, progress: bool
             slug = label.split(" (")[0].replace(" ", "-").lower()
             plot_similarity(sim, out / "clipt" / f"similarity-{slug}.png", f"{label}: {c.sample} held-out pairs")
         table_path.write_text(top_k_table(rows) + "\n")
+    _clipt_extras(exp, out, feats, paths)
     return paths
+
+
+#: The six BabyAISmall tasks, whose goal is the object the agent ends facing (UMAP labels).
+GOTO_TASKS = tuple(range(6))
+
+
+def _clipt_extras(exp: GMGExperiment, out: Path, feats, paths: dict[str, Path]) -> None:
+    """UMAP plots (Fig 4.5/4.6) and the task classifier (appendix A.3), each written once."""
+    from nlgoals.eval.clipt import embeddings, goal_objects, plot_umap, task_classifier
+    from nlgoals.train.clipt import CLIPTTrainConfig, load_clipt, split_ids
+
+    play = out / "data" / "babyai-play"
+    held_out = feats.ids("val")
+    goto = held_out[np.isin(feats.task[held_out], GOTO_TASKS)][: exp.clipt.umap_points]
+    if len(goto) >= 20:
+        types, colors = goal_objects(play, goto)
+        for key in ("1p", "2p"):
+            png = out / "clipt" / f"umap-{key}.png"
+            if not png.exists():
+                model, _ = load_clipt(paths[key])
+                v, t = embeddings(model, feats, goto)
+                plot_umap(v.numpy(), t.numpy(), {"colour": colors, "type": types}, png)
+    md = out / "clipt" / "task_classifier.md"
+    if not md.exists():
+        model, ck = load_clipt(paths["1p"])
+        train_ids, val_ids = split_ids(
+            feats, CLIPTTrainConfig(out="", **{k: ck["config"][k] for k in ("train_subset", "val_fraction", "seed")})
+        )
+        runs = [task_classifier(model, feats, train_ids, val_ids, held_out, seed=s) for s in (0, 1, 2)]
+        lines = ["| split | visual | textual |", "|---|---|---|"]
+        for split in ("val", "test"):
+            cells = [_fmt(*_mean_se([r[f"{split}_{m}"] for r in runs])) for m in ("visual", "textual")]
+            lines.append(f"| {split} | " + " | ".join(cells) + " |")
+        md.write_text("\n".join(lines) + "\n")
 
 
 def _train_policy(exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path, clipt: dict, progress: bool):
@@ -448,6 +485,9 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
         "CLIPT top-k accuracy on held-out play pairs (thesis Table 4.3):",
         "",
         (out / "clipt" / "top_k.md").read_text(),
+        "Task classifier on CLIPT-1P visual embeddings, tested on both modalities (appendix A.3; 3 seeds):",
+        "",
+        (out / "clipt" / "task_classifier.md").read_text(),
         "Stage times (s): " + ", ".join(f"{k} {v:.0f}" for k, v in timings.items()),
         "",
     ]

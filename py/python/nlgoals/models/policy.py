@@ -61,6 +61,11 @@ class CBCPolicy(nn.Module):
         self.hidden: torch.Tensor | None = None
 
     def _inputs(self, frames: torch.Tensor, proprio: torch.Tensor, spec: torch.Tensor) -> torch.Tensor:
+        if frames.dtype == torch.uint8:
+            # Normalised here, after padding is dropped: half the work of normalising the batch.
+            from nlgoals.backbones import normalise
+
+            frames = normalise(frames)
         lead = frames.shape[:-3]
         v = self.vision(frames.reshape(-1, *frames.shape[-3:])).reshape(*lead, -1)
         return torch.cat([spec.float(), v, self.proprio(proprio)], dim=-1)
@@ -68,7 +73,8 @@ class CBCPolicy(nn.Module):
     def forward(self, frames: torch.Tensor, proprio: torch.Tensor, spec: torch.Tensor, seq_lens: torch.Tensor):
         """Actor outputs for every real step, in packed row order (see ``pack_targets``).
 
-        ``frames`` (B, S, 3, H, W) normalised floats, ``proprio`` (B, S, P), ``spec`` (B, spec_dim)
+        ``frames`` (B, S, 3, H, W) uint8 (normalised here with CLIP's statistics) or normalised
+        floats, ``proprio`` (B, S, P), ``spec`` (B, spec_dim)
         (one per sequence) or (B, S, spec_dim), ``seq_lens`` (B,). Only real frames are encoded."""
         b, s = frames.shape[:2]
         if spec.dim() == 2:

@@ -33,11 +33,6 @@ from nlgoals.models import CBCPolicy, PolicyConfig, rcbc_spec
 
 CONDITIONINGS = ("reward", "goal", "multimodal")
 
-#: Per-channel statistics frames are normalised with (CLIP's, as the reference fed CLIP-normalised
-#: frames to the CNN).
-FRAME_MEAN = (0.48145466, 0.4578275, 0.40821073)
-FRAME_STD = (0.26862954, 0.26130258, 0.27577711)
-
 
 @dataclass
 class CBCTrainConfig:
@@ -65,20 +60,27 @@ class CBCTrainConfig:
     max_steps: int | None = None
     num_workers: int = 0
     log_every: int = 50
+    #: "fp32", "bf16" (CPU autocast; about 2x faster at 96-128 px on CPUs with AVX512-BF16 or
+    #: AMX) or "auto" (bf16 where the CPU has it).
+    precision: str = "auto"
 
 
-def normalise_frames(frames: torch.Tensor) -> torch.Tensor:
-    """uint8 (..., 3, H, W) -> float, scaled to [0, 1] then standardised per channel."""
-    mean = torch.tensor(FRAME_MEAN, device=frames.device).view(3, 1, 1)
-    std = torch.tensor(FRAME_STD, device=frames.device).view(3, 1, 1)
-    return (frames.float() / 255.0 - mean) / std
+def use_bf16(precision: str) -> bool:
+    """Whether ``precision`` means bf16 autocast on this machine."""
+    if precision not in ("fp32", "bf16", "auto"):
+        raise ValueError(f"precision must be 'fp32', 'bf16' or 'auto', got {precision!r}")
+    if precision == "auto":
+        return bool(getattr(torch.backends.mkldnn, "is_available", lambda: False)()) and bool(
+            torch.cpu._is_avx512_bf16_supported() or torch.cpu._is_amx_tile_supported()
+        )
+    return precision == "bf16"
 
 
 def rcbc_batch(batch: dict, num_tasks: int) -> tuple[torch.Tensor, ...]:
     """RCBC's view of a batch (``convention='states'``): the k frames before success with their
     actions, and reward x one-hot task from the final kept step's reward."""
     lens = batch["length"]  # k actions -> k kept frames (the post-success state is dropped)
-    frames = normalise_frames(batch["frames"])
+    frames = batch["frames"]  # uint8; the policy normalises the real (unpadded) frames
     proprio = batch["directions"].unsqueeze(-1)
     actions = batch["actions"]
     final_reward = batch["rewards"].gather(1, (lens - 1).unsqueeze(1)).squeeze(1)
@@ -152,6 +154,7 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
         spec_dim = goals.dim
     config = dataclasses.replace(config, policy=dataclasses.replace(config.policy, spec_dim=spec_dim))
     coin = np.random.default_rng(config.seed + 99)
+    bf16 = use_bf16(config.precision)
     torch.manual_seed(config.seed)
     policy = CBCPolicy(config.policy)
     optimiser = torch.optim.Adam([p for p in policy.parameters() if p.requires_grad], lr=config.lr)
@@ -191,7 +194,9 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                 if goals is not None:
                     visual = config.conditioning == "goal" or coin.random() < 0.5
                     spec = goals.spec(batch["index"], "visual" if visual else "textual")
-                out_ = policy(frames, proprio, spec, lens)
+                with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+                    out_ = policy(frames, proprio, spec, lens)
+                out_ = out_.float() if isinstance(out_, torch.Tensor) else tuple(t.float() for t in out_)
                 loss = policy.loss(out_, actions, lens)
                 optimiser.zero_grad(set_to_none=True)
                 loss.backward()
