@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import os
 
 import pytest
 import torch
@@ -93,3 +94,29 @@ def test_an_interrupted_run_resumes_to_the_same_weights(data, tmp_path):
     assert a["step"] == b["step"]
     for k, v in a["policy"].items():
         assert torch.equal(v, b["policy"][k]), k
+
+
+def test_tensorboard_events_are_written(data, tmp_path):
+    train_cbc(config(data, tmp_path / "tb", epochs=1), progress=False)
+    assert list((tmp_path / "tb" / "tb").glob("events.out.tfevents.*"))
+
+
+def test_ddp_with_two_gloo_processes_splits_each_epoch(data, tmp_path):
+    import socket
+    import subprocess
+    import sys
+
+    with socket.socket() as s:  # a free port for the rendezvous
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "ddp"
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", str(port)]
+    cmd += ["-m", "nlgoals", "train-policy", "--data", data, "--out", str(out), "--epochs", "1"]
+    cmd += ["--batch-size", "16", "--hidden", "16", "--tile-size", "5", "--precision", "fp32"]
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert run.returncode == 0, run.stderr[-3000:]
+    policy, _, ckpt = load_checkpoint(out / "checkpoint.pt")
+    assert ckpt["world_size"] == 2
+    # 256 episodes, half per rank, 16 per step: each rank took 8 steps, one epoch.
+    assert ckpt["step"] == 256 // 2 // 16 and ckpt["epoch"] == 1
+    assert all(torch.isfinite(p).all() for p in policy.parameters())

@@ -16,7 +16,12 @@ def build_parser() -> argparse.ArgumentParser:
     from nlgoals.train import cbc
 
     cbc.add_arguments(
-        sub.add_parser("train-rcbc", help="behaviour-clone an RCBC policy on a dataset", description=cbc.__doc__)
+        sub.add_parser(
+            "train-policy",
+            aliases=["train-rcbc"],
+            help="behaviour-clone an RCBC, GCBC or multimodal GCBC policy on a dataset",
+            description=cbc.__doc__,
+        )
     )
     from nlgoals.backbones import embedded
 

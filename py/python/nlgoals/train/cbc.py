@@ -60,9 +60,22 @@ class CBCTrainConfig:
     max_steps: int | None = None
     num_workers: int = 0
     log_every: int = 50
+    #: TensorBoard event files in ``out/tb`` (beside the CSV log).
+    tensorboard: bool = True
     #: "fp32", "bf16" (CPU autocast; about 2x faster at 96-128 px on CPUs with AVX512-BF16 or
     #: AMX) or "auto" (bf16 where the CPU has it).
     precision: str = "auto"
+
+
+def distributed() -> tuple[int, int]:
+    """(rank, world size): under ``torchrun`` (``WORLD_SIZE`` > 1) the gloo process group is
+    started here (CPU), otherwise (0, 1)."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world == 1:
+        return 0, 1
+    if not torch.distributed.is_initialized():
+        torch.distributed.init_process_group("gloo")
+    return torch.distributed.get_rank(), world
 
 
 def use_bf16(precision: str) -> bool:
@@ -136,8 +149,10 @@ def load_checkpoint(path: str | os.PathLike) -> tuple[CBCPolicy, CBCTrainConfig,
 
 
 def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = True) -> Path:
-    """Train, writing ``out/checkpoint.pt`` after every epoch and ``out/log.csv`` as it goes;
-    resumes from the checkpoint if there is one. Returns the checkpoint path."""
+    """Train, writing ``out/checkpoint.pt`` after every epoch and ``out/log.csv`` (and TensorBoard
+    events in ``out/tb``) as it goes; resumes from the checkpoint if there is one. Returns the
+    checkpoint path. Under ``torchrun`` it trains data-parallel (DDP, gloo): every process reads
+    its own share of each epoch and ``batch_size`` is per process; rank 0 writes the outputs."""
     if config.conditioning not in CONDITIONINGS:
         raise ValueError(f"conditioning must be one of {CONDITIONINGS}, got {config.conditioning!r}")
     if config.conditioning != "reward" and config.clipt is None:
@@ -155,6 +170,7 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
     config = dataclasses.replace(config, policy=dataclasses.replace(config.policy, spec_dim=spec_dim))
     coin = np.random.default_rng(config.seed + 99)
     bf16 = use_bf16(config.precision)
+    rank, world = distributed()
     torch.manual_seed(config.seed)
     policy = CBCPolicy(config.policy)
     optimiser = torch.optim.Adam([p for p in policy.parameters() if p.requires_grad], lr=config.lr)
@@ -169,22 +185,39 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
         epoch, step = ckpt["epoch"], ckpt["step"]
         torch.set_rng_state(ckpt["torch_rng"])
         coin = ckpt["coin_rng"]
-    (out / "config.json").write_text(json.dumps(_config_to_dict(config), indent=2) + "\n")
+    model = policy
+    if world > 1:
+        # Identical initial weights on every rank (same seed); DDP averages the gradients.
+        model = torch.nn.parallel.DistributedDataParallel(policy)
+    writer = None
+    if rank == 0:
+        (out / "config.json").write_text(json.dumps(_config_to_dict(config), indent=2) + "\n")
+        if config.tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+
+            writer = SummaryWriter(str(out / "tb"), purge_step=step or None)
     log_new = not (out / "log.csv").exists() or step == 0
-    with open(out / "log.csv", "w" if log_new else "a", newline="") as log_file:
+    log_path = out / "log.csv" if rank == 0 else os.devnull
+    with open(log_path, "w" if log_new else "a", newline="") as log_file:
         log = csv.writer(log_file)
         if log_new:
             log.writerow(["epoch", "step", "loss", "action_acc", "frames_per_s"])
         while epoch < config.epochs and (config.max_steps is None or step < config.max_steps):
-            generator = torch.Generator().manual_seed(config.seed * 1_000_003 + epoch)
+            if world > 1:
+                sampler = torch.utils.data.DistributedSampler(
+                    dataset, num_replicas=world, rank=rank, shuffle=True, seed=config.seed, drop_last=True
+                )
+                sampler.set_epoch(epoch)
+                order = {"sampler": sampler}
+            else:
+                order = {"shuffle": True, "generator": torch.Generator().manual_seed(config.seed * 1_000_003 + epoch)}
             loader = DataLoader(
                 dataset,
                 batch_size=config.batch_size,
-                shuffle=True,
-                generator=generator,
                 num_workers=config.num_workers,
                 collate_fn=collate,
                 drop_last=True,
+                **order,
             )
             policy.train()
             bar = tqdm(loader, desc=f"epoch {epoch + 1}/{config.epochs}", disable=not progress, leave=False)
@@ -195,7 +228,7 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                     visual = config.conditioning == "goal" or coin.random() < 0.5
                     spec = goals.spec(batch["index"], "visual" if visual else "textual")
                 with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-                    out_ = policy(frames, proprio, spec, lens)
+                    out_ = model(frames, proprio, spec, lens)
                 out_ = out_.float() if isinstance(out_, torch.Tensor) else tuple(t.float() for t in out_)
                 loss = policy.loss(out_, actions, lens)
                 optimiser.zero_grad(set_to_none=True)
@@ -217,12 +250,20 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                         [epoch, step, float(np.mean(losses[-config.log_every :])), correct / max(total, 1), rate]
                     )
                     log_file.flush()
+                    if writer is not None:
+                        writer.add_scalar("train/loss", float(np.mean(losses[-config.log_every :])), step)
+                        writer.add_scalar("train/action_acc", correct / max(total, 1), step)
+                        writer.add_scalar("train/frames_per_s", rate, step)
                     bar.set_postfix(
                         loss=f"{np.mean(losses[-config.log_every :]):.3f}", acc=f"{correct / max(total, 1):.3f}"
                     )
                 if config.max_steps is not None and step >= config.max_steps:
                     break
             epoch += 1
+            if rank != 0:
+                torch.distributed.barrier()
+                continue
+            tmp = ckpt_path.with_suffix(".tmp")
             torch.save(
                 {
                     "config": _config_to_dict(config),
@@ -235,15 +276,25 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                     "coin_rng": coin,
                     "tasks": tasks,
                     "clipt": goals.clipt_ckpt if goals is not None else None,
+                    "world_size": world,
                 },
-                ckpt_path,
+                tmp,
             )
+            tmp.replace(ckpt_path)  # never a half-written checkpoint
+            if world > 1:
+                torch.distributed.barrier()
+    if writer is not None:
+        writer.close()
     return ckpt_path
 
 
 def add_arguments(p) -> None:
-    """``nlgoals train-rcbc`` flags."""
+    """``nlgoals train-policy`` flags."""
     p.add_argument("--data", required=True, help="dataset directory (gen-dataset output)")
+    p.add_argument("--conditioning", choices=CONDITIONINGS, default="reward", help="RCBC, GCBC or multimodal GCBC")
+    p.add_argument("--clipt", default=None, help="CLIPT checkpoint (GCBC: 2P; multimodal: 1P)")
+    p.add_argument("--feature-cache", default=None, help="backbone-feature cache directory (default OUT/features)")
+    p.add_argument("--precision", choices=["auto", "bf16", "fp32"], default="auto")
     p.add_argument("--out", required=True, help="run directory (checkpoint.pt, log.csv, config.json)")
     p.add_argument("--epochs", type=int, default=10)
     p.add_argument("--batch-size", type=int, default=64)
@@ -260,6 +311,10 @@ def _run(args) -> int:
     config = CBCTrainConfig(
         data=args.data,
         out=args.out,
+        conditioning=args.conditioning,
+        clipt=args.clipt,
+        feature_cache=args.feature_cache,
+        precision=args.precision,
         policy=PolicyConfig(spec_dim=0, hidden_dim=args.hidden),
         tile_size=args.tile_size,
         batch_size=args.batch_size,
