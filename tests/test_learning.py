@@ -283,3 +283,66 @@ def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tmp_path):
     stamp = {p: p.stat().st_mtime_ns for p in (out / "policies").rglob("checkpoint.pt")}
     assert reproduce_gmg(exp, out, progress=False).read_text().split("Stage times")[0] == text.split("Stage times")[0]
     assert stamp == {p: p.stat().st_mtime_ns for p in (out / "policies").rglob("checkpoint.pt")}
+    # The one-command checks work on the pipeline's outputs.
+    from nlgoals.cli import main
+
+    assert (
+        main(
+            [
+                "eval-gmg",
+                "--policy",
+                str(out / "policies" / "gcbc-s1" / "checkpoint.pt"),
+                "--modality",
+                "textual",
+                "--env",
+                "confounded",
+                "--rollouts",
+                "8",
+                "--max-steps",
+                "10",
+                "--out",
+                str(tmp_path / "e.json"),
+            ]
+        )
+        == 0
+    )
+    assert json.loads((tmp_path / "e.json").read_text())["env"] == "confounded"
+    with pytest.raises(ValueError, match="RCBC policy"):
+        main(
+            [
+                "eval-gmg",
+                "--policy",
+                str(out / "policies" / "rcbc-s1" / "checkpoint.pt"),
+                "--modality",
+                "visual",
+                "--rollouts",
+                "4",
+                "--out",
+                str(tmp_path / "f.json"),
+            ]
+        )
+    assert (
+        main(
+            [
+                "eval-clipt",
+                "--data",
+                str(out / "data" / "babyai-play"),
+                "--clipt",
+                str(out / "clipt" / "2p" / "clipt.pt"),
+                "--out",
+                str(tmp_path / "c"),
+                "--sample",
+                "64",
+                "--mask",
+                "vis_end",
+                "--feature-cache",
+                str(out / "features"),
+            ]
+        )
+        == 0
+    )
+    assert (tmp_path / "c" / "similarity.png").stat().st_size > 0 and "top-50" in (
+        tmp_path / "c" / "top_k.md"
+    ).read_text()
+    assert (out / "clipt" / "umap-2p.png").stat().st_size > 0
+    assert "| test |" in (out / "clipt" / "task_classifier.md").read_text()

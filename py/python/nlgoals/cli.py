@@ -32,6 +32,23 @@ def build_parser() -> argparse.ArgumentParser:
             description=embedded.__doc__,
         )
     )
+    from nlgoals.train import clipt as train_clipt
+
+    train_clipt.add_arguments(
+        sub.add_parser("train-clipt", help="train CLIPT (one phase) on a play dataset", description=train_clipt.__doc__)
+    )
+    from nlgoals.eval import clipt as eval_clipt
+
+    eval_clipt.add_arguments(
+        sub.add_parser(
+            "eval-clipt", help="CLIPT top-k, similarity matrix, UMAP, task classifier", description=eval_clipt.__doc__
+        )
+    )
+    from nlgoals.eval import gmg as eval_gmg
+
+    eval_gmg.add_arguments(
+        sub.add_parser("eval-gmg", help="the goal-misgeneralization test of one policy", description=eval_gmg.__doc__)
+    )
     reproduce = sub.add_parser("reproduce", help="run a whole experiment of the thesis").add_subparsers(
         dest="experiment", required=True
     )

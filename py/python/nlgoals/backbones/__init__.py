@@ -91,3 +91,16 @@ def load_backbone_file(path) -> Backbone:
     if not isinstance(ref, dict) or "kind" not in ref:
         raise ValueError(f"{path} is not a backbone file (no 'kind' field)")
     return load_backbone(ref)
+
+
+def backbone_from_arg(spec: str) -> Backbone:
+    """A backbone named on the command line: a file from ``nlgoals pretrain-backbone``, or
+    ``openclip:MODEL:PRETRAINED`` (PRETRAINED a local file or a tag already in the local cache)."""
+    if spec.startswith("openclip:"):
+        parts = spec.split(":", 2)
+        if len(parts) != 3:
+            raise ValueError(f"--backbone {spec!r}: expected openclip:MODEL:PRETRAINED")
+        from nlgoals.backbones.openclip import OpenCLIPBackbone
+
+        return load_backbone(OpenCLIPBackbone.reference_for(parts[1], parts[2]))
+    return load_backbone_file(spec)

@@ -96,8 +96,8 @@ def goal_objects(data, ids: np.ndarray) -> tuple[list[str], list[str]]:
     types, colors = [], []
     for i in ids:
         ep = ds[int(i)]
-        (x, y), d = ep["agent_pos"][-1], int(ep["agent_dir"][-1])
-        dx, dy = _DIR_VEC[d]
+        x, y = (int(v) for v in ep["agent_pos"][-1])
+        dx, dy = _DIR_VEC[int(ep["agent_dir"][-1])]
         t, c, _ = ep["grids"][-1][x + dx, y + dy]
         types.append(OBJECT_TYPES.get(int(t), "none"))
         colors.append(COLORS.get(int(c), "none") if int(t) in OBJECT_TYPES else "none")
@@ -110,10 +110,13 @@ def plot_umap(visual: np.ndarray, textual: np.ndarray, labels: dict[str, list[st
     import matplotlib
 
     matplotlib.use("Agg")
+    import inspect
+
     import matplotlib.pyplot as plt
     import umap
 
-    reducer = umap.UMAP(n_neighbors=15, min_dist=0.1, metric="cosine", random_state=seed)
+    kw = {"compatibility_layout": True} if "compatibility_layout" in inspect.signature(umap.UMAP).parameters else {}
+    reducer = umap.UMAP(n_neighbors=15, min_dist=0.1, metric="cosine", random_state=seed, **kw)
     v2 = reducer.fit_transform(visual)
     t2 = reducer.transform(textual)
     fig, axes = plt.subplots(len(labels), 2, figsize=(10, 4.2 * len(labels)), squeeze=False)
@@ -163,3 +166,50 @@ def task_classifier(clipt, features: Features, train_ids, val_ids, test_ids, *, 
             out[f"{split}_visual"] = float((net(v).argmax(-1) == y).float().mean())
             out[f"{split}_textual"] = float((net(t).argmax(-1) == y).float().mean())
     return out
+
+
+def add_arguments(p) -> None:
+    """``nlgoals eval-clipt`` flags."""
+    p.add_argument("--data", required=True, help="the dataset CLIPT was trained on (held-out split is used)")
+    p.add_argument("--clipt", required=True, help="a CLIPT checkpoint (clipt.pt)")
+    p.add_argument("--out", required=True, help="directory for top_k.md, similarity.png (and umap.png)")
+    p.add_argument("--mask", default="none", help="masking ablation: none, vis_end, txt_text, txt_context, second_half")
+    p.add_argument("--sample", type=int, default=256, help="held-out pairs in the matrix (thesis 256)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--umap", action="store_true", help="also the UMAP plot of held-out GoTo episodes")
+    p.add_argument("--task-classifier", action="store_true", help="also the appendix-A.3 task classifier")
+    p.add_argument("--feature-cache", default=None, help="feature cache directory (default OUT/features)")
+    p.set_defaults(run=_run)
+
+
+def _run(args) -> int:
+    from pathlib import Path
+
+    from nlgoals.backbones import load_backbone
+    from nlgoals.features import cached_features
+    from nlgoals.train.clipt import load_clipt, split_ids
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    model, ckpt = load_clipt(args.clipt)
+    backbone = load_backbone(ckpt["backbone"])
+    feats = cached_features(backbone, args.data, args.feature_cache or out / "features")
+    model.set_mask(args.mask)
+    sim = similarity(model, feats, sample_ids(feats, args.sample, seed=args.seed))
+    table = top_k_table({f"{Path(args.clipt).parent.name} (mask {args.mask})": top_k_accuracy(sim)})
+    (out / "top_k.md").write_text(table + "\n")
+    plot_similarity(sim, out / "similarity.png", f"{args.clipt}: {args.sample} held-out pairs, mask {args.mask}")
+    print(table)
+    if args.umap:
+        held = feats.ids("val")
+        goto = held[np.isin(feats.task[held], range(6))][:6000]
+        types, colors = goal_objects(args.data, goto)
+        v, t = embeddings(model, feats, goto)
+        plot_umap(v.numpy(), t.numpy(), {"colour": colors, "type": types}, out / "umap.png")
+    if args.task_classifier:
+        from nlgoals.train.clipt import config_from_dict
+
+        train_ids, val_ids = split_ids(feats, config_from_dict(ckpt["config"]))
+        acc = task_classifier(model, feats, train_ids, val_ids, feats.ids("val"))
+        print("task classifier:", {k: round(v, 3) for k, v in acc.items()})
+    return 0

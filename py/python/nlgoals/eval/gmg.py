@@ -209,3 +209,96 @@ def evaluate(policy, spec_fn_factory, config: GMGEvalConfig, tile_size: int, bac
         **arrays,
         "config": dataclasses.asdict(config),
     }
+
+
+def evaluate_checkpoint(ckpt, modality: str, config: GMGEvalConfig, path=None) -> dict:
+    """Evaluate a policy checkpoint conditioned by ``modality`` ("reward" for RCBC; "visual",
+    "textual" or "random" for GCBC); returns the summary, also written to ``path`` (JSON, with
+    the per-rollout arrays beside it as ``.npz``) if given. An existing ``path`` is returned as is."""
+    import json
+    from pathlib import Path
+
+    from nlgoals.backbones import load_backbone
+    from nlgoals.train.cbc import load_checkpoint
+    from nlgoals.train.clipt import clipt_from_checkpoint
+
+    if path is not None and Path(path).exists():
+        return json.loads(Path(path).read_text())
+    policy, cfg, raw = load_checkpoint(ckpt)
+    backbone_frame = 64
+    if modality == "reward":
+        if cfg.conditioning != "reward":
+            raise ValueError(f"{ckpt} is a {cfg.conditioning!r} policy; 'reward' conditions RCBC only")
+        task = raw["tasks"].index(config.level)
+        n_tasks = len(raw["tasks"])
+
+        def factory(goals, missions, n):
+            return RewardSpec(task, n_tasks, n)
+    elif cfg.conditioning == "reward":
+        raise ValueError(f"{ckpt} is an RCBC policy; evaluate it with modality 'reward'")
+    elif modality == "random":
+
+        def factory(goals, missions, n):
+            return RandomSpec(cfg.policy.spec_dim, n, seed=cfg.seed)
+    else:
+        clipt = clipt_from_checkpoint(raw["clipt"])
+        backbone = load_backbone(raw["clipt"]["backbone"])
+        backbone_frame = raw["clipt"]["frame_size"]
+
+        def factory(goals, missions, n):
+            return GoalSpec(clipt, backbone, modality, goals, missions, config.eval_stats)
+
+    res = evaluate(policy, factory, config, cfg.tile_size, backbone_frame // 8)
+    summary = {k: res[k] for k in ("sr_ig", "sr_cg", "srg")}
+    summary.update(
+        checkpoint=str(ckpt),
+        modality=modality,
+        env="confounded" if config.confounded else "decorrelated",
+        mean_steps_to_end=float(res["steps"].mean()),
+        config=res["config"],
+    )
+    if path is not None:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path.with_suffix(".npz"), **{k: res[k] for k in ("seeds", "intended", "confounding", "steps")})
+        path.write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def add_arguments(p) -> None:
+    """``nlgoals eval-gmg`` flags."""
+    p.add_argument("--policy", required=True, help="a policy checkpoint (train-policy / reproduce output)")
+    p.add_argument(
+        "--modality",
+        choices=["reward", "visual", "textual", "random"],
+        required=True,
+        help="reward (RCBC), visual/textual goals (GCBC), or random goal vectors (control)",
+    )
+    p.add_argument("--env", choices=["confounded", "decorrelated"], default="decorrelated")
+    p.add_argument("--rollouts", type=int, default=1000)
+    p.add_argument("--max-steps", type=int, default=100)
+    p.add_argument("--reset-every", type=int, default=7)
+    p.add_argument("--num-envs", type=int, default=500, help="rollouts stepped together")
+    p.add_argument("--eval-stats", choices=["clip", "half"], default="clip", help="half: the reference's bug")
+    p.add_argument("--out", default=None, help="write the summary JSON (and per-rollout .npz) here")
+    p.set_defaults(run=_run)
+
+
+def _run(args) -> int:
+    import json
+    from pathlib import Path
+
+    config = GMGEvalConfig(
+        confounded=args.env == "confounded",
+        num_rollouts=args.rollouts,
+        max_steps=args.max_steps,
+        reset_every=args.reset_every,
+        num_envs=args.num_envs,
+        eval_stats=args.eval_stats,
+    )
+    out = Path(args.out) if args.out else Path(args.policy).with_name(f"eval-{args.modality}-{args.env}.json")
+    if out.exists():
+        out.unlink()  # an explicit command re-evaluates
+    res = evaluate_checkpoint(args.policy, args.modality, config, out)
+    print(json.dumps({k: res[k] for k in ("sr_ig", "sr_cg", "srg", "mean_steps_to_end")}, indent=2))
+    return 0

@@ -314,17 +314,11 @@ def _train_policy(exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path,
     return train_cbc(cfg, progress=progress)
 
 
-def _evaluate(exp: GMGExperiment, ckpt: Path, modality: str, env: str, feats_frame: int, path: Path) -> dict:
-    from nlgoals.backbones import load_backbone
-    from nlgoals.eval.gmg import GMGEvalConfig, GoalSpec, RandomSpec, RewardSpec, evaluate
-    from nlgoals.train.cbc import load_checkpoint
-    from nlgoals.train.clipt import clipt_from_checkpoint
+def _evaluate(exp: GMGExperiment, ckpt: Path, modality: str, env: str, path: Path) -> dict:
+    from nlgoals.eval.gmg import GMGEvalConfig, evaluate_checkpoint
 
-    if path.exists():
-        return json.loads(path.read_text())
-    policy, cfg, raw = load_checkpoint(ckpt)
     e = exp.eval
-    ecfg = GMGEvalConfig(
+    config = GMGEvalConfig(
         confounded=env == "confounded",
         num_rollouts=e.num_rollouts,
         max_steps=e.max_steps,
@@ -332,35 +326,7 @@ def _evaluate(exp: GMGExperiment, ckpt: Path, modality: str, env: str, feats_fra
         num_envs=e.num_envs,
         eval_stats="half" if exp.reference_compat else "clip",
     )
-    if modality == "reward":
-        task = raw["tasks"].index(ecfg.level)
-        n_tasks = len(raw["tasks"])
-
-        def factory(goals, missions, n):
-            return RewardSpec(task, n_tasks, n)
-    elif modality == "random":
-
-        def factory(goals, missions, n):
-            return RandomSpec(cfg.policy.spec_dim, n, seed=cfg.seed)
-    else:
-        clipt = clipt_from_checkpoint(raw["clipt"])
-        backbone = load_backbone(raw["clipt"]["backbone"])
-
-        def factory(goals, missions, n):
-            return GoalSpec(clipt, backbone, modality, goals, missions, ecfg.eval_stats)
-
-    res = evaluate(policy, factory, ecfg, cfg.tile_size, feats_frame // 8)
-    summary = {k: res[k] for k in ("sr_ig", "sr_cg", "srg")}
-    summary.update(
-        checkpoint=str(ckpt),
-        modality=modality,
-        env=env,
-        mean_steps_to_end=float(res["steps"].mean()),
-        config=res["config"],
-    )
-    np.savez(path.with_suffix(".npz"), **{k: res[k] for k in ("seeds", "intended", "confounding", "steps")})
-    path.write_text(json.dumps(summary, indent=2) + "\n")
-    return summary
+    return evaluate_checkpoint(ckpt, modality, config, path)
 
 
 def _mean_se(values: list[float]) -> tuple[float, float]:
@@ -463,13 +429,11 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
         for seed in exp.seeds:
             for env in ENVS:
                 _log(f"evaluating {label} seed {seed} in the {env} env")
-                r = _evaluate(
-                    exp, ckpts[(kind, seed)], modality, env, fs, evals / f"{kind}-s{seed}-{modality}-{env}.json"
-                )
+                r = _evaluate(exp, ckpts[(kind, seed)], modality, env, evals / f"{kind}-s{seed}-{modality}-{env}.json")
                 per_seed.setdefault(f"{label}|{env}", []).append(r)
     for env in ENVS:
         seed = exp.seeds[0]
-        r = _evaluate(exp, ckpts[("gcbc", seed)], "random", env, fs, evals / f"gcbc-s{seed}-random-{env}.json")
+        r = _evaluate(exp, ckpts[("gcbc", seed)], "random", env, evals / f"gcbc-s{seed}-random-{env}.json")
         per_seed.setdefault(f"GCBC random goal|{env}", []).append(r)
     timings["eval"] = time.perf_counter() - t0 - sum(timings.values())
     agg = {key: {m: _mean_se([r[m] for r in rs]) for m in ("srg", "sr_ig", "sr_cg")} for key, rs in per_seed.items()}

@@ -176,6 +176,8 @@ def train_clipt(config: CLIPTTrainConfig, features: Features, backbone_ref: dict
             "clipt": model.state_dict(),
             "backbone": backbone_ref,
             "digest": features.digest,
+            # The frame size the backbone saw, so evaluation renders goals the same way.
+            "frame_size": features.frame_size,
             "best_epoch": best_epoch,
             "best_val_loss": best,
             "history": history,
@@ -184,3 +186,47 @@ def train_clipt(config: CLIPTTrainConfig, features: Features, backbone_ref: dict
         ckpt_path,
     )
     return ckpt_path
+
+
+def add_arguments(p) -> None:
+    """``nlgoals train-clipt`` flags."""
+    p.add_argument("--data", required=True, help="a babyai-play dataset directory")
+    p.add_argument("--backbone", required=True, help="backbone.pt from pretrain-backbone, or openclip:MODEL:PRETRAINED")
+    p.add_argument("--out", required=True, help="run directory (clipt.pt, log.csv)")
+    p.add_argument("--phase", choices=PHASES, default="1p")
+    p.add_argument("--init", default=None, help="the 1P checkpoint (phase 2p)")
+    p.add_argument("--random-pairs", action="store_true", help="pair trajectories with random instructions (control)")
+    p.add_argument("--lr", type=float, default=5e-5)
+    p.add_argument("--batch-size", type=int, default=64)
+    p.add_argument("--max-epochs", type=int, default=50)
+    p.add_argument("--patience", type=int, default=3)
+    p.add_argument("--train-subset", type=int, default=70_000)
+    p.add_argument("--frame-size", type=int, default=64, help="frames the backbone sees (224 for CLIP)")
+    p.add_argument("--feature-cache", default=None, help="feature cache directory (default OUT/features)")
+    p.add_argument("--reference-compat", action="store_true", help="raw clamped temperature, [text ; start] input")
+    p.set_defaults(run=_run)
+
+
+def _run(args) -> int:
+    from nlgoals.backbones import backbone_from_arg
+    from nlgoals.features import cached_features
+
+    backbone = backbone_from_arg(args.backbone)
+    cache = args.feature_cache or f"{args.out}/features"
+    feats = cached_features(backbone, args.data, cache, frame_size=args.frame_size)
+    config = CLIPTTrainConfig(
+        out=args.out,
+        phase=args.phase,
+        init=args.init,
+        clipt=CLIPTConfig(exp_temperature=not args.reference_compat, text_first=args.reference_compat),
+        random_pairs=args.random_pairs,
+        lr=args.lr,
+        batch_size=args.batch_size,
+        max_epochs=args.max_epochs,
+        patience=args.patience,
+        train_subset=args.train_subset,
+    )
+    path = train_clipt(config, feats, backbone.reference())
+    _, ckpt = load_clipt(path)
+    print(f"wrote {path}: best epoch {ckpt['best_epoch']}, validation loss {ckpt['best_val_loss']:.4f}")
+    return 0
