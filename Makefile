@@ -7,9 +7,18 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.requirements-installed
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: demo test test-slow setup develop bench bench-quick lint fmt clean
+.PHONY: gmg gmg-tiny demo test test-slow setup develop bench bench-quick lint fmt clean
 
-## demo: set everything up, then run the main job (for now: step a world, write PNGs to results/demo)
+## gmg: set everything up, then run the main job: the thesis' goal-misgeneralization experiment at
+## CPU scale (data, backbone, CLIPT, RCBC/GCBC x 3 seeds, evaluation) into results/gmg-small
+gmg: develop
+	$(BIN)/nlgoals reproduce gmg --scale small --out results/gmg-small
+
+## gmg-tiny: the same pipeline in about two minutes (what CI runs; checks the stages, not the science)
+gmg-tiny: develop
+	$(BIN)/nlgoals reproduce gmg --scale tiny --out results/gmg-tiny
+
+## demo: step a world with random actions, write PNGs to results/demo
 demo: develop
 	$(BIN)/nlgoals demo --out results/demo
 
@@ -42,6 +51,7 @@ bench: develop
 	$(BIN)/python bench/bench_bot.py
 	$(BIN)/python bench/bench_gen.py
 	$(BIN)/python bench/bench_loader.py
+	$(BIN)/python bench/bench_train.py
 
 ## bench-quick: the same in a minute or two (CI; timings are informational)
 bench-quick: develop
@@ -51,6 +61,7 @@ bench-quick: develop
 	$(BIN)/python bench/bench_bot.py --quick
 	$(BIN)/python bench/bench_gen.py --quick
 	$(BIN)/python bench/bench_loader.py --quick
+	$(BIN)/python bench/bench_train.py --quick
 
 ## lint: formatting and lints, Rust and Python
 lint: setup

@@ -346,3 +346,30 @@ def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tmp_path):
     ).read_text()
     assert (out / "clipt" / "umap-2p.png").stat().st_size > 0
     assert "| test |" in (out / "clipt" / "task_classifier.md").read_text()
+    # Stale outputs are never reused: an evaluation under another protocol is redone ...
+    from nlgoals.eval.gmg import evaluate_checkpoint
+
+    saved = out / "eval" / "rcbc-s1-reward-confounded.json"
+    again = evaluate_checkpoint(
+        out / "policies" / "rcbc-s1" / "checkpoint.pt",
+        "reward",
+        GMGEvalConfig(confounded=True, num_rollouts=8, max_steps=5),
+        saved,
+    )
+    assert again["config"]["max_steps"] == 5 and json.loads(saved.read_text())["config"]["max_steps"] == 5
+    # ... and a policy whose CLIPT changed under it is refused, not silently reused.
+    from nlgoals.experiments.gmg import _train_policy
+
+    clipt_path = out / "clipt" / "2p" / "clipt.pt"
+    ck = torch.load(clipt_path, weights_only=False)
+    ck["clipt"]["temperature"] = ck["clipt"]["temperature"] + 1.0
+    torch.save(ck, clipt_path)
+    with pytest.raises(ValueError, match="other CLIPT weights"):
+        _train_policy(exp, out, "gcbc", 1, out / "data" / "babyai-small", {"2p": clipt_path}, False)
+
+
+def test_clipt_validation_loss_counts_a_split_smaller_than_a_batch(tmp_path):
+    feats = _synthetic_features(n=400)
+    cfg = CLIPTTrainConfig(out=str(tmp_path), phase="1p", batch_size=64, max_epochs=2, train_subset=300)
+    _, ck = load_clipt(train_clipt(cfg, feats, {"kind": "synthetic"}, progress=False))
+    assert all(h["val_loss"] > 0.5 for h in ck["history"])  # 30 validation episodes, not a silent 0

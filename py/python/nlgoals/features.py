@@ -109,7 +109,7 @@ def cached_features(
             return Features(dict(z))
     feats = encode_dataset(backbone, data, frame_size=frame_size, **kw)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.npz")
+    tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")  # unique per process (DDP ranks may race)
     np.savez(
         tmp,
         **{k: getattr(feats, k) for k in ("start", "end", "text", "task", "split")},

@@ -193,7 +193,7 @@ def _run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     model, ckpt = load_clipt(args.clipt)
     backbone = load_backbone(ckpt["backbone"])
-    feats = cached_features(backbone, args.data, args.feature_cache or out / "features")
+    feats = cached_features(backbone, args.data, args.feature_cache or out / "features", frame_size=ckpt["frame_size"])
     model.set_mask(args.mask)
     sim = similarity(model, feats, sample_ids(feats, args.sample, seed=args.seed))
     table = top_k_table({f"{Path(args.clipt).parent.name} (mask {args.mask})": top_k_accuracy(sim)})

@@ -222,8 +222,11 @@ def evaluate_checkpoint(ckpt, modality: str, config: GMGEvalConfig, path=None) -
     from nlgoals.train.cbc import load_checkpoint
     from nlgoals.train.clipt import clipt_from_checkpoint
 
+    stamp = {"checkpoint_mtime_ns": Path(ckpt).stat().st_mtime_ns, "config": dataclasses.asdict(config)}
     if path is not None and Path(path).exists():
-        return json.loads(Path(path).read_text())
+        saved = json.loads(Path(path).read_text())
+        if all(saved.get(k) == json.loads(json.dumps(v)) for k, v in stamp.items()):
+            return saved  # the same checkpoint under the same protocol: reuse
     policy, cfg, raw = load_checkpoint(ckpt)
     backbone_frame = 64
     if modality == "reward":
@@ -237,9 +240,10 @@ def evaluate_checkpoint(ckpt, modality: str, config: GMGEvalConfig, path=None) -
     elif cfg.conditioning == "reward":
         raise ValueError(f"{ckpt} is an RCBC policy; evaluate it with modality 'reward'")
     elif modality == "random":
+        chunk = iter(range(10**9))
 
         def factory(goals, missions, n):
-            return RandomSpec(cfg.policy.spec_dim, n, seed=cfg.seed)
+            return RandomSpec(cfg.policy.spec_dim, n, seed=cfg.seed * 1_000_003 + next(chunk))
     else:
         clipt = clipt_from_checkpoint(raw["clipt"])
         backbone = load_backbone(raw["clipt"]["backbone"])
@@ -255,7 +259,7 @@ def evaluate_checkpoint(ckpt, modality: str, config: GMGEvalConfig, path=None) -
         modality=modality,
         env="confounded" if config.confounded else "decorrelated",
         mean_steps_to_end=float(res["steps"].mean()),
-        config=res["config"],
+        **stamp,
     )
     if path is not None:
         path = Path(path)

@@ -16,6 +16,7 @@ Stages (each skipped when its output exists, so an interrupted run resumes where
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import time
 from dataclasses import dataclass, field
@@ -226,8 +227,14 @@ def _clipt_stage(exp: GMGExperiment, out: Path, feats, ref: dict, progress: bool
     paths = {"1p": run("1p", "1p")}
     paths["2p"] = run("2p", "2p", init=paths["1p"])
     paths["single"] = run("single", "single")
-    paths["random"] = run("random-pairs", "2p", init=paths["1p"], random_pairs=True)
+    paths["random"] = run("random-pairs", "single", random_pairs=True)  # the thesis' control
     table_path = out / "clipt" / "top_k.md"
+    # The checks are redone whenever any CLIPT checkpoint changed (e.g. retrained under another config).
+    key = hashlib.sha256(b"".join(paths[k].read_bytes() for k in sorted(paths))).hexdigest()
+    key_path = out / "clipt" / "checks.sha256"
+    if not key_path.exists() or key_path.read_text().strip() != key:
+        for stale in [table_path, out / "clipt" / "task_classifier.md", *(out / "clipt").glob("umap-*.png")]:
+            stale.unlink(missing_ok=True)
     if not table_path.exists():
         ids = sample_ids(feats, c.sample, seed=0)
         rows = {}
@@ -246,6 +253,7 @@ def _clipt_stage(exp: GMGExperiment, out: Path, feats, ref: dict, progress: bool
             plot_similarity(sim, out / "clipt" / f"similarity-{slug}.png", f"{label}: {c.sample} held-out pairs")
         table_path.write_text(top_k_table(rows) + "\n")
     _clipt_extras(exp, out, feats, paths)
+    key_path.write_text(key + "\n")
     return paths
 
 
@@ -309,7 +317,8 @@ def _train_policy(exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path,
     if ckpt.exists():
         saved = torch.load(ckpt, map_location="cpu", weights_only=False)
         if saved["epoch"] >= cfg.epochs or (cfg.max_steps is not None and saved["step"] >= cfg.max_steps):
-            return ckpt
+            # Finished; train_cbc still checks it was this configuration and this CLIPT (or refuses).
+            return train_cbc(cfg, progress=False)
     _log(f"training {kind} seed {seed}")
     return train_cbc(cfg, progress=progress)
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import hashlib
 import json
 import os
 import time
@@ -110,8 +111,12 @@ class GoalTable:
         from nlgoals.train.clipt import load_clipt
 
         self.clipt, self.clipt_ckpt = load_clipt(clipt_path)
+        #: The CLIPT weights' identity: a resumed run must use the same CLIPT.
+        self.sha256 = hashlib.sha256(Path(clipt_path).read_bytes()).hexdigest()
         backbone = load_backbone(self.clipt_ckpt["backbone"])
-        feats = cached_features(backbone, data, cache_dir, progress=progress)
+        # The frame size CLIPT was trained at, so goals look as they will at evaluation.
+        frame_size = self.clipt_ckpt["frame_size"]
+        feats = cached_features(backbone, data, cache_dir, frame_size=frame_size, progress=progress)
         with torch.no_grad():
             start, end, text = (torch.from_numpy(a) for a in (feats.start, feats.end, feats.text))
             self.visual = self.clipt.visual(start, end)
@@ -180,6 +185,8 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
         _, saved_config, ckpt = load_checkpoint(ckpt_path)
         if _config_to_dict(saved_config) != _config_to_dict(config):
             raise ValueError(f"{ckpt_path} was trained with another configuration; use another out")
+        if goals is not None and ckpt.get("clipt_sha256") != goals.sha256:
+            raise ValueError(f"{ckpt_path} was trained with other CLIPT weights than {config.clipt}; use another out")
         policy.load_state_dict(ckpt["policy"])
         optimiser.load_state_dict(ckpt["optimiser"])
         epoch, step = ckpt["epoch"], ckpt["step"]
@@ -190,9 +197,10 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
         # Identical initial weights on every rank (same seed); DDP averages the gradients.
         model = torch.nn.parallel.DistributedDataParallel(policy)
     writer = None
+    finished = epoch >= config.epochs or (config.max_steps is not None and step >= config.max_steps)
     if rank == 0:
         (out / "config.json").write_text(json.dumps(_config_to_dict(config), indent=2) + "\n")
-        if config.tensorboard:
+        if config.tensorboard and not finished:
             from torch.utils.tensorboard import SummaryWriter
 
             writer = SummaryWriter(str(out / "tb"), purge_step=step or None)
@@ -276,6 +284,7 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                     "coin_rng": coin,
                     "tasks": tasks,
                     "clipt": goals.clipt_ckpt if goals is not None else None,
+                    "clipt_sha256": goals.sha256 if goals is not None else None,
                     "world_size": world,
                 },
                 tmp,

@@ -94,14 +94,18 @@ def _text_rows(features: Features, ids: np.ndarray, pairing: np.ndarray | None) 
 
 @torch.no_grad()
 def mean_loss(model: CLIPT, features: Features, ids: np.ndarray, batch_size: int, pairing=None) -> float:
-    """Mean contrastive loss over ``ids`` in fixed batches."""
+    """Mean contrastive loss over ``ids`` in batches of ``batch_size`` (the last one partial)."""
+    if len(ids) < 2:
+        raise ValueError(f"the validation split has {len(ids)} episodes; the contrastive loss needs at least 2")
     total, count = 0.0, 0
-    for lo in range(0, len(ids) - batch_size + 1, batch_size):
+    for lo in range(0, len(ids), batch_size):
         b = ids[lo : lo + batch_size]
+        if len(b) < 2:
+            continue  # a batch of one has no negatives
         t = _text_rows(features, b, pairing)
         loss = model.loss(features.torch("start", b), features.torch("end", b), features.torch("text", t))
         total, count = total + float(loss) * len(b), count + len(b)
-    return total / max(count, 1)
+    return total / count
 
 
 def train_clipt(config: CLIPTTrainConfig, features: Features, backbone_ref: dict, *, progress: bool = True) -> Path:
@@ -159,6 +163,8 @@ def train_clipt(config: CLIPTTrainConfig, features: Features, backbone_ref: dict
                 losses.append(loss.item())
             model.eval()
             val = mean_loss(model, features, val_ids, config.batch_size, pairing)
+            if not np.isfinite(val):
+                raise FloatingPointError(f"CLIPT {config.phase}: validation loss is {val} at epoch {epoch}")
             history.append({"epoch": epoch, "train_loss": float(np.mean(losses)), "val_loss": val})
             log.writerow([epoch, np.mean(losses), val, float(model.scale().detach()), time.perf_counter() - t0])
             f.flush()
@@ -169,6 +175,8 @@ def train_clipt(config: CLIPTTrainConfig, features: Features, backbone_ref: dict
                 bad += 1
                 if bad >= config.patience:
                     break
+    if best_state is None:
+        raise ValueError(f"CLIPT {config.phase}: max_epochs must be >= 1, got {config.max_epochs}")
     model.load_state_dict(best_state)
     torch.save(
         {
