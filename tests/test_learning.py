@@ -373,3 +373,18 @@ def test_clipt_validation_loss_counts_a_split_smaller_than_a_batch(tmp_path):
     cfg = CLIPTTrainConfig(out=str(tmp_path), phase="1p", batch_size=64, max_epochs=2, train_subset=300)
     _, ck = load_clipt(train_clipt(cfg, feats, {"kind": "synthetic"}, progress=False))
     assert all(h["val_loss"] > 0.5 for h in ck["history"])  # 30 validation episodes, not a silent 0
+
+
+def test_checkpoint_readers_name_the_file(tmp_path):
+    from nlgoals.backbones import load_backbone_file
+    from nlgoals.train.cbc import load_checkpoint
+
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a torch file")
+    with pytest.raises(ValueError, match=r"junk\.pt is not a readable policy checkpoint"):
+        load_checkpoint(junk)
+    with pytest.raises(FileNotFoundError, match=r"CLIPT checkpoint .*missing\.pt does not exist"):
+        load_clipt(tmp_path / "missing.pt")
+    torch.save({"policy": 1}, tmp_path / "p.pt")
+    with pytest.raises(ValueError, match="is not a backbone file \\(no 'kind' field\\)"):
+        load_backbone_file(tmp_path / "p.pt")

@@ -84,13 +84,9 @@ def load_backbone(ref: dict) -> Backbone:
 
 def load_backbone_file(path) -> Backbone:
     """A backbone from a file written by ``nlgoals pretrain-backbone`` (or any saved reference)."""
-    try:
-        ref = torch.load(path, map_location="cpu", weights_only=False)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"backbone file {path} does not exist") from None
-    if not isinstance(ref, dict) or "kind" not in ref:
-        raise ValueError(f"{path} is not a backbone file (no 'kind' field)")
-    return load_backbone(ref)
+    from nlgoals.checkpoint import read_checkpoint
+
+    return load_backbone(read_checkpoint(path, "backbone file", "kind"))
 
 
 def backbone_from_arg(spec: str) -> Backbone:

@@ -29,6 +29,7 @@ import torch
 from torch.utils.data import DataLoader
 from tqdm import tqdm
 
+from nlgoals.checkpoint import read_checkpoint
 from nlgoals.data import EpisodeDataset, collate
 from nlgoals.models import CBCPolicy, PolicyConfig, rcbc_spec
 
@@ -141,12 +142,7 @@ def _config_from_dict(d: dict) -> CBCTrainConfig:
 def load_checkpoint(path: str | os.PathLike) -> tuple[CBCPolicy, CBCTrainConfig, dict]:
     """A trained policy, its config and the raw checkpoint (offline: everything is in the file,
     including, for GCBC, the CLIPT checkpoint under ``"clipt"`` with its backbone)."""
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=False)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"policy checkpoint {path} does not exist") from None
-    if not isinstance(ckpt, dict) or "policy" not in ckpt:
-        raise ValueError(f"{path} is not a policy checkpoint (no 'policy' field)")
+    ckpt = read_checkpoint(path, "policy checkpoint", "policy")
     config = _config_from_dict(ckpt["config"])
     policy = CBCPolicy(config.policy)
     policy.load_state_dict(ckpt["policy"])

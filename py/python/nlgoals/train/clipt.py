@@ -19,6 +19,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from nlgoals.checkpoint import read_checkpoint
 from nlgoals.features import Features
 from nlgoals.models.clipt import CLIPT, CLIPTConfig
 
@@ -58,12 +59,7 @@ def config_from_dict(d: dict) -> CLIPTTrainConfig:
 
 def load_clipt(path) -> tuple[CLIPT, dict]:
     """A trained CLIPT (eval mode, frozen) and its raw checkpoint (config, backbone reference)."""
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=False)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"CLIPT checkpoint {path} does not exist") from None
-    if not isinstance(ckpt, dict) or "clipt" not in ckpt:
-        raise ValueError(f"{path} is not a CLIPT checkpoint (no 'clipt' field)")
+    ckpt = read_checkpoint(path, "CLIPT checkpoint", "clipt")
     return clipt_from_checkpoint(ckpt), ckpt
 
 
