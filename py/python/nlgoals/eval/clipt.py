@@ -126,7 +126,9 @@ def plot_umap(visual: np.ndarray, textual: np.ndarray, labels: dict[str, list[st
             ax = axes[row][col]
             for value in sorted(set(lab)):
                 m = lab == value
-                ax.scatter(pts[m, 0], pts[m, 1], s=3, label=value, alpha=0.6)
+                # Objects' colours are drawn in their own colour (Minigrid's names are matplotlib's).
+                color = value if name == "colour" and value in COLORS.values() else None
+                ax.scatter(pts[m, 0], pts[m, 1], s=3, label=value, alpha=0.6, color=color)
             ax.set_title(f"{modality} trajectories, by goal {name}")
             ax.set_xticks([])
             ax.set_yticks([])
