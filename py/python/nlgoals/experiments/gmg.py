@@ -426,25 +426,26 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
     cached_features(backbone, cc, out / "features", frame_size=fs, progress=progress)
     clipt = _clipt_stage(exp, out, play_feats, ref, progress)
     timings["clipt"] = time.perf_counter() - t0 - sum(timings.values())
-    ckpts = {}
-    for seed in exp.seeds:
-        for kind in ("rcbc", "gcbc", "gcbc_mm"):
-            ckpts[(kind, seed)] = _train_policy(exp, out, kind, seed, cc, clipt, progress)
-    timings["policies"] = time.perf_counter() - t0 - sum(timings.values())
     evals = out / "eval"
     evals.mkdir(exist_ok=True)
     per_seed: dict[str, list[dict]] = {}
-    for label, kind, modality in ROWS:
-        for seed in exp.seeds:
-            for env in ENVS:
-                _log(f"evaluating {label} seed {seed} in the {env} env")
-                r = _evaluate(exp, ckpts[(kind, seed)], modality, env, evals / f"{kind}-s{seed}-{modality}-{env}.json")
-                per_seed.setdefault(f"{label}|{env}", []).append(r)
-    for env in ENVS:
-        seed = exp.seeds[0]
-        r = _evaluate(exp, ckpts[("gcbc", seed)], "random", env, evals / f"gcbc-s{seed}-random-{env}.json")
-        per_seed.setdefault(f"GCBC random goal|{env}", []).append(r)
-    timings["eval"] = time.perf_counter() - t0 - sum(timings.values())
+    timings["policies"] = timings["eval"] = 0.0
+    # Each policy is evaluated as soon as it is trained, so an interrupted run has results so far.
+    for seed in exp.seeds:
+        for kind in ("rcbc", "gcbc", "gcbc_mm"):
+            t = time.perf_counter()
+            ckpt = _train_policy(exp, out, kind, seed, cc, clipt, progress)
+            timings["policies"] += time.perf_counter() - t
+            t = time.perf_counter()
+            rows = [(label, modality) for label, k, modality in ROWS if k == kind]
+            if kind == "gcbc" and seed == exp.seeds[0]:
+                rows.append(("GCBC random goal", "random"))
+            for label, modality in rows:
+                for env in ENVS:
+                    _log(f"evaluating {label} seed {seed} in the {env} env")
+                    path = evals / f"{kind}-s{seed}-{modality}-{env}.json"
+                    per_seed.setdefault(f"{label}|{env}", []).append(_evaluate(exp, ckpt, modality, env, path))
+            timings["eval"] += time.perf_counter() - t
     agg = {key: {m: _mean_se([r[m] for r in rs]) for m in ("srg", "sr_ig", "sr_cg")} for key, rs in per_seed.items()}
     plot_results(agg, out / "gmg.png")
     md = [
@@ -461,7 +462,8 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
         "Task classifier on CLIPT-1P visual embeddings, tested on both modalities (appendix A.3; 3 seeds):",
         "",
         (out / "clipt" / "task_classifier.md").read_text(),
-        "Stage times (s): " + ", ".join(f"{k} {v:.0f}" for k, v in timings.items()),
+        "Stage times of the last invocation (s; a resumed run skips finished stages): "
+        + ", ".join(f"{k} {v:.0f}" for k, v in timings.items()),
         "",
     ]
     (out / "results.md").write_text("\n".join(md))
