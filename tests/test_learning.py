@@ -265,6 +265,8 @@ def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tmp_path):
     for name in ("gmg.png", "results.json", "config.json", "clipt/top_k.md", "backbone/backbone.pt"):
         assert (out / name).stat().st_size > 0, name
     assert len(list((out / "clipt").glob("similarity-*.png"))) == 5
+    checks_digest = (out / "clipt" / "checks.sha256").read_text().strip()
+    assert len(checks_digest) == 64
     agg = json.loads((out / "results.json").read_text())["aggregate"]
     assert len(agg) == 2 * (len(ROWS) + 1)
     for v in agg.values():
@@ -281,8 +283,12 @@ def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tmp_path):
     assert rc_raw["tasks"][0] == "Custom-GoToObjK-v0" and rc_raw["clipt"] is None
     # A second run finds every stage done and writes the same table.
     stamp = {p: p.stat().st_mtime_ns for p in (out / "policies").rglob("checkpoint.pt")}
+    stamp[out / "clipt" / "top_k.md"] = (out / "clipt" / "top_k.md").stat().st_mtime_ns
     assert reproduce_gmg(exp, out, progress=False).read_text().split("Stage times")[0] == text.split("Stage times")[0]
-    assert stamp == {p: p.stat().st_mtime_ns for p in (out / "policies").rglob("checkpoint.pt")}
+    assert stamp == {
+        p: p.stat().st_mtime_ns for p in [*(out / "policies").rglob("checkpoint.pt"), out / "clipt" / "top_k.md"]
+    }
+    assert (out / "clipt" / "checks.sha256").read_text().strip() == checks_digest
     # The one-command checks work on the pipeline's outputs.
     from nlgoals.cli import main
 

@@ -230,9 +230,9 @@ def _clipt_stage(exp: GMGExperiment, out: Path, feats, ref: dict, progress: bool
     paths["random"] = run("random-pairs", "single", random_pairs=True)  # the thesis' control
     table_path = out / "clipt" / "top_k.md"
     # The checks are redone whenever any CLIPT checkpoint changed (e.g. retrained under another config).
-    key = hashlib.sha256(b"".join(paths[k].read_bytes() for k in sorted(paths))).hexdigest()
+    digest = hashlib.sha256(b"".join(paths[k].read_bytes() for k in sorted(paths))).hexdigest()
     key_path = out / "clipt" / "checks.sha256"
-    if not key_path.exists() or key_path.read_text().strip() != key:
+    if not key_path.exists() or key_path.read_text().strip() != digest:
         for stale in [table_path, out / "clipt" / "task_classifier.md", *(out / "clipt").glob("umap-*.png")]:
             stale.unlink(missing_ok=True)
     if not table_path.exists():
@@ -253,7 +253,7 @@ def _clipt_stage(exp: GMGExperiment, out: Path, feats, ref: dict, progress: bool
             plot_similarity(sim, out / "clipt" / f"similarity-{slug}.png", f"{label}: {c.sample} held-out pairs")
         table_path.write_text(top_k_table(rows) + "\n")
     _clipt_extras(exp, out, feats, paths)
-    key_path.write_text(key + "\n")
+    key_path.write_text(digest + "\n")
     return paths
 
 
