@@ -120,3 +120,30 @@ def test_ddp_with_two_gloo_processes_splits_each_epoch(data, tmp_path):
     # 256 episodes, half per rank, 16 per step: each rank took 8 steps, one epoch.
     assert ckpt["step"] == 256 // 2 // 16 and ckpt["epoch"] == 1
     assert all(torch.isfinite(p).all() for p in policy.parameters())
+
+
+def test_cosine_schedule_decays_to_zero_and_resumes_exactly(data, tmp_path, monkeypatch):
+    from nlgoals.train.cbc import lr_factor
+
+    f = lr_factor("cosine", 10)
+    assert (f(0), f(5), f(10), f(20)) == (1.0, pytest.approx(0.5), pytest.approx(0.0), pytest.approx(0.0))
+    with pytest.raises(ValueError, match="lr_schedule"):
+        lr_factor("step", 10)
+    whole = train_cbc(config(data, tmp_path / "whole", epochs=2, lr_schedule="cosine"), progress=False)
+    part = config(data, tmp_path / "part", epochs=2, lr_schedule="cosine")
+    real_save, saves = torch.save, []
+
+    def killed_at_second_save(*args, **kwargs):  # the process dies while saving epoch 2
+        saves.append(1)
+        if len(saves) == 2:
+            raise KeyboardInterrupt
+        return real_save(*args, **kwargs)
+
+    monkeypatch.setattr(torch, "save", killed_at_second_save)
+    with pytest.raises(KeyboardInterrupt):
+        train_cbc(part, progress=False)
+    monkeypatch.setattr(torch, "save", real_save)
+    a, b = torch.load(whole, weights_only=False), torch.load(train_cbc(part, progress=False), weights_only=False)
+    assert a["step"] == b["step"] and b["scheduler"]["last_epoch"] == b["step"]
+    for k, v in a["policy"].items():
+        assert torch.equal(v, b["policy"][k]), k

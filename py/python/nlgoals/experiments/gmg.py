@@ -83,6 +83,8 @@ class PolicyStageConfig:
     epochs: int = 10
     lr_gcbc: float = 5e-5
     lr_rcbc: float = 5e-4
+    #: "constant" (the thesis) or "cosine".
+    lr_schedule: str = "constant"
     max_steps: int | None = None
     num_workers: int = 0
 
@@ -309,6 +311,7 @@ def _train_policy(exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path,
         batch_size=p.batch_size,
         epochs=p.epochs,
         lr=p.lr_rcbc if kind == "rcbc" else p.lr_gcbc,
+        lr_schedule=p.lr_schedule,
         seed=seed,
         max_steps=p.max_steps,
         num_workers=p.num_workers,

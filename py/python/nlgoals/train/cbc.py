@@ -19,6 +19,7 @@ import csv
 import dataclasses
 import hashlib
 import json
+import math
 import os
 import time
 from dataclasses import dataclass, field
@@ -62,11 +63,23 @@ class CBCTrainConfig:
     max_steps: int | None = None
     num_workers: int = 0
     log_every: int = 50
+    #: "constant" (the thesis) or "cosine" decay to zero over the run.
+    lr_schedule: str = "constant"
     #: TensorBoard event files in ``out/tb`` (beside the CSV log).
     tensorboard: bool = True
     #: "fp32", "bf16" (CPU autocast; about 2x faster at 96-128 px on CPUs with AVX512-BF16 or
     #: AMX) or "auto" (bf16 where the CPU has it).
     precision: str = "auto"
+
+
+def lr_factor(schedule: str, total_steps: int):
+    """The learning-rate multiplier per optimiser step: "constant" (the thesis) or "cosine"
+    (half a cosine from 1 down to 0 over the run)."""
+    if schedule == "constant":
+        return lambda step: 1.0
+    if schedule == "cosine":
+        return lambda step: 0.5 * (1.0 + math.cos(math.pi * min(step, total_steps) / total_steps))
+    raise ValueError(f"lr_schedule must be 'constant' or 'cosine', got {schedule!r}")
 
 
 def distributed() -> tuple[int, int]:
@@ -175,6 +188,10 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
     torch.manual_seed(config.seed)
     policy = CBCPolicy(config.policy)
     optimiser = torch.optim.Adam([p for p in policy.parameters() if p.requires_grad], lr=config.lr)
+    total_steps = config.epochs * (len(dataset) // max(world, 1) // config.batch_size)
+    if config.max_steps is not None:
+        total_steps = min(total_steps, config.max_steps)
+    scheduler = torch.optim.lr_scheduler.LambdaLR(optimiser, lr_factor(config.lr_schedule, max(total_steps, 1)))
     ckpt_path = out / "checkpoint.pt"
     epoch, step = 0, 0
     if resume and ckpt_path.exists():
@@ -185,6 +202,10 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
             raise ValueError(f"{ckpt_path} was trained with other CLIPT weights than {config.clipt}; use another out")
         policy.load_state_dict(ckpt["policy"])
         optimiser.load_state_dict(ckpt["optimiser"])
+        if "scheduler" in ckpt:
+            scheduler.load_state_dict(ckpt["scheduler"])
+        elif config.lr_schedule != "constant":  # written before schedules existed: it was constant
+            raise ValueError(f"{ckpt_path} has no learning-rate schedule state; use another out")
         epoch, step = ckpt["epoch"], ckpt["step"]
         torch.set_rng_state(ckpt["torch_rng"])
         coin = ckpt["coin_rng"]
@@ -238,6 +259,7 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                 optimiser.zero_grad(set_to_none=True)
                 loss.backward()
                 optimiser.step()
+                scheduler.step()
                 step += 1
                 losses.append(loss.item())
                 with torch.no_grad():
@@ -273,6 +295,7 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                     "config": _config_to_dict(config),
                     "policy": policy.state_dict(),
                     "optimiser": optimiser.state_dict(),
+                    "scheduler": scheduler.state_dict(),
                     "epoch": epoch,
                     "step": step,
                     "epoch_loss": float(np.mean(losses)) if losses else None,
