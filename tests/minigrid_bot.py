@@ -48,11 +48,13 @@ def _on_alarm(signum, frame):
     raise _HangError
 
 
-def replan_or_failure(bot: BabyAIBot, action_taken=None, replan_seconds: float = 1.0):
+def replan_or_failure(bot: BabyAIBot, action_taken=None, replan_seconds: float = 3.0):
     """`(action, None)`, or `(None, failure)` where Minigrid's bot crashes or does not return within
-    `replan_seconds` (an endless loop, spec §7.7; real replans take milliseconds)."""
-    old = signal.signal(signal.SIGALRM, _on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, replan_seconds)
+    `replan_seconds` of this process' CPU time (an endless loop, spec §7.7; real replans take
+    milliseconds, the slowest seen 0.03 s). CPU time, not wall-clock time, so that a loaded
+    machine cannot turn a slow replan into a false "hang"."""
+    old = signal.signal(signal.SIGPROF, _on_alarm)
+    signal.setitimer(signal.ITIMER_PROF, replan_seconds)
     try:
         return bot.replan(action_taken), None
     except _HangError:
@@ -64,8 +66,8 @@ def replan_or_failure(bot: BabyAIBot, action_taken=None, replan_seconds: float =
     except TypeError:  # GoNextTo(None) when no drop position exists
         return None, "type_error"
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
+        signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.signal(signal.SIGPROF, old)
 
 
 def run_bot(env) -> Episode:
