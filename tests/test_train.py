@@ -7,13 +7,14 @@ import csv
 import dataclasses
 import os
 
+import numpy as np
 import pytest
 import torch
 
 import nlgoals_rs
 from nlgoals.models import PolicyConfig
 from nlgoals.train import CBCTrainConfig, load_checkpoint, train_cbc
-from nlgoals.train.cbc import rcbc_batch
+from nlgoals.train.cbc import chunk_sequences, rcbc_batch
 
 
 @pytest.fixture(scope="module")
@@ -78,6 +79,42 @@ def test_rcbc_learns_and_its_checkpoint_reloads(data, tmp_path):
     again, _, _ = load_checkpoint(path)
     again.eval()
     assert torch.equal(a, again.step(x, torch.zeros(1, 1), torch.zeros(1, 6)))
+
+
+def test_chunks_keep_every_real_step_once_in_order_and_never_pad(data):
+    from nlgoals.data import EpisodeDataset
+
+    batch = EpisodeDataset(data, tile_size=5, convention="states").__getitems__(list(range(16)))
+    frames, proprio, spec, lens, actions = rcbc_batch(batch, 6)
+    rng = np.random.default_rng(3)
+    f, p, s, n, a = chunk_sequences(frames, proprio, spec, lens, actions, 4, rng)
+    assert f.shape[1] == 4 and n.max() <= 4 and n.min() >= 1 and int(n.sum()) == int(lens.sum())
+    # Concatenating each episode's pieces gives back its real steps, in order, with its own spec.
+    k = 0
+    firsts = []
+    for b in range(16):
+        got_a, got_f, got_p = [], [], []
+        firsts.append(int(n[k]))
+        while len(got_a) < lens[b]:
+            assert torch.equal(s[k], spec[b])
+            got_a += a[k, : n[k]].tolist()
+            got_f.append(f[k, : n[k]])
+            got_p.append(p[k, : n[k]])
+            k += 1
+        assert got_a == actions[b, : lens[b]].tolist()
+        assert torch.equal(torch.cat(got_f), frames[b, : lens[b]])
+        assert torch.equal(torch.cat(got_p), proprio[b, : lens[b]])
+    assert k == len(n)
+    assert len(set(firsts)) > 1, "the first piece's length (the phase) is drawn per episode"
+    with pytest.raises(ValueError, match="train_chunk"):
+        train_cbc(config(data, "/nonexistent", train_chunk=-1), progress=False)
+
+
+def test_chunked_training_learns(data, tmp_path):
+    train_cbc(config(data, tmp_path / "chunked", epochs=3, train_chunk=5), progress=False)
+    with open(tmp_path / "chunked" / "log.csv") as f:
+        losses = [float(r["loss"]) for r in csv.DictReader(f)]
+    assert losses[-1] < 0.8 * losses[0], losses
 
 
 def test_an_interrupted_run_resumes_to_the_same_weights(data, tmp_path):

@@ -63,6 +63,10 @@ class CBCTrainConfig:
     max_steps: int | None = None
     num_workers: int = 0
     log_every: int = 50
+    #: Cut each training episode into pieces of at most this many steps, at a random phase per
+    #: episode, each piece starting from a zero GRU state: what the evaluation does when it resets
+    #: the hidden state every ``reset_every`` steps. 0 trains on whole episodes (the thesis).
+    train_chunk: int = 0
     #: "constant" (the thesis) or "cosine" decay to zero over the run.
     lr_schedule: str = "constant"
     #: TensorBoard event files in ``out/tb`` (beside the CSV log).
@@ -114,6 +118,32 @@ def rcbc_batch(batch: dict, num_tasks: int) -> tuple[torch.Tensor, ...]:
     final_reward = batch["rewards"].gather(1, (lens - 1).unsqueeze(1)).squeeze(1)
     spec = rcbc_spec(final_reward, batch["task"], num_tasks)
     return frames, proprio, spec, lens, actions
+
+
+def chunk_sequences(
+    frames: torch.Tensor,
+    proprio: torch.Tensor,
+    spec: torch.Tensor,
+    lens: torch.Tensor,
+    actions: torch.Tensor,
+    period: int,
+    rng: np.random.Generator,
+) -> tuple[torch.Tensor, ...]:
+    """Cut every padded sequence into consecutive pieces of at most ``period`` steps (the first
+    piece of each is 1..``period`` long, drawn from ``rng``), each returned as a sequence of its
+    own with its episode's spec. Every real step is kept exactly once; padding stays padding."""
+    piece_b, piece_start, piece_len = [], [], []
+    for b, n in enumerate(lens.tolist()):
+        start, end = 0, int(rng.integers(1, period + 1))
+        while start < n:
+            piece_b.append(b)
+            piece_start.append(start)
+            piece_len.append(min(end, n) - start)
+            start, end = end, end + period
+    rows = torch.tensor(piece_b)
+    steps = (torch.tensor(piece_start).unsqueeze(1) + torch.arange(period)).clamp(max=frames.shape[1] - 1)
+    cols = rows.unsqueeze(1)
+    return frames[cols, steps], proprio[cols, steps], spec[rows], torch.tensor(piece_len), actions[cols, steps]
 
 
 class GoalTable:
@@ -169,6 +199,8 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
     its own share of each epoch and ``batch_size`` is per process; rank 0 writes the outputs."""
     if config.conditioning not in CONDITIONINGS:
         raise ValueError(f"conditioning must be one of {CONDITIONINGS}, got {config.conditioning!r}")
+    if config.train_chunk < 0:
+        raise ValueError(f"train_chunk must be 0 (whole episodes) or a positive step count, got {config.train_chunk}")
     if config.conditioning != "reward" and config.clipt is None:
         raise ValueError(f"conditioning {config.conditioning!r} needs a CLIPT checkpoint (clipt=...)")
     out = Path(config.out)
@@ -252,6 +284,10 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                 if goals is not None:
                     visual = config.conditioning == "goal" or coin.random() < 0.5
                     spec = goals.spec(batch["index"], "visual" if visual else "textual")
+                if config.train_chunk > 0:
+                    frames, proprio, spec, lens, actions = chunk_sequences(
+                        frames, proprio, spec, lens, actions, config.train_chunk, coin
+                    )
                 with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
                     out_ = model(frames, proprio, spec, lens)
                 out_ = out_.float() if isinstance(out_, torch.Tensor) else tuple(t.float() for t in out_)
@@ -332,6 +368,13 @@ def add_arguments(p) -> None:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--max-steps", type=int, default=None)
     p.add_argument("--num-workers", type=int, default=0, help="DataLoader workers")
+    p.add_argument("--lr-schedule", choices=["constant", "cosine"], default="constant")
+    p.add_argument(
+        "--train-chunk",
+        type=int,
+        default=0,
+        help="train on pieces of at most this many steps, each from a zero GRU state (0: whole episodes)",
+    )
     p.set_defaults(run=_run)
 
 
@@ -351,6 +394,8 @@ def _run(args) -> int:
         seed=args.seed,
         max_steps=args.max_steps,
         num_workers=args.num_workers,
+        lr_schedule=args.lr_schedule,
+        train_chunk=args.train_chunk,
     )
     path = train_cbc(config)
     print(f"wrote {path}")
