@@ -1,0 +1,13 @@
+//! A CALVIN-like tabletop: the Franka Panda of CALVIN (kinematics and IK), scene D's geometry and
+//! mechanisms, and the 34-task oracle, following `shared/specs/calvin-tabletop.md`.
+//!
+//! Layout: [`euler`] (CALVIN's angle convention) → [`panda`] (FK, Jacobian, IK) and [`scene`]
+//! (scene-D constants) → [`oracle`] (task checks on start/end snapshots).
+
+pub mod euler;
+pub mod oracle;
+pub mod panda;
+pub mod scene;
+
+pub use oracle::{tasks, ObjectInfo, SceneInfo, Task};
+pub use panda::{IkConfig, IkSolution, Joints, Panda};
