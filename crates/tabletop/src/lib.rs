@@ -2,11 +2,14 @@
 //! mechanisms, and the 34-task oracle, following `shared/specs/calvin-tabletop.md`.
 //!
 //! Layout: [`euler`] (CALVIN's angle convention) → [`panda`] (FK, Jacobian, IK) and [`scene`]
-//! (scene-D constants) → [`oracle`] (task checks on start/end snapshots).
+//! (scene-D constants) → [`oracle`] (task checks on start/end snapshots); [`camera`] (CALVIN's
+//! pinhole cameras) → [`render`] (the CPU RGB-D rasteriser).
 
+pub mod camera;
 pub mod euler;
 pub mod oracle;
 pub mod panda;
+pub mod render;
 pub mod scene;
 
 pub use oracle::{tasks, ObjectInfo, SceneInfo, Task};
