@@ -11,6 +11,7 @@ pub mod oracle;
 pub mod panda;
 pub mod render;
 pub mod scene;
+pub mod world;
 
 pub use oracle::{tasks, ObjectInfo, SceneInfo, Task};
 pub use panda::{IkConfig, IkSolution, Joints, Panda};

@@ -1,0 +1,567 @@
+//! The physical tabletop on rapier3d (f32): scene D's desk, mechanisms and blocks, and the robot
+//! as a kinematic hand with two dynamic, force-limited fingers (spec §6.3 option 2).
+//!
+//! Why a kinematic hand: it tracks the IK solution exactly (joint states for proprioception and
+//! rendering come from the same IK), needs no gain tuning, and is fast; the fingers stay dynamic
+//! so grasps hold by friction alone, and the oracle's contact sets are physical. The price is
+//! unlimited pushing force of the hand itself: the desk's mechanisms are force-limited joints and
+//! yield to it, as they do in CALVIN, but a block squeezed against the desk by the hand is not
+//! resisted. The arm links have no colliders (only the hand and fingers touch things).
+
+use crate::euler::euler_from_quaternion;
+use crate::oracle::{ContactSet, ObjectInfo, Part, SceneInfo};
+use crate::panda::{self, IkConfig, IkSolution, Joints, Panda, FINGER_MAX};
+use crate::scene::{self, Block, TableLink};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use rapier3d::prelude::*;
+
+/// Physics substeps per control step (240 Hz physics, 30 Hz control).
+pub const SUBSTEPS: usize = 8;
+/// Control period (s).
+pub const CONTROL_DT: f64 = 1.0 / 30.0;
+/// A collider pair counts as touching when a contact point is this close (m); rapier also keeps
+/// speculative contacts further out, which PyBullet's "touching" does not count.
+pub const CONTACT_DISTANCE: f32 = 1e-3;
+/// Joint speed cap of CALVIN's position motors (rad/s).
+pub const MAX_JOINT_SPEED: f64 = 2.0;
+/// Finger pad half extents (x along the hand's x, y across the grasp, z along the fingers).
+const FINGER_HALF: [f32; 3] = [0.011, 0.006, 0.03];
+/// Finger pads' centre below the hand (m): they span 0.095-0.155, around the TCP at 0.14.
+const FINGER_PAD_Z: f64 = 0.125;
+/// Closing force of each finger (N): CALVIN's 200 N needs stiffer contacts than this scene uses.
+pub const GRIP_FORCE: f32 = 40.0;
+/// Opening force of each finger (N).
+pub const OPEN_FORCE: f32 = 10.0;
+
+fn pose(iso: &Isometry3<f64>) -> Pose {
+    let t = iso.translation.vector;
+    let q = iso.rotation.quaternion();
+    Pose::from_parts(
+        Vector::new(t.x as f32, t.y as f32, t.z as f32),
+        Rotation::from_xyzw(q.i as f32, q.j as f32, q.k as f32, q.w as f32),
+    )
+}
+
+fn isometry(p: &Pose) -> Isometry3<f64> {
+    let (t, r) = (p.translation, p.rotation);
+    Isometry3::from_parts(
+        Translation3::new(t.x as f64, t.y as f64, t.z as f64),
+        UnitQuaternion::from_quaternion(Quaternion::new(r.w as f64, r.x as f64, r.y as f64, r.z as f64)),
+    )
+}
+
+fn vec3(v: Vector) -> Vector3<f64> {
+    Vector3::new(v.x as f64, v.y as f64, v.z as f64)
+}
+
+fn part_code(part: Part) -> u128 {
+    match part {
+        Part::Ground => 1,
+        Part::Robot(link) => 100 + link as u128,
+        Part::Table(link) => 200 + TableLink::ALL.iter().position(|&l| l == link).unwrap_or(0) as u128,
+        Part::Block(b) => 300 + b.index() as u128,
+    }
+}
+
+fn part_of(code: u128) -> Option<Part> {
+    match code {
+        1 => Some(Part::Ground),
+        100..=115 => Some(Part::Robot((code - 100) as u8)),
+        200..=207 => Some(Part::Table(TableLink::ALL[(code - 200) as usize])),
+        300..=302 => Some(Part::Block(Block::ALL[(code - 300) as usize])),
+        _ => None,
+    }
+}
+
+/// A force-limited prismatic mechanism of the desk.
+#[derive(Clone, Copy, Debug)]
+struct Mechanism {
+    body: RigidBodyHandle,
+    /// World position of the body at joint value 0.
+    origin: Vector3<f64>,
+    /// World direction in which the joint value grows.
+    axis: Vector3<f64>,
+    range: f64,
+}
+
+/// An axis-aligned box given by its world-space [min, max] corners (spec §1.2 lists them so).
+#[derive(Clone, Copy, Debug)]
+pub struct Slab {
+    /// Minimum corner.
+    pub min: [f64; 3],
+    /// Maximum corner.
+    pub max: [f64; 3],
+}
+
+impl Slab {
+    const fn new(min: [f64; 3], max: [f64; 3]) -> Self {
+        Self { min, max }
+    }
+    /// Centre.
+    pub fn center(&self) -> Vector3<f64> {
+        Vector3::new(self.min[0] + self.max[0], self.min[1] + self.max[1], self.min[2] + self.max[2]) / 2.0
+    }
+    /// Half extents.
+    pub fn half(&self) -> Vector3<f64> {
+        Vector3::new(self.max[0] - self.min[0], self.max[1] - self.min[1], self.max[2] - self.min[2]) / 2.0
+    }
+}
+
+/// The desk's fixed boxes and which link each belongs to (scene D, world frame, after scaling).
+pub const DESK: [(Slab, TableLink); 17] = [
+    // Work surface (around the cabinet floor) and legs.
+    (Slab::new([-0.44, -0.18, 0.40], [0.44, 0.02, 0.44]), TableLink::Base),
+    (Slab::new([-0.44, 0.02, 0.40], [-0.36, 0.18, 0.44]), TableLink::Base),
+    (Slab::new([0.16, 0.02, 0.40], [0.44, 0.18, 0.44]), TableLink::Base),
+    (Slab::new([-0.36, 0.16, 0.40], [0.16, 0.18, 0.44]), TableLink::Base),
+    (Slab::new([-0.44, -0.18, 0.0], [-0.40, -0.148, 0.40]), TableLink::Base),
+    (Slab::new([0.40, -0.18, 0.0], [0.44, -0.148, 0.40]), TableLink::Base),
+    (Slab::new([-0.44, 0.148, 0.0], [-0.40, 0.18, 0.40]), TableLink::Base),
+    (Slab::new([0.40, 0.148, 0.0], [0.44, 0.18, 0.40]), TableLink::Base),
+    // The cabinet floor holding the slider compartments.
+    // Its top is 1 mm above the work surface: blocks inside rest at 0.461 as in CALVIN.
+    (Slab::new([-0.36, 0.02, 0.40], [0.16, 0.16, 0.441]), TableLink::Plank),
+    // Cabinet: side walls, divider, back wall, top.
+    (Slab::new([-0.36, 0.02, 0.44], [-0.34, 0.16, 0.608]), TableLink::Base),
+    (Slab::new([0.14, 0.02, 0.44], [0.16, 0.16, 0.608]), TableLink::Base),
+    (Slab::new([-0.115, 0.06, 0.44], [-0.095, 0.16, 0.608]), TableLink::Base),
+    (Slab::new([-0.36, 0.14, 0.44], [0.16, 0.16, 0.608]), TableLink::Base),
+    (Slab::new([-0.36, 0.02, 0.608], [0.16, 0.16, 0.628]), TableLink::Base),
+    // The back shelf, with the LED bar and the bulb on it.
+    (Slab::new([-0.44, 0.14, 0.628], [0.44, 0.18, 0.648]), TableLink::Base),
+    (Slab::new([-0.20, 0.14, 0.648], [-0.04, 0.18, 0.664]), TableLink::Led),
+    (Slab::new([0.272, 0.132, 0.648], [0.328, 0.188, 0.698]), TableLink::Light),
+];
+
+/// The button's press plate (part of the desk).
+pub const BUTTON_PLATE: Slab = Slab::new([-0.16, -0.16, 0.44], [-0.08, -0.08, 0.46]);
+/// The switch housing (part of the desk).
+pub const SWITCH_HOUSING: Slab = Slab::new([0.24, 0.10, 0.495], [0.36, 0.113, 0.589]);
+
+/// The simulated tabletop.
+pub struct World {
+    physics: PhysicsWorld,
+    arm: Panda,
+    blocks: [RigidBodyHandle; 3],
+    block_colliders: [ColliderHandle; 3],
+    robot_colliders: [ColliderHandle; 3],
+    hand: RigidBodyHandle,
+    fingers: [RigidBodyHandle; 2],
+    finger_joints: [ImpulseJointHandle; 2],
+    slide: Mechanism,
+    drawer: Mechanism,
+    button: Mechanism,
+    switch: Mechanism,
+    q: Joints,
+    gripper_action: f64,
+    led: bool,
+    lightbulb: bool,
+    button_was_pressed: bool,
+}
+
+impl World {
+    /// Scene D at rest: mechanisms closed, lights off, the arm at q0 with the gripper open, and
+    /// the blocks at `blocks` (centre, yaw) or, if `None`, at CALVIN's evaluation spots.
+    pub fn new(blocks: Option<[([f64; 3], f64); 3]>) -> Self {
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = Vector::new(0.0, 0.0, -9.8);
+        let ip = &mut physics.integration_parameters;
+        ip.dt = (CONTROL_DT / SUBSTEPS as f64) as f32;
+        ip.num_solver_iterations = 8;
+        // Stiffer contacts than rapier's default: fingers would otherwise sink millimetres into
+        // a squeezed block (spec §6.2's grasp probe).
+        ip.contact_softness.natural_frequency = 120.0;
+        // Recycled pairs keep stale contact distances (up to 5 cm off); the oracle needs them exact.
+        ip.contact_recycling = false;
+
+        let table_friction =
+            |b: ColliderBuilder| b.friction(0.5).friction_combine_rule(CoefficientCombineRule::Multiply);
+        let desk = physics.insert_body(RigidBodyBuilder::fixed());
+        let ground = ColliderBuilder::cuboid(5.0, 5.0, 0.05).translation(Vector::new(0.0, 0.0, -0.05));
+        physics.insert_collider(table_friction(ground).user_data(part_code(Part::Ground)), Some(desk));
+        for (slab, link) in
+            DESK.iter().chain([(BUTTON_PLATE, TableLink::Base), (SWITCH_HOUSING, TableLink::Base)].iter())
+        {
+            let (c, h) = (slab.center(), slab.half());
+            let b = ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32)
+                .translation(Vector::new(c.x as f32, c.y as f32, c.z as f32))
+                .user_data(part_code(Part::Table(*link)));
+            physics.insert_collider(table_friction(b), Some(desk));
+        }
+
+        let mechanism = |physics: &mut PhysicsWorld,
+                         link: TableLink,
+                         origin: [f64; 3],
+                         axis: [f64; 3],
+                         range: f64,
+                         mass: f32,
+                         shapes: &[(Slab, f64)],
+                         spring: bool| {
+            let o = Vector3::from(origin);
+            let axis = Vector3::from(axis).normalize();
+            let body = physics.insert_body(
+                RigidBodyBuilder::dynamic()
+                    .can_sleep(false)
+                    .translation(Vector::new(o.x as f32, o.y as f32, o.z as f32)),
+            );
+            let total: f64 = shapes.iter().map(|(s, _)| s.half().product()).sum();
+            for (slab, tilt) in shapes {
+                // Slabs are given in the world at joint value 0; colliders live in the body frame.
+                let (c, h) = (slab.center() - o, slab.half());
+                let b = ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32)
+                    .position(pose(&Isometry3::from_parts(
+                        Translation3::from(c),
+                        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), *tilt),
+                    )))
+                    .mass(mass * (h.product() / total) as f32)
+                    .user_data(part_code(Part::Table(link)));
+                physics.insert_collider(table_friction(b), Some(body));
+            }
+            let a = Vector::new(axis.x as f32, axis.y as f32, axis.z as f32);
+            let mut joint = PrismaticJointBuilder::new(a)
+                .local_anchor1(Vector::new(o.x as f32, o.y as f32, o.z as f32))
+                .local_anchor2(Vector::ZERO)
+                .limits([0.0, range as f32])
+                .motor_model(MotorModel::ForceBased)
+                .motor_max_force(scene::JOINT_FRICTION_FORCE as f32)
+                // Like the links of one URDF in PyBullet, a mechanism does not collide with its desk.
+                .contacts_enabled(false);
+            joint =
+                if spring { joint.motor_position(0.0, 400.0, 20.0) } else { joint.motor_velocity(0.0, 50.0) };
+            physics.impulse_joints.insert(desk, body, joint, true);
+            Mechanism { body, origin: o, axis, range }
+        };
+        let slide = mechanism(
+            &mut physics,
+            TableLink::Slide,
+            [-0.10, 0.075, 0.5353],
+            [-1.0, 0.0, 0.0],
+            scene::SLIDE_RANGE,
+            1.543,
+            // A panel leaning back at 60°, covering the right compartment at 0; a handle at its front.
+            &[
+                (
+                    Slab::new([-0.10, 0.065, 0.425], [0.18, 0.085, 0.645]),
+                    60f64.to_radians() - std::f64::consts::FRAC_PI_2,
+                ),
+                (Slab::new([0.10, 0.02, 0.50], [0.12, 0.05, 0.56]), 0.0),
+            ],
+            false,
+        );
+        let drawer = mechanism(
+            &mut physics,
+            TableLink::Drawer,
+            [0.18, 0.0, 0.32],
+            [0.0, -1.0, 0.0],
+            scene::DRAWER_RANGE,
+            4.231,
+            &[
+                (Slab::new([-0.04, -0.20, 0.30], [0.40, 0.06, 0.32]), 0.0),
+                (Slab::new([-0.04, -0.16, 0.32], [-0.02, 0.06, 0.395]), 0.0),
+                (Slab::new([0.38, -0.16, 0.32], [0.40, 0.06, 0.395]), 0.0),
+                (Slab::new([-0.02, 0.04, 0.32], [0.38, 0.06, 0.395]), 0.0),
+                (Slab::new([-0.04, -0.20, 0.30], [0.40, -0.16, 0.395]), 0.0),
+                (Slab::new([0.12, -0.26, 0.33], [0.24, -0.20, 0.36]), 0.0),
+            ],
+            false,
+        );
+        let button = mechanism(
+            &mut physics,
+            TableLink::Button,
+            [-0.12, -0.12, 0.46],
+            [0.0, 0.0, -1.0],
+            scene::BUTTON_RANGE,
+            0.154,
+            &[(Slab::new([-0.145, -0.145, 0.4605], [-0.095, -0.095, 0.484]), 0.0)],
+            true,
+        );
+        let switch = mechanism(
+            &mut physics,
+            TableLink::Switch,
+            [0.30, 0.0609, 0.4949],
+            [0.0, 0.5, 0.866],
+            scene::SWITCH_RANGE,
+            0.239,
+            &[(Slab::new([0.28, 0.045, 0.50], [0.32, 0.099, 0.532]), 0.0)],
+            false,
+        );
+
+        let spots = blocks.unwrap_or([
+            ([0.05, -0.12, 0.46], 1.57),
+            ([0.23, -0.12, 0.46], 0.0),
+            ([0.10, 0.08, 0.46], 1.57),
+        ]);
+        let mut block_bodies = Vec::with_capacity(3);
+        let mut block_colliders = Vec::with_capacity(3);
+        for (blk, (p, yaw)) in Block::ALL.iter().zip(spots) {
+            let s = blk.size();
+            let body = physics.insert_body(RigidBodyBuilder::dynamic().can_sleep(false).pose(pose(
+                &Isometry3::from_parts(
+                    Translation3::new(p[0], p[1], p[2]),
+                    UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
+                ),
+            )));
+            let c = ColliderBuilder::cuboid((s[0] / 2.0) as f32, (s[1] / 2.0) as f32, (s[2] / 2.0) as f32)
+                .mass(scene::BLOCK_MASS as f32)
+                .friction(scene::BLOCK_FRICTION as f32)
+                .friction_combine_rule(CoefficientCombineRule::Multiply)
+                .user_data(part_code(Part::Block(*blk)));
+            block_colliders.push(physics.insert_collider(c, Some(body)));
+            block_bodies.push(body);
+        }
+
+        let arm = Panda::default();
+        let q = panda::q0();
+        let hand_pose = arm.frames(&q).hand;
+        let hand = physics.insert_body(RigidBodyBuilder::kinematic_position_based().pose(pose(&hand_pose)));
+        let hand_collider = physics.insert_collider(
+            ColliderBuilder::cuboid(0.03, 0.1, 0.03)
+                .translation(Vector::new(0.0, 0.0, 0.03))
+                .friction(0.5)
+                .friction_combine_rule(CoefficientCombineRule::Multiply)
+                .user_data(part_code(Part::Robot(8))),
+            Some(hand),
+        );
+        let mut fingers = [hand; 2];
+        let mut finger_joints = Vec::with_capacity(2);
+        let mut finger_colliders = [hand_collider; 2];
+        for (k, side) in [1.0f64, -1.0].into_iter().enumerate() {
+            let base = hand_pose * Isometry3::translation(0.0, side * FINGER_MAX, 0.0584);
+            let body = physics.insert_body(RigidBodyBuilder::dynamic().can_sleep(false).pose(pose(&base)));
+            let pad = ColliderBuilder::cuboid(FINGER_HALF[0], FINGER_HALF[1], FINGER_HALF[2])
+                .translation(Vector::new(0.0, (side as f32) * FINGER_HALF[1], (FINGER_PAD_Z - 0.0584) as f32))
+                .mass(0.1)
+                .friction(1.0)
+                .friction_combine_rule(CoefficientCombineRule::Multiply)
+                .user_data(part_code(Part::Robot(if k == 0 { 9 } else { 11 })));
+            finger_colliders[k] = physics.insert_collider(pad, Some(body));
+            let joint = PrismaticJointBuilder::new(Vector::new(0.0, side as f32, 0.0))
+                .local_anchor1(Vector::new(0.0, 0.0, 0.0584))
+                .local_anchor2(Vector::ZERO)
+                .limits([0.0, FINGER_MAX as f32])
+                .motor_model(MotorModel::ForceBased)
+                .motor_position(FINGER_MAX as f32, 2000.0, 50.0)
+                .motor_max_force(OPEN_FORCE)
+                .contacts_enabled(false);
+            finger_joints.push(physics.impulse_joints.insert(hand, body, joint, true));
+            fingers[k] = body;
+        }
+
+        let mut world = Self {
+            physics,
+            arm,
+            blocks: [block_bodies[0], block_bodies[1], block_bodies[2]],
+            block_colliders: [block_colliders[0], block_colliders[1], block_colliders[2]],
+            robot_colliders: [hand_collider, finger_colliders[0], finger_colliders[1]],
+            hand,
+            fingers,
+            finger_joints: [finger_joints[0], finger_joints[1]],
+            slide,
+            drawer,
+            button,
+            switch,
+            q,
+            gripper_action: 1.0,
+            led: false,
+            lightbulb: false,
+            button_was_pressed: false,
+        };
+        // One physics step so that contacts exist, as CALVIN's reset does.
+        world.physics.step();
+        world
+    }
+
+    /// Advance one physics substep (1/240 s) without control (for settling).
+    pub fn step_physics(&mut self) {
+        self.physics.step();
+    }
+
+    /// Current arm joint angles.
+    pub fn joints(&self) -> Joints {
+        self.q
+    }
+
+    /// The arm's kinematics.
+    pub fn arm(&self) -> &Panda {
+        &self.arm
+    }
+
+    /// Current TCP pose (from the joints, as CALVIN reads it off the `tcp` link).
+    pub fn tcp(&self) -> Isometry3<f64> {
+        self.arm.tcp(&self.q)
+    }
+
+    /// Each finger's joint value (m, 0 closed to 0.04 open).
+    pub fn finger_positions(&self) -> [f64; 2] {
+        let hand = isometry(self.physics.bodies[self.hand].position());
+        self.fingers.map(|f| {
+            let p = isometry(self.physics.bodies[f].position()).translation.vector;
+            let local = hand.inverse_transform_vector(&(p - hand.translation.vector));
+            local.y.abs()
+        })
+    }
+
+    /// Gripper opening width (m): the sum of the finger joints.
+    pub fn gripper_width(&self) -> f64 {
+        self.finger_positions().iter().sum()
+    }
+
+    /// The last gripper command (+1 open, −1 close).
+    pub fn gripper_action(&self) -> f64 {
+        self.gripper_action
+    }
+
+    /// Command the gripper: > 0 opens (weakly), otherwise closes (strongly), as CALVIN binarises.
+    pub fn set_gripper(&mut self, action: f64) {
+        self.gripper_action = if action > 0.0 { 1.0 } else { -1.0 };
+        let (target, force) =
+            if self.gripper_action > 0.0 { (FINGER_MAX as f32, OPEN_FORCE) } else { (0.0, GRIP_FORCE) };
+        for j in self.finger_joints {
+            if let Some(joint) = self.physics.impulse_joints.get_mut(j, true) {
+                joint.data.set_motor_position(JointAxis::LinX, target, 2000.0, 50.0);
+                joint.data.set_motor_max_force(JointAxis::LinX, force);
+            }
+        }
+    }
+
+    /// Move the arm to joint angles `q_next` over one control step (the hand follows the joint
+    /// interpolation substep by substep), then run the button/switch logic.
+    pub fn step_joints(&mut self, q_next: &Joints) {
+        let q_next = panda::clamp_to_limits(q_next);
+        let q_prev = self.q;
+        for k in 1..=SUBSTEPS {
+            let qk = q_prev + (q_next - q_prev) * (k as f64 / SUBSTEPS as f64);
+            let hand = self.arm.frames(&qk).hand;
+            self.physics.bodies[self.hand].set_next_kinematic_position(pose(&hand));
+            self.physics.step();
+        }
+        self.q = q_next;
+        self.update_lights();
+    }
+
+    /// One control step toward the TCP pose `target` with gripper command `gripper`: IK warm-started
+    /// from the current joints, each joint's change capped at CALVIN's 2 rad/s.
+    pub fn step_tcp(&mut self, target: &Isometry3<f64>, gripper: f64) -> IkSolution {
+        let sol = self.arm.solve_ik(target, &self.q, &IkConfig::default());
+        let cap = MAX_JOINT_SPEED * CONTROL_DT;
+        let dq = (sol.q - self.q).map(|d| d.clamp(-cap, cap));
+        self.set_gripper(gripper);
+        self.step_joints(&(self.q + dq));
+        sol
+    }
+
+    fn update_lights(&mut self) {
+        let pressed = self.joint(&self.button) > scene::BUTTON_THRESHOLD;
+        if pressed && !self.button_was_pressed {
+            self.led = !self.led;
+        }
+        self.button_was_pressed = pressed;
+        self.lightbulb = self.joint(&self.switch) > scene::SWITCH_THRESHOLD;
+    }
+
+    fn joint(&self, m: &Mechanism) -> f64 {
+        let p = vec3(self.physics.bodies[m.body].translation());
+        (p - m.origin).dot(&m.axis).clamp(0.0, m.range)
+    }
+
+    /// (slide, drawer, button, switch) joint values (m).
+    pub fn mechanism_joints(&self) -> [f64; 4] {
+        [
+            self.joint(&self.slide),
+            self.joint(&self.drawer),
+            self.joint(&self.button),
+            self.joint(&self.switch),
+        ]
+    }
+
+    /// (lightbulb, LED) logical states.
+    pub fn lights(&self) -> (bool, bool) {
+        (self.lightbulb, self.led)
+    }
+
+    /// Pose of `block`'s centre.
+    pub fn block_pose(&self, block: Block) -> Isometry3<f64> {
+        isometry(self.physics.bodies[self.blocks[block.index()]].position())
+    }
+
+    /// Parts touching the collider `c` (contact points within [`CONTACT_DISTANCE`]).
+    fn contacts_of(&self, c: ColliderHandle, into: &mut ContactSet) {
+        for pair in self.physics.narrow_phase.contact_pairs_with(c) {
+            let PairContacts::Rigid(rigid) = &pair.contacts else { continue };
+            let touching =
+                rigid.manifolds.iter().any(|m| m.points.iter().any(|p| p.dist <= CONTACT_DISTANCE));
+            if !touching {
+                continue;
+            }
+            let other = if pair.collider1 == c { pair.collider2 } else { pair.collider1 };
+            if let Some(part) = self.physics.colliders.get(other).and_then(|o| part_of(o.user_data)) {
+                into.insert(part);
+            }
+        }
+    }
+
+    /// CALVIN's 15-D `robot_obs`: TCP position and Euler angles, gripper opening width, the seven
+    /// arm joints, the last gripper command.
+    pub fn robot_obs(&self) -> [f64; 15] {
+        let tcp = self.tcp();
+        let e = euler_from_quaternion(&tcp.rotation);
+        let p = tcp.translation.vector;
+        let mut o = [0.0; 15];
+        o[..3].copy_from_slice(p.as_slice());
+        o[3..6].copy_from_slice(e.as_slice());
+        o[6] = self.gripper_width();
+        o[7..14].copy_from_slice(self.q.as_slice());
+        o[14] = self.gripper_action;
+        o
+    }
+
+    /// CALVIN's 24-D `scene_obs`: slide, drawer, button and switch joints, bulb and LED states, then
+    /// each block's position and Euler angles (red, blue, pink).
+    pub fn scene_obs(&self) -> [f64; 24] {
+        let mut o = [0.0; 24];
+        o[..4].copy_from_slice(&self.mechanism_joints());
+        o[4] = f64::from(u8::from(self.lightbulb));
+        o[5] = f64::from(u8::from(self.led));
+        for b in Block::ALL {
+            let iso = self.block_pose(b);
+            let k = 6 + 6 * b.index();
+            o[k..k + 3].copy_from_slice(iso.translation.vector.as_slice());
+            o[k + 3..k + 6].copy_from_slice(euler_from_quaternion(&iso.rotation).as_slice());
+        }
+        o
+    }
+
+    /// The oracle's snapshot of the scene now.
+    pub fn scene_info(&self) -> SceneInfo {
+        let blocks = Block::ALL.map(|b| {
+            let body = &self.physics.bodies[self.blocks[b.index()]];
+            let iso = isometry(body.position());
+            let mut contacts = ContactSet::EMPTY;
+            self.contacts_of(self.block_colliders[b.index()], &mut contacts);
+            ObjectInfo {
+                pos: iso.translation.vector,
+                orn: iso.rotation,
+                lin_vel: vec3(body.linvel()),
+                ang_vel: vec3(body.angvel()),
+                contacts,
+            }
+        });
+        let mut robot_contacts = ContactSet::EMPTY;
+        for c in self.robot_colliders {
+            self.contacts_of(c, &mut robot_contacts);
+        }
+        // The robot's own parts touching each other are not contacts with something else.
+        let robot_contacts = robot_contacts.without_robot();
+        let [slide, drawer, button, switch] = self.mechanism_joints();
+        SceneInfo {
+            blocks,
+            slide,
+            drawer,
+            button,
+            switch,
+            lightbulb: self.lightbulb,
+            led: self.led,
+            robot_contacts,
+        }
+    }
+}
