@@ -6,6 +6,7 @@
 //! pinhole cameras) → [`render`] (the CPU RGB-D rasteriser).
 
 pub mod camera;
+pub mod env;
 pub mod euler;
 pub mod oracle;
 pub mod panda;
@@ -13,5 +14,6 @@ pub mod render;
 pub mod scene;
 pub mod world;
 
+pub use env::{Action, Observation, TabletopEnv, TabletopError};
 pub use oracle::{tasks, ObjectInfo, SceneInfo, Task};
 pub use panda::{IkConfig, IkSolution, Joints, Panda};

@@ -8,7 +8,7 @@
 //! yield to it, as they do in CALVIN, but a block squeezed against the desk by the hand is not
 //! resisted. The arm links have no colliders (only the hand and fingers touch things).
 
-use crate::euler::euler_from_quaternion;
+use crate::euler::{euler_from_quaternion, quaternion_from_euler};
 use crate::oracle::{ContactSet, ObjectInfo, Part, SceneInfo};
 use crate::panda::{self, IkConfig, IkSolution, Joints, Panda, FINGER_MAX};
 use crate::scene::{self, Block, TableLink};
@@ -369,6 +369,50 @@ impl World {
         // One physics step so that contacts exist, as CALVIN's reset does.
         world.physics.step();
         world
+    }
+
+    /// Put the scene into CALVIN's state vectors' state (velocities zero), then take one physics
+    /// step as CALVIN's reset does. `robot_obs[7..14]` sets the joints, `robot_obs[6]` the opening
+    /// width and `robot_obs[14]` the gripper command; the TCP entries are implied by the joints.
+    /// The LED's button logic takes the LED's state, so the next press toggles it.
+    pub fn set_state(&mut self, robot_obs: &[f64; 15], scene_obs: &[f64; 24]) {
+        self.q = panda::clamp_to_limits(&Joints::from_column_slice(&robot_obs[7..14]));
+        let hand = self.arm.frames(&self.q).hand;
+        let half_width = (robot_obs[6] / 2.0).clamp(0.0, FINGER_MAX);
+        let bodies = &mut self.physics.bodies;
+        bodies[self.hand].set_position(pose(&hand), true);
+        bodies[self.hand].set_next_kinematic_position(pose(&hand));
+        for (k, side) in [1.0, -1.0].into_iter().enumerate() {
+            let p = hand * Isometry3::translation(0.0, side * half_width, 0.0584);
+            let f = &mut bodies[self.fingers[k]];
+            f.set_position(pose(&p), true);
+            f.set_linvel(Vector::ZERO, true);
+            f.set_angvel(Vector::ZERO, true);
+        }
+        for (m, value) in [self.slide, self.drawer, self.button, self.switch].iter().zip(&scene_obs[..4]) {
+            let p = m.origin + m.axis * value.clamp(0.0, m.range);
+            let b = &mut bodies[m.body];
+            b.set_position(Pose::from_translation(Vector::new(p.x as f32, p.y as f32, p.z as f32)), true);
+            b.set_linvel(Vector::ZERO, true);
+            b.set_angvel(Vector::ZERO, true);
+        }
+        for blk in Block::ALL {
+            let k = 6 + 6 * blk.index();
+            let iso = Isometry3::from_parts(
+                Translation3::new(scene_obs[k], scene_obs[k + 1], scene_obs[k + 2]),
+                quaternion_from_euler(&Vector3::new(scene_obs[k + 3], scene_obs[k + 4], scene_obs[k + 5])),
+            );
+            let b = &mut bodies[self.blocks[blk.index()]];
+            b.set_position(pose(&iso), true);
+            b.set_linvel(Vector::ZERO, true);
+            b.set_angvel(Vector::ZERO, true);
+        }
+        // HEAD's order (spec §1.4): lights first, then the button's logic copies its light.
+        self.lightbulb = scene_obs[4] > 0.5;
+        self.led = scene_obs[5] > 0.5;
+        self.button_was_pressed = scene_obs[2] > scene::BUTTON_THRESHOLD;
+        self.set_gripper(robot_obs[14]);
+        self.physics.step();
     }
 
     /// Advance one physics substep (1/240 s) without control (for settling).
