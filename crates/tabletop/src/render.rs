@@ -156,9 +156,12 @@ pub fn render(camera: &Camera, triangles: &[Triangle], lighting: &Lighting, out:
             continue;
         }
         let mut screen = [ScreenVertex { u: 0.0, v: 0.0, depth: 0.0 }; 4];
+        let f = camera.focal_px();
+        let (cu, cv) = (camera.width as f64 / 2.0, camera.height as f64 / 2.0);
         for (s, p) in screen.iter_mut().zip(&poly[..len]) {
-            let (u, v, depth) = camera.project_eye(p).unwrap_or((0.0, 0.0, camera.near));
-            *s = ScreenVertex { u, v, depth: depth.max(camera.near) };
+            // Clipped vertices sit on the near plane up to rounding: project without rejecting.
+            let depth = (-p.z).max(camera.near);
+            *s = ScreenVertex { u: cu + f * p.x / depth, v: cv - f * p.y / depth, depth };
         }
         for k in 1..len - 1 {
             raster(camera, out, [screen[0], screen[k], screen[k + 1]], rgb);

@@ -8,9 +8,11 @@
 //! yield to it, as they do in CALVIN, but a block squeezed against the desk by the hand is not
 //! resisted. The arm links have no colliders (only the hand and fingers touch things).
 
+use crate::camera::Camera;
 use crate::euler::{euler_from_quaternion, quaternion_from_euler};
 use crate::oracle::{ContactSet, ObjectInfo, Part, SceneInfo};
 use crate::panda::{self, IkConfig, IkSolution, Joints, Panda, FINGER_MAX};
+use crate::render::{push_box, render, Lighting, RgbdImage, Triangle};
 use crate::scene::{self, Block, TableLink};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
@@ -542,6 +544,78 @@ impl World {
                 into.insert(part);
             }
         }
+    }
+
+    /// Every visible surface as flat-coloured triangles, into `out` (cleared first; its capacity
+    /// is reused): the colliders' boxes coloured by part, lights lit by their state, and the arm's
+    /// links as white boxes along the kinematic chain (they have no colliders).
+    pub fn push_triangles(&self, out: &mut Vec<Triangle>) {
+        out.clear();
+        for (_, c) in self.physics.colliders.iter() {
+            let (Some(part), Some(cuboid)) = (part_of(c.user_data), c.shape().as_cuboid()) else { continue };
+            let h = cuboid.half_extents;
+            let color = match part {
+                Part::Ground => [0.55, 0.55, 0.55],
+                Part::Robot(_) => [0.85, 0.85, 0.85],
+                Part::Block(b) => b.color().map(|v| v as f32),
+                Part::Table(TableLink::Base) => [0.62, 0.45, 0.30],
+                Part::Table(TableLink::Plank) => [0.55, 0.40, 0.26],
+                Part::Table(TableLink::Slide) => [0.78, 0.62, 0.44],
+                Part::Table(TableLink::Drawer) => [0.70, 0.53, 0.36],
+                Part::Table(TableLink::Button) | Part::Table(TableLink::Switch) => [0.15, 0.15, 0.15],
+                Part::Table(TableLink::Led) => {
+                    if self.led {
+                        [0.0, 1.0, 0.0]
+                    } else {
+                        [1.0, 1.0, 1.0]
+                    }
+                }
+                Part::Table(TableLink::Light) => {
+                    if self.lightbulb {
+                        [1.0, 1.0, 0.0]
+                    } else {
+                        [1.0, 1.0, 1.0]
+                    }
+                }
+            };
+            let half = Vector3::new(h.x as f64, h.y as f64, h.z as f64);
+            push_box(out, &isometry(c.position()), &half, color);
+        }
+        let frames = self.arm.frames(&self.q);
+        let mut prev = self.arm.base;
+        for link in frames.links.iter().chain(std::iter::once(&frames.flange)) {
+            let (a, b) = (prev.translation.vector, link.translation.vector);
+            let d = b - a;
+            if d.norm() > 1e-6 {
+                let rot = UnitQuaternion::rotation_between(&Vector3::z(), &d)
+                    .unwrap_or_else(UnitQuaternion::identity);
+                let mid = Isometry3::from_parts(Translation3::from((a + b) / 2.0), rot);
+                push_box(out, &mid, &Vector3::new(0.045, 0.045, d.norm() / 2.0 + 0.03), [0.92, 0.92, 0.92]);
+            }
+            prev = *link;
+        }
+        // The pedestal under the base (visual only in CALVIN too).
+        push_box(
+            out,
+            &Isometry3::translation(-0.39, -0.46, 0.12),
+            &Vector3::new(0.13, 0.13, 0.12),
+            [0.95, 0.95, 0.95],
+        );
+    }
+
+    /// Render CALVIN's static and gripper cameras into `static_image` and `gripper_image`, reusing
+    /// `triangles` as scratch space.
+    pub fn render_cameras(
+        &self,
+        triangles: &mut Vec<Triangle>,
+        static_image: &mut RgbdImage,
+        gripper_image: &mut RgbdImage,
+    ) {
+        self.push_triangles(triangles);
+        let lighting = Lighting::default();
+        render(&Camera::static_camera(), triangles, &lighting, static_image);
+        let hand = self.arm.frames(&self.q).hand;
+        render(&Camera::gripper_camera(&hand), triangles, &lighting, gripper_image);
     }
 
     /// CALVIN's 15-D `robot_obs`: TCP position and Euler angles, gripper opening width, the seven

@@ -140,3 +140,24 @@ fn the_same_inputs_give_the_same_bytes() {
     assert_eq!(a.0.map(f64::to_bits), b.0.map(f64::to_bits));
     assert_eq!(a.1.map(f64::to_bits), b.1.map(f64::to_bits));
 }
+
+#[test]
+fn the_static_camera_sees_the_blocks_where_they_are() {
+    use tabletop::camera::Camera;
+    use tabletop::render::RgbdImage;
+    let world = World::new(None);
+    let (mut tris, mut stat, mut grip) = (Vec::new(), RgbdImage::new(200, 200), RgbdImage::new(84, 84));
+    world.render_cameras(&mut tris, &mut stat, &mut grip);
+    let cam = Camera::static_camera();
+    for (b, channel) in [(Block::Red, 0), (Block::Blue, 2)] {
+        let top = world.block_pose(b) * nalgebra::Point3::new(0.0, 0.0, 0.02);
+        let (u, v, d) = cam.project(&top).unwrap();
+        let px = stat.pixel(u as usize, v as usize);
+        assert!(px[channel] > 100 && px[1] < 30, "{b:?} at ({u}, {v}) looks {px:?}");
+        assert!((stat.depth_at(u as usize, v as usize) as f64 - d).abs() < 0.01);
+    }
+    // The desk fills the middle of the image; nothing is at the far plane there.
+    assert!(stat.depth_at(100, 100) < 5.0);
+    // The gripper camera at q0 looks down at the desk's front edge and the ground: all in range.
+    assert!(grip.depth.iter().all(|&d| d > 0.01 && d <= 2.0));
+}
