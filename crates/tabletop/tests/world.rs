@@ -109,9 +109,8 @@ fn pressing_the_button_toggles_the_led_once_per_press() {
 #[test]
 fn the_drawer_follows_a_grasped_handle() {
     let mut world = World::new(None);
-    let down = world.tcp().rotation;
-    let turned =
-        nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2) * down;
+    // The default orientation closes the fingers along x, across the handle's 4 cm bar.
+    let turned = world.tcp().rotation;
     let go = |world: &mut World, p: [f64; 3], g: f64, n: usize| {
         for _ in 0..n {
             let now = world.tcp().translation.vector;
@@ -120,10 +119,18 @@ fn the_drawer_follows_a_grasped_handle() {
             world.step_tcp(&Isometry3::from_parts(Translation3::from(now + step), turned), g);
         }
     };
-    go(&mut world, [0.18, -0.23, 0.45], 1.0, 40);
-    go(&mut world, [0.18, -0.23, 0.345], 1.0, 20);
-    go(&mut world, [0.18, -0.23, 0.345], -1.0, 15);
-    go(&mut world, [0.18, -0.40, 0.345], -1.0, 30);
+    go(&mut world, [0.18, -0.2325, 0.45], 1.0, 40);
+    go(&mut world, [0.18, -0.2325, 0.355], 1.0, 20);
+    go(&mut world, [0.18, -0.2325, 0.355], -1.0, 15);
+    // Pull at up to 1 cm per step (0.3 m/s), as the experts do: a 4 kg drawer jerked to 0.45 m/s
+    // in one step needs more than the fingers' friction.
+    for _ in 0..25 {
+        let now = world.tcp().translation.vector;
+        world.step_tcp(
+            &Isometry3::from_parts(Translation3::from(now + Vector3::new(0.0, -0.01, 0.0)), turned),
+            -1.0,
+        );
+    }
     let drawer = world.mechanism_joints()[1];
     assert!(drawer > 0.12, "pulled open: {drawer}");
 }
