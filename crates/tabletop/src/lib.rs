@@ -8,6 +8,7 @@
 pub mod camera;
 pub mod env;
 pub mod euler;
+pub mod expert;
 pub mod oracle;
 pub mod panda;
 pub mod render;

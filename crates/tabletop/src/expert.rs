@@ -1,0 +1,374 @@
+//! Scripted experts: for each task a plan of TCP waypoints made from the start state, followed with
+//! CALVIN's relative actions (at most 2 cm / 0.05 rad per step), so that their actions are valid
+//! `rel_actions` for play data. CALVIN's play data came from human teleoperation; these replace it.
+
+use crate::env::{Action, Observation, TabletopEnv, TabletopError, MAX_REL_ORN, MAX_REL_POS};
+use crate::euler::wrap_angle;
+use crate::oracle::{Part, Place, SceneInfo, Side, Task};
+use crate::scene::{Block, TableLink};
+use nalgebra::Vector3;
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::fmt;
+
+/// A TCP pose to reach, the gripper command on the way, and how long to stay once there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Waypoint {
+    /// TCP position (world).
+    pub pos: Vector3<f64>,
+    /// TCP yaw (CALVIN Euler z); roll and pitch stay at the gripper-down start values.
+    pub yaw: f64,
+    /// Gripper command (+1 open, −1 close).
+    pub gripper: f64,
+    /// Largest TCP move per step (m).
+    pub speed: f64,
+    /// Steps to stay after arriving (grasps need the fingers to close).
+    pub hold: usize,
+}
+
+/// Why an expert cannot do a task from a state.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ExpertError {
+    /// The task's precondition does not hold (e.g. the LED is already on for `turn_on_led`).
+    Precondition {
+        /// The task.
+        task: &'static str,
+        /// What is missing.
+        why: &'static str,
+    },
+    /// No expert is written for this task yet.
+    Unsupported(&'static str),
+}
+
+impl fmt::Display for ExpertError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Precondition { task, why } => write!(f, "{task}: cannot start here: {why}"),
+            Self::Unsupported(task) => write!(f, "{task}: no scripted expert yet"),
+        }
+    }
+}
+
+impl std::error::Error for ExpertError {}
+
+/// A waypoint follower for one task.
+#[derive(Clone, Debug)]
+pub struct Expert {
+    task: Task,
+    plan: Vec<Waypoint>,
+    index: usize,
+    held: usize,
+    roll_pitch: (f64, f64),
+}
+
+const SPEED: f64 = 0.015;
+const SLOW: f64 = 0.01;
+const OPEN: f64 = 1.0;
+const CLOSED: f64 = -1.0;
+/// Grasp closing time (steps).
+const GRASP_HOLD: usize = 8;
+/// Height of the TCP above the block centre for a grasp (m).
+const GRASP_DZ: f64 = 0.002;
+/// Pad reach below the TCP (m): pads end 1.5 cm under it.
+const PAD_BELOW_TCP: f64 = 0.015;
+/// Half thickness of the closed pads along the closing axis (m).
+const CLOSED_PAD_HALF: f64 = 0.012;
+
+fn wp(pos: Vector3<f64>, yaw: f64, gripper: f64, speed: f64, hold: usize) -> Waypoint {
+    Waypoint { pos, yaw, gripper, speed, hold }
+}
+
+/// The TCP yaw, among those that close the fingers across `block`'s 4 cm side, nearest `current`.
+fn grasp_yaw(block: Block, block_yaw: f64, current: f64) -> f64 {
+    // With the gripper down (roll ≈ π) the fingers close along (sin yaw, −cos yaw); a block's 4 cm
+    // side is its local y, (−sin b, cos b): yaw = b or b + π (any quarter turn for the cube).
+    let step = if block == Block::Blue { FRAC_PI_2 } else { PI };
+    let mut best = block_yaw;
+    for k in -4..=4 {
+        let y = wrap_angle(block_yaw + k as f64 * step);
+        if wrap_angle(y - current).abs() < wrap_angle(best - current).abs() {
+            best = y;
+        }
+    }
+    best
+}
+
+/// Half extent of a block along world x for its yaw.
+fn half_x(block: Block, yaw: f64) -> f64 {
+    let s = block.size();
+    (yaw.cos().abs() * s[0] + yaw.sin().abs() * s[1]) / 2.0
+}
+
+fn block_yaw(info: &SceneInfo, b: Block) -> f64 {
+    crate::euler::euler_from_quaternion(&info.block(b).orn).z
+}
+
+fn on(info: &SceneInfo, b: Block, link: TableLink) -> bool {
+    info.block(b).contacts.contains(Part::Table(link))
+}
+
+/// Handle of the drawer at joint value `d` (its bar's centre).
+fn drawer_handle(d: f64) -> Vector3<f64> {
+    Vector3::new(0.18, -0.2325 - d, 0.355)
+}
+
+/// Handle of the sliding door at joint value `s`.
+fn slide_handle(s: f64) -> Vector3<f64> {
+    Vector3::new(0.11 - s, 0.035, 0.53)
+}
+
+impl Expert {
+    /// Plan `task` from the start state (`obs`, `info`).
+    pub fn new(task: Task, obs: &Observation, info: &SceneInfo) -> Result<Expert, ExpertError> {
+        let r = &obs.robot_obs;
+        let here = Vector3::new(r[0], r[1], r[2]);
+        let yaw0 = r[5];
+        let name = task.name();
+        let fail = |why| Err(ExpertError::Precondition { task: name, why });
+        let above = |p: Vector3<f64>, dz: f64| Vector3::new(p.x, p.y, p.z + dz);
+        let lift_off = here.z.max(0.54);
+        let mut plan = Vec::new();
+        match task {
+            Task::TurnOnLed | Task::TurnOffLed => {
+                if info.led == (task == Task::TurnOnLed) {
+                    return fail("the LED is already in that state");
+                }
+                let b = Vector3::new(-0.12, -0.12, 0.474);
+                plan.push(wp(above(b, 0.08), yaw0, CLOSED, SPEED, 0));
+                plan.push(wp(b, yaw0, CLOSED, SLOW, 2));
+                plan.push(wp(above(b, 0.08), yaw0, CLOSED, SLOW, 1));
+            }
+            Task::TurnOnLightbulb => {
+                if info.lightbulb {
+                    return fail("the bulb is already on");
+                }
+                let axis = Vector3::new(0.0, 0.5, 0.866);
+                // In front of the lever's front face, pads overlapping its height, then along its axis.
+                let lever = 0.045 + info.switch * axis.y;
+                let start = Vector3::new(0.30, lever - 0.011 - 0.003, 0.495 + info.switch * axis.z);
+                plan.push(wp(Vector3::new(start.x, start.y - 0.06, lift_off), yaw0, CLOSED, SPEED, 0));
+                plan.push(wp(start, yaw0, CLOSED, SLOW, 0));
+                plan.push(wp(start + axis * (0.095 - info.switch), yaw0, CLOSED, SLOW, 1));
+                plan.push(wp(
+                    start + axis * (0.095 - info.switch) - Vector3::new(0.0, 0.05, 0.0),
+                    yaw0,
+                    CLOSED,
+                    SLOW,
+                    0,
+                ));
+            }
+            Task::TurnOffLightbulb => {
+                if !info.lightbulb {
+                    return fail("the bulb is already off");
+                }
+                let axis = Vector3::new(0.0, 0.5, 0.866);
+                // On the lever's top face, then down along its axis.
+                let top = Vector3::new(0.30, 0.072, 0.532) + axis * info.switch;
+                let start = Vector3::new(top.x, top.y, top.z + PAD_BELOW_TCP + 0.003);
+                plan.push(wp(above(start, 0.06), yaw0, CLOSED, SPEED, 0));
+                plan.push(wp(start, yaw0, CLOSED, SLOW, 0));
+                plan.push(wp(start - axis * (info.switch + 0.01), yaw0, CLOSED, SLOW, 1));
+                plan.push(wp(above(start - axis * (info.switch + 0.01), 0.08), yaw0, CLOSED, SLOW, 0));
+            }
+            Task::OpenDrawer | Task::CloseDrawer => {
+                let open = task == Task::OpenDrawer;
+                if open && info.drawer > 0.09 {
+                    return fail("the drawer is too far open to open it by 12 cm");
+                }
+                if !open && info.drawer < 0.13 {
+                    return fail("the drawer is not open far enough to close it by 12 cm");
+                }
+                let h = drawer_handle(info.drawer);
+                let to = drawer_handle(if open { 0.215 } else { 0.0 });
+                plan.push(wp(above(h, 0.1), yaw0, OPEN, SPEED, 0));
+                plan.push(wp(h, yaw0, OPEN, SLOW, 0));
+                plan.push(wp(h, yaw0, CLOSED, SLOW, GRASP_HOLD));
+                plan.push(wp(to, yaw0, CLOSED, SLOW, 1));
+                plan.push(wp(to, yaw0, OPEN, SLOW, 4));
+                plan.push(wp(above(to, 0.1), yaw0, OPEN, SPEED, 0));
+            }
+            Task::MoveSlider(side) => {
+                let left = side == Side::Left;
+                if left && info.slide > 0.12 {
+                    return fail("the door is too far left to move it 15 cm left");
+                }
+                if !left && info.slide < 0.16 {
+                    return fail("the door is too far right to move it 15 cm right");
+                }
+                let h = slide_handle(info.slide);
+                let to = slide_handle(if left { 0.275 } else { 0.0 });
+                let front = |p: Vector3<f64>| Vector3::new(p.x, p.y - 0.07, p.z);
+                plan.push(wp(front(h), yaw0, OPEN, SPEED, 0));
+                plan.push(wp(h, yaw0, OPEN, SLOW, 0));
+                plan.push(wp(h, yaw0, CLOSED, SLOW, GRASP_HOLD));
+                plan.push(wp(to, yaw0, CLOSED, SLOW, 1));
+                plan.push(wp(to, yaw0, OPEN, SLOW, 4));
+                plan.push(wp(front(to), yaw0, OPEN, SPEED, 0));
+            }
+            Task::Lift(b, place) => {
+                let link = match place {
+                    Place::Table => TableLink::Base,
+                    Place::Slider => TableLink::Plank,
+                    Place::Drawer => TableLink::Drawer,
+                };
+                if !on(info, b, link) || (place == Place::Table && info.block(b).pos.y > 0.0) {
+                    return fail("the block is not on that surface");
+                }
+                if !info.block(b).contacts.bodies().blocks().is_empty() {
+                    return fail("the block touches another block");
+                }
+                let p = info.block(b).pos;
+                let yaw = grasp_yaw(b, block_yaw(info, b), yaw0);
+                let grasp = Vector3::new(p.x, p.y, p.z + GRASP_DZ);
+                if place == Place::Slider {
+                    // Into the cabinet from the front, out the same way.
+                    let (lo, hi) = (-0.10 - info.slide, 0.18 - info.slide);
+                    if p.x + 0.045 > lo && p.x - 0.045 < hi {
+                        return fail("the sliding door covers the block");
+                    }
+                    // From the front the fingers close along x: the block's 4 cm side must face so.
+                    if b != Block::Blue && wrap_angle(yaw - yaw0).abs() > 0.45 {
+                        return fail(
+                            "the block's long side faces the front; it cannot be grasped from there",
+                        );
+                    }
+                    let front = Vector3::new(p.x, -0.07, grasp.z + 0.01);
+                    plan.push(wp(above(front, 0.06), yaw, OPEN, SPEED, 0));
+                    plan.push(wp(front, yaw, OPEN, SPEED, 0));
+                    plan.push(wp(grasp, yaw, OPEN, SLOW, 1));
+                    plan.push(wp(grasp, yaw, CLOSED, SLOW, GRASP_HOLD));
+                    plan.push(wp(above(grasp, 0.05), yaw, CLOSED, SLOW, 2));
+                } else {
+                    plan.push(wp(above(grasp, 0.1), yaw, OPEN, SPEED, 0));
+                    plan.push(wp(grasp, yaw, OPEN, SLOW, 1));
+                    plan.push(wp(grasp, yaw, CLOSED, SLOW, GRASP_HOLD));
+                    plan.push(wp(above(grasp, 0.12), yaw, CLOSED, SLOW, 2));
+                }
+            }
+            Task::Push(b, side) => {
+                if !on(info, b, TableLink::Base) || info.block(b).pos.y > 0.0 {
+                    return fail("the block is not on the table");
+                }
+                let p = info.block(b).pos;
+                let dir = if side == Side::Right { 1.0 } else { -1.0 };
+                if !(-0.30..=0.30).contains(&(p.x + dir * 0.14)) || p.y > 0.0 {
+                    return fail("the push would leave the free table area");
+                }
+                let hx = half_x(b, block_yaw(info, b));
+                let start = Vector3::new(p.x - dir * (hx + CLOSED_PAD_HALF + 0.012), p.y, p.z);
+                let end = start + Vector3::new(dir * 0.15, 0.0, 0.0);
+                plan.push(wp(above(start, 0.08), yaw0, CLOSED, SPEED, 0));
+                plan.push(wp(start, yaw0, CLOSED, SLOW, 0));
+                plan.push(wp(end, yaw0, CLOSED, SLOW, 0));
+                plan.push(wp(above(end, 0.08), yaw0, CLOSED, SLOW, 0));
+            }
+            Task::Rotate(b, side) => {
+                if !on(info, b, TableLink::Base) || info.block(b).pos.y > 0.0 {
+                    return fail("the block is not on the table");
+                }
+                let p = info.block(b).pos;
+                let yaw = grasp_yaw(b, block_yaw(info, b), yaw0);
+                let turn = if side == Side::Left { 1.65 } else { -1.65 };
+                let grasp = Vector3::new(p.x, p.y, p.z + GRASP_DZ);
+                plan.push(wp(above(grasp, 0.1), yaw, OPEN, SPEED, 0));
+                plan.push(wp(grasp, yaw, OPEN, SLOW, 1));
+                plan.push(wp(grasp, yaw, CLOSED, SLOW, GRASP_HOLD));
+                plan.push(wp(above(grasp, 0.03), yaw, CLOSED, SLOW, 0));
+                plan.push(wp(above(grasp, 0.03), wrap_angle(yaw + turn), CLOSED, SLOW, 0));
+                plan.push(wp(above(grasp, 0.004), wrap_angle(yaw + turn), CLOSED, SLOW, 2));
+                plan.push(wp(above(grasp, 0.004), wrap_angle(yaw + turn), OPEN, SLOW, 5));
+                plan.push(wp(above(grasp, 0.1), wrap_angle(yaw + turn), OPEN, SPEED, 0));
+            }
+            _ => return Err(ExpertError::Unsupported(name)),
+        }
+        Ok(Expert { task, plan, index: 0, held: 0, roll_pitch: (r[3], r[4]) })
+    }
+
+    /// The task this expert does.
+    pub fn task(&self) -> Task {
+        self.task
+    }
+
+    /// The next relative action, or `None` once the plan is done.
+    pub fn act(&mut self, obs: &Observation) -> Option<Action> {
+        let w = *self.plan.get(self.index)?;
+        let r = &obs.robot_obs;
+        let d = w.pos - Vector3::new(r[0], r[1], r[2]);
+        let dyaw = wrap_angle(w.yaw - r[5]);
+        if d.norm() < 2e-3 && dyaw.abs() < 0.02 {
+            self.held += 1;
+            if self.held > w.hold {
+                self.index += 1;
+                self.held = 0;
+                return self.act(obs);
+            }
+        }
+        let step = if d.norm() > w.speed { d * (w.speed / d.norm()) } else { d };
+        let clip = |v: f64, m: f64| (v / m).clamp(-1.0, 1.0);
+        Some(Action::Relative([
+            clip(step.x, MAX_REL_POS),
+            clip(step.y, MAX_REL_POS),
+            clip(step.z, MAX_REL_POS),
+            clip(wrap_angle(self.roll_pitch.0 - r[3]), MAX_REL_ORN),
+            clip(wrap_angle(self.roll_pitch.1 - r[4]), MAX_REL_ORN),
+            clip(dyaw, MAX_REL_ORN),
+            w.gripper,
+        ]))
+    }
+}
+
+/// A start state for `task` from sampling seed `seed`: CALVIN's sampled scene, changed where the
+/// task needs it (the LED or bulb on to turn it off, the drawer or door open to close it, a block
+/// in the open drawer to lift it from there). Whether the expert can start is still its check.
+pub fn prepare_start(env: &mut TabletopEnv, task: Task, seed: u64) -> Result<Observation, TabletopError> {
+    let obs = env.reset(seed)?;
+    let (robot, mut scene) = (obs.robot_obs, obs.scene_obs);
+    match task {
+        Task::TurnOffLed => scene[5] = 1.0,
+        Task::TurnOffLightbulb => {
+            scene[3] = 0.088;
+            scene[4] = 1.0;
+        }
+        Task::CloseDrawer => scene[1] = 0.2,
+        Task::MoveSlider(Side::Right) => scene[0] = 0.28,
+        Task::Lift(b, Place::Drawer) => {
+            scene[1] = 0.22;
+            let k = 6 + 6 * b.index();
+            // A spot in the open drawer's cavity, varied by the seed.
+            let x = 0.04 + 0.28 * ((seed % 7) as f64 / 6.0);
+            let yaw = scene[k + 5];
+            scene[k..k + 6].copy_from_slice(&[x, -0.29, 0.3402, 0.0, 0.0, yaw]);
+            // Keep the other blocks out of the way of the drawer.
+            for other in Block::ALL.iter().filter(|&&o| o != b) {
+                let j = 6 + 6 * other.index();
+                if scene[j + 1] < 0.0 && scene[j + 2] < 0.5 {
+                    scene[j + 1] = scene[j + 1].max(-0.05);
+                }
+            }
+        }
+        _ => return Ok(obs),
+    }
+    env.reset_to_state(&robot, &scene)?;
+    // Let what was moved settle (ten still steps, gripper open).
+    let mut obs = env.observation();
+    for _ in 0..10 {
+        obs = env.step(&Action::Relative([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]))?;
+    }
+    Ok(obs)
+}
+
+/// Run the expert for `task` from the env's current state for at most `max_steps` steps,
+/// checking the oracle after every step (CALVIN's evaluation). `Ok(Some(k))`: solved at step k.
+pub fn run_expert(env: &mut TabletopEnv, task: Task, max_steps: usize) -> Result<Option<usize>, ExpertError> {
+    let start_obs = env.observation();
+    let start = env.scene_info();
+    let mut expert = Expert::new(task, &start_obs, &start)?;
+    let mut obs = start_obs;
+    for k in 1..=max_steps {
+        let Some(action) = expert.act(&obs) else { break };
+        obs = env.step(&action).expect("expert actions are finite");
+        if task.check(&start, &env.scene_info()) {
+            return Ok(Some(k));
+        }
+    }
+    Ok(None)
+}
