@@ -106,6 +106,16 @@ fn on(info: &SceneInfo, b: Block, link: TableLink) -> bool {
     info.block(b).contacts.contains(Part::Table(link))
 }
 
+/// The block the robot holds in the air, if any (it touches the robot and nothing else).
+fn held_block(info: &SceneInfo) -> Option<Block> {
+    let touched = info.robot_contacts.bodies();
+    Block::ALL.into_iter().find(|&b| {
+        touched.contains(crate::oracle::Body::Block(b))
+            && touched.len() == 1
+            && info.block(b).contacts.bodies() == crate::oracle::BodySet::ROBOT
+    })
+}
+
 /// Handle of the drawer at joint value `d` (its bar's centre).
 fn drawer_handle(d: f64) -> Vector3<f64> {
     Vector3::new(0.18, -0.2325 - d, 0.355)
@@ -278,7 +288,98 @@ impl Expert {
                 plan.push(wp(above(grasp, 0.004), wrap_angle(yaw + turn), OPEN, SLOW, 5));
                 plan.push(wp(above(grasp, 0.1), wrap_angle(yaw + turn), OPEN, SPEED, 0));
             }
-            _ => return Err(ExpertError::Unsupported(name)),
+            Task::PlaceInDrawer | Task::PlaceInSlider | Task::StackBlock => {
+                let Some(held) = held_block(info) else {
+                    return fail("the robot holds no block in the air");
+                };
+                let hp = info.block(held).pos;
+                // Where the block's centre should end up, and how to get there.
+                let (dest, via_front) = match task {
+                    Task::PlaceInDrawer => {
+                        if info.drawer < 0.15 {
+                            return fail("the drawer is not open");
+                        }
+                        (Vector3::new(0.18, -0.27 - (info.drawer - 0.22), 0.342), false)
+                    }
+                    Task::PlaceInSlider => {
+                        // The compartment the door leaves free.
+                        let x = if info.slide > 0.14 { 0.04 } else { -0.24 };
+                        (Vector3::new(x, 0.085, 0.463), true)
+                    }
+                    _ => {
+                        let Some(base) = Block::ALL
+                            .into_iter()
+                            .filter(|&o| {
+                                o != held && on(info, o, TableLink::Base) && info.block(o).pos.y < 0.0
+                            })
+                            .min_by(|&a, &b| {
+                                let d = |o: Block| (info.block(o).pos - hp).xy().norm();
+                                d(a).total_cmp(&d(b))
+                            })
+                        else {
+                            return fail("no block on the table to stack onto");
+                        };
+                        (info.block(base).pos + Vector3::new(0.0, 0.0, 0.042), false)
+                    }
+                };
+                let tcp_dz = r[2] - hp.z; // keep the grasp offset
+                let at = |p: Vector3<f64>| Vector3::new(p.x, p.y, p.z + tcp_dz);
+                let yaw = r[5];
+                if via_front {
+                    let front = Vector3::new(dest.x, -0.07, dest.z + 0.02);
+                    plan.push(wp(at(above(front, 0.04)), yaw, CLOSED, SLOW, 0));
+                    plan.push(wp(at(front), yaw, CLOSED, SLOW, 0));
+                    plan.push(wp(at(above(dest, 0.02)), yaw, CLOSED, SLOW, 0));
+                    plan.push(wp(at(dest), yaw, CLOSED, SLOW, 1));
+                    plan.push(wp(at(dest), yaw, OPEN, SLOW, 5));
+                    plan.push(wp(at(front), yaw, OPEN, SPEED, 0));
+                } else {
+                    plan.push(wp(at(above(hp, 0.05)), yaw, CLOSED, SLOW, 0));
+                    plan.push(wp(at(above(dest, 0.06)), yaw, CLOSED, SLOW, 0));
+                    plan.push(wp(at(dest), yaw, CLOSED, SLOW, 1));
+                    plan.push(wp(at(dest), yaw, OPEN, SLOW, 5));
+                    plan.push(wp(at(above(dest, 0.08)), yaw, OPEN, SPEED, 0));
+                }
+            }
+            Task::UnstackBlock => {
+                let Some(top) = Block::ALL.into_iter().find(|&b| {
+                    let c = info.block(b).contacts.bodies();
+                    !c.blocks().is_empty() && c.is_subset(c.blocks())
+                }) else {
+                    return fail("no block rests on another one");
+                };
+                let p = info.block(top).pos;
+                let yaw = grasp_yaw(top, block_yaw(info, top), yaw0);
+                let grasp = Vector3::new(p.x, p.y, p.z + GRASP_DZ);
+                plan.push(wp(above(grasp, 0.1), yaw, OPEN, SPEED, 0));
+                plan.push(wp(grasp, yaw, OPEN, SLOW, 1));
+                plan.push(wp(grasp, yaw, CLOSED, SLOW, GRASP_HOLD));
+                plan.push(wp(above(grasp, 0.08), yaw, CLOSED, SLOW, 2));
+            }
+            Task::PushIntoDrawer => {
+                if info.drawer < 0.18 {
+                    return fail("the drawer is not open");
+                }
+                let Some(b) = Block::ALL.into_iter().find(|&b| {
+                    let o = info.block(b);
+                    o.contacts == crate::oracle::ContactSet::of(&[Part::Table(TableLink::Base)])
+                        && (0.02..=0.34).contains(&o.pos.x)
+                        && o.pos.y < 0.0
+                }) else {
+                    return fail("no lone block on the table in front of the drawer");
+                };
+                let p = info.block(b).pos;
+                let s = b.size();
+                let by = block_yaw(info, b);
+                let hy = (by.sin().abs() * s[0] + by.cos().abs() * s[1]) / 2.0;
+                // Behind the block (+y), pads at its height; sweep it over the front edge.
+                let start = Vector3::new(p.x, p.y + hy + CLOSED_PAD_HALF + 0.012, p.z);
+                let yaw = wrap_angle(yaw0 + FRAC_PI_2); // pads' wide side across the sweep
+                plan.push(wp(above(start, 0.08), yaw, CLOSED, SPEED, 0));
+                plan.push(wp(start, yaw, CLOSED, SLOW, 0));
+                plan.push(wp(Vector3::new(p.x, -0.20 + hy, p.z), yaw, CLOSED, SLOW, 0));
+                plan.push(wp(Vector3::new(p.x, -0.20 + hy, p.z + 0.08), yaw, CLOSED, SLOW, 20));
+            }
         }
         Ok(Expert { task, plan, index: 0, held: 0, roll_pitch: (r[3], r[4]) })
     }
@@ -330,6 +431,34 @@ pub fn prepare_start(env: &mut TabletopEnv, task: Task, seed: u64) -> Result<Obs
         }
         Task::CloseDrawer => scene[1] = 0.2,
         Task::MoveSlider(Side::Right) => scene[0] = 0.28,
+        Task::PlaceInDrawer | Task::PlaceInSlider | Task::StackBlock => {
+            if task == Task::PlaceInDrawer {
+                scene[1] = 0.22;
+            }
+            env.reset_to_state(&robot, &scene)?;
+            // Hold some block first: the first one the lift expert can take off the table.
+            for b in Block::ALL {
+                let lift = Task::Lift(b, Place::Table);
+                if let Ok(Some(_)) = run_expert(env, lift, 120) {
+                    return Ok(env.observation());
+                }
+                env.reset_to_state(&robot, &scene)?;
+            }
+            return Ok(env.observation());
+        }
+        Task::UnstackBlock => {
+            // Put one block on another where both fit on the table.
+            let (top, bottom) = (6 + 6 * Block::Blue.index(), 6 + 6 * Block::Red.index());
+            let x = 0.05 + 0.25 * ((seed % 5) as f64 / 4.0);
+            let (yaw_bottom, yaw_top) = (scene[bottom + 5], scene[top + 5]);
+            scene[bottom..bottom + 6].copy_from_slice(&[x, -0.11, 0.46, 0.0, 0.0, yaw_bottom]);
+            scene[top..top + 6].copy_from_slice(&[x, -0.11, 0.5005, 0.0, 0.0, yaw_top]);
+            let pink = 6 + 6 * Block::Pink.index();
+            if scene[pink + 1] < 0.0 {
+                scene[pink..pink + 3].copy_from_slice(&[-0.24, 0.085, 0.4605]);
+            }
+        }
+        Task::PushIntoDrawer => scene[1] = 0.22,
         Task::Lift(b, Place::Drawer) => {
             scene[1] = 0.22;
             let k = 6 + 6 * b.index();

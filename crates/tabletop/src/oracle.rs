@@ -39,6 +39,9 @@ pub struct BodySet(u8);
 const BLOCK_BODIES: BodySet = BodySet(8 | 16 | 32);
 
 impl BodySet {
+    /// The robot alone.
+    pub const ROBOT: BodySet = BodySet(2);
+
     /// Whether `body` is in the set.
     pub fn contains(self, body: Body) -> bool {
         self.0 & body.bit() != 0

@@ -17,6 +17,8 @@ fn experts_solve_articulated_and_block_tasks() {
         Task::MoveSlider(Side::Left),
         Task::Lift(Block::Red, Place::Drawer),
         Task::Rotate(Block::Pink, Side::Left),
+        Task::UnstackBlock,
+        Task::PushIntoDrawer,
     ];
     for task in tasks {
         let mut solved = 0;
