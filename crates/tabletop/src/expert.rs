@@ -235,6 +235,11 @@ impl Expert {
                     if p.x + 0.045 > lo && p.x - 0.045 < hi {
                         return fail("the sliding door covers the block");
                     }
+                    // The open fingers need room from the compartment's side walls.
+                    let (wall_lo, wall_hi) = if p.x < -0.105 { (-0.34, -0.115) } else { (-0.095, 0.14) };
+                    if p.x - 0.06 < wall_lo || p.x + 0.06 > wall_hi {
+                        return fail("the block is too close to a compartment wall for the open fingers");
+                    }
                     // From the front the fingers close along x: the block's 4 cm side must face so.
                     if b != Block::Blue && wrap_angle(yaw - yaw0).abs() > 0.45 {
                         return fail(
@@ -246,7 +251,10 @@ impl Expert {
                     plan.push(wp(front, yaw, OPEN, SPEED, 0));
                     plan.push(wp(grasp, yaw, OPEN, SLOW, 1));
                     plan.push(wp(grasp, yaw, CLOSED, SLOW, GRASP_HOLD));
-                    plan.push(wp(above(grasp, 0.05), yaw, CLOSED, SLOW, 2));
+                    // Off the back wall first: a block lifted along it still touches the desk.
+                    let forward = Vector3::new(grasp.x, grasp.y - 0.03, grasp.z + 0.01);
+                    plan.push(wp(forward, yaw, CLOSED, SLOW, 0));
+                    plan.push(wp(above(forward, 0.04), yaw, CLOSED, SLOW, 2));
                 } else {
                     plan.push(wp(above(grasp, 0.1), yaw, OPEN, SPEED, 0));
                     plan.push(wp(grasp, yaw, OPEN, SLOW, 1));
@@ -262,6 +270,10 @@ impl Expert {
                 let dir = if side == Side::Right { 1.0 } else { -1.0 };
                 if !(-0.30..=0.30).contains(&(p.x + dir * 0.14)) || p.y > 0.0 {
                     return fail("the push would leave the free table area");
+                }
+                if b != Block::Blue && p.y < -0.12 {
+                    // A long block pushed off-centre turns; near the front edge it falls off.
+                    return fail("the block is too close to the table's front edge to push it");
                 }
                 let hx = half_x(b, block_yaw(info, b));
                 let start = Vector3::new(p.x - dir * (hx + CLOSED_PAD_HALF + 0.012), p.y, p.z);
