@@ -77,6 +77,24 @@ fn wp(pos: Vector3<f64>, yaw: f64, gripper: f64, speed: f64, hold: usize) -> Way
     Waypoint { pos, yaw, gripper, speed, hold }
 }
 
+/// Open above `at`, go down, close on it.
+fn grasp_from_above(plan: &mut Vec<Waypoint>, at: Vector3<f64>, yaw: f64) {
+    plan.push(wp(at + Vector3::new(0.0, 0.0, 0.1), yaw, OPEN, SPEED, 0));
+    plan.push(wp(at, yaw, OPEN, SLOW, 1));
+    plan.push(wp(at, yaw, CLOSED, SLOW, GRASP_HOLD));
+}
+
+/// Grasp a handle at `from` (approached from `from + approach`), carry it to `to`, let go and
+/// back off by `approach`: the drawer and the sliding door.
+fn haul(plan: &mut Vec<Waypoint>, from: Vector3<f64>, to: Vector3<f64>, approach: Vector3<f64>, yaw: f64) {
+    plan.push(wp(from + approach, yaw, OPEN, SPEED, 0));
+    plan.push(wp(from, yaw, OPEN, SLOW, 0));
+    plan.push(wp(from, yaw, CLOSED, SLOW, GRASP_HOLD));
+    plan.push(wp(to, yaw, CLOSED, SLOW, 1));
+    plan.push(wp(to, yaw, OPEN, SLOW, 4));
+    plan.push(wp(to + approach, yaw, OPEN, SPEED, 0));
+}
+
 /// The TCP yaw, among those that close the fingers across `block`'s 4 cm side, nearest `current`.
 fn grasp_yaw(block: Block, block_yaw: f64, current: f64) -> f64 {
     // With the gripper down (roll ≈ π) the fingers close along (sin yaw, −cos yaw); a block's 4 cm
@@ -189,12 +207,7 @@ impl Expert {
                 }
                 let h = drawer_handle(info.drawer);
                 let to = drawer_handle(if open { 0.215 } else { 0.0 });
-                plan.push(wp(above(h, 0.1), yaw0, OPEN, SPEED, 0));
-                plan.push(wp(h, yaw0, OPEN, SLOW, 0));
-                plan.push(wp(h, yaw0, CLOSED, SLOW, GRASP_HOLD));
-                plan.push(wp(to, yaw0, CLOSED, SLOW, 1));
-                plan.push(wp(to, yaw0, OPEN, SLOW, 4));
-                plan.push(wp(above(to, 0.1), yaw0, OPEN, SPEED, 0));
+                haul(&mut plan, h, to, Vector3::new(0.0, 0.0, 0.1), yaw0);
             }
             Task::MoveSlider(side) => {
                 let left = side == Side::Left;
@@ -206,13 +219,7 @@ impl Expert {
                 }
                 let h = slide_handle(info.slide);
                 let to = slide_handle(if left { 0.275 } else { 0.0 });
-                let front = |p: Vector3<f64>| Vector3::new(p.x, p.y - 0.07, p.z);
-                plan.push(wp(front(h), yaw0, OPEN, SPEED, 0));
-                plan.push(wp(h, yaw0, OPEN, SLOW, 0));
-                plan.push(wp(h, yaw0, CLOSED, SLOW, GRASP_HOLD));
-                plan.push(wp(to, yaw0, CLOSED, SLOW, 1));
-                plan.push(wp(to, yaw0, OPEN, SLOW, 4));
-                plan.push(wp(front(to), yaw0, OPEN, SPEED, 0));
+                haul(&mut plan, h, to, Vector3::new(0.0, -0.07, 0.0), yaw0);
             }
             Task::Lift(b, place) => {
                 let link = match place {
@@ -256,9 +263,7 @@ impl Expert {
                     plan.push(wp(forward, yaw, CLOSED, SLOW, 0));
                     plan.push(wp(above(forward, 0.04), yaw, CLOSED, SLOW, 2));
                 } else {
-                    plan.push(wp(above(grasp, 0.1), yaw, OPEN, SPEED, 0));
-                    plan.push(wp(grasp, yaw, OPEN, SLOW, 1));
-                    plan.push(wp(grasp, yaw, CLOSED, SLOW, GRASP_HOLD));
+                    grasp_from_above(&mut plan, grasp, yaw);
                     plan.push(wp(above(grasp, 0.12), yaw, CLOSED, SLOW, 2));
                 }
             }
@@ -291,9 +296,7 @@ impl Expert {
                 let yaw = grasp_yaw(b, block_yaw(info, b), yaw0);
                 let turn = if side == Side::Left { 1.65 } else { -1.65 };
                 let grasp = Vector3::new(p.x, p.y, p.z + GRASP_DZ);
-                plan.push(wp(above(grasp, 0.1), yaw, OPEN, SPEED, 0));
-                plan.push(wp(grasp, yaw, OPEN, SLOW, 1));
-                plan.push(wp(grasp, yaw, CLOSED, SLOW, GRASP_HOLD));
+                grasp_from_above(&mut plan, grasp, yaw);
                 plan.push(wp(above(grasp, 0.03), yaw, CLOSED, SLOW, 0));
                 plan.push(wp(above(grasp, 0.03), wrap_angle(yaw + turn), CLOSED, SLOW, 0));
                 plan.push(wp(above(grasp, 0.004), wrap_angle(yaw + turn), CLOSED, SLOW, 2));
@@ -363,9 +366,7 @@ impl Expert {
                 let p = info.block(top).pos;
                 let yaw = grasp_yaw(top, block_yaw(info, top), yaw0);
                 let grasp = Vector3::new(p.x, p.y, p.z + GRASP_DZ);
-                plan.push(wp(above(grasp, 0.1), yaw, OPEN, SPEED, 0));
-                plan.push(wp(grasp, yaw, OPEN, SLOW, 1));
-                plan.push(wp(grasp, yaw, CLOSED, SLOW, GRASP_HOLD));
+                grasp_from_above(&mut plan, grasp, yaw);
                 plan.push(wp(above(grasp, 0.08), yaw, CLOSED, SLOW, 2));
             }
             Task::PushIntoDrawer => {
