@@ -58,7 +58,14 @@ pub struct Expert {
     index: usize,
     held: usize,
     roll_pitch: (f64, f64),
+    /// Closest approach to the current waypoint so far, and steps since it last improved.
+    best: f64,
+    stalled: usize,
 }
+
+/// A waypoint the TCP gets no closer to (by 1 mm) for this many steps is passed over: the arm is
+/// blocked or at its limits, and waiting longer would stall the plan.
+const STALL_STEPS: usize = 15;
 
 const SPEED: f64 = 0.015;
 const SLOW: f64 = 0.01;
@@ -394,7 +401,15 @@ impl Expert {
                 plan.push(wp(Vector3::new(p.x, -0.20 + hy, p.z + 0.08), yaw, CLOSED, SLOW, 20));
             }
         }
-        Ok(Expert { task, plan, index: 0, held: 0, roll_pitch: (r[3], r[4]) })
+        Ok(Expert {
+            task,
+            plan,
+            index: 0,
+            held: 0,
+            roll_pitch: (r[3], r[4]),
+            best: f64::INFINITY,
+            stalled: 0,
+        })
     }
 
     /// The task this expert does.
@@ -408,13 +423,20 @@ impl Expert {
         let r = &obs.robot_obs;
         let d = w.pos - Vector3::new(r[0], r[1], r[2]);
         let dyaw = wrap_angle(w.yaw - r[5]);
-        if d.norm() < 2e-3 && dyaw.abs() < 0.02 {
+        let err = d.norm() + 0.05 * dyaw.abs();
+        if err < self.best - 1e-3 {
+            (self.best, self.stalled) = (err, 0);
+        } else {
+            self.stalled += 1;
+        }
+        let arrived = d.norm() < 2e-3 && dyaw.abs() < 0.02;
+        if arrived {
             self.held += 1;
-            if self.held > w.hold {
-                self.index += 1;
-                self.held = 0;
-                return self.act(obs);
-            }
+        }
+        if (arrived && self.held > w.hold) || self.stalled > STALL_STEPS + w.hold {
+            self.index += 1;
+            (self.held, self.best, self.stalled) = (0, f64::INFINITY, 0);
+            return self.act(obs);
         }
         let step = if d.norm() > w.speed { d * (w.speed / d.norm()) } else { d };
         let clip = |v: f64, m: f64| (v / m).clamp(-1.0, 1.0);

@@ -11,6 +11,7 @@ pub mod euler;
 pub mod expert;
 pub mod oracle;
 pub mod panda;
+pub mod play;
 pub mod render;
 pub mod scene;
 pub mod world;
