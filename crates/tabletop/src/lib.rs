@@ -9,6 +9,7 @@ pub mod camera;
 pub mod env;
 pub mod euler;
 pub mod expert;
+pub mod language;
 pub mod oracle;
 pub mod panda;
 pub mod play;
