@@ -5,6 +5,7 @@
 //! (scene-D constants) → [`oracle`] (task checks on start/end snapshots); [`camera`] (CALVIN's
 //! pinhole cameras) → [`render`] (the CPU RGB-D rasteriser).
 
+pub mod annotate;
 pub mod camera;
 pub mod env;
 pub mod euler;

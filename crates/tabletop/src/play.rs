@@ -5,7 +5,7 @@
 
 use crate::env::{Action, Observation, TabletopEnv, TabletopError};
 use crate::expert::Expert;
-use crate::oracle::Task;
+use crate::oracle::{SceneInfo, Task};
 use gridworld::rng::NpRandom;
 
 /// How a play episode is generated.
@@ -46,6 +46,8 @@ pub struct PlayEpisode {
     pub observations: Vec<Observation>,
     /// The relative actions taken (noise included, clipped to [−1, 1]).
     pub actions: Vec<[f64; 7]>,
+    /// The oracle's snapshot at every observation (what the language annotator checks).
+    pub infos: Vec<SceneInfo>,
     /// The expert attempts, in order.
     pub segments: Vec<PlaySegment>,
 }
@@ -63,7 +65,12 @@ pub fn generate_play(seed: u64, config: &PlayConfig) -> Result<PlayEpisode, Tabl
     let mut env = TabletopEnv::new();
     let mut obs = env.reset(seed)?;
     let mut rng = NpRandom::from_seed_words(&[seed as u32, (seed >> 32) as u32, 0x706c_6179]);
-    let mut episode = PlayEpisode { observations: vec![obs], actions: Vec::new(), segments: Vec::new() };
+    let mut episode = PlayEpisode {
+        observations: vec![obs],
+        actions: Vec::new(),
+        infos: vec![env.scene_info()],
+        segments: Vec::new(),
+    };
     let mut candidates = Vec::with_capacity(Task::ALL.len());
     while episode.actions.len() < config.steps {
         let info = env.scene_info();
@@ -83,7 +90,9 @@ pub fn generate_play(seed: u64, config: &PlayConfig) -> Result<PlayEpisode, Tabl
             obs = env.step(&Action::Relative(a))?;
             episode.actions.push(a);
             episode.observations.push(obs);
-            solved |= expert.task().check(&info, &env.scene_info());
+            let now = env.scene_info();
+            solved |= expert.task().check(&info, &now);
+            episode.infos.push(now);
         }
         let end = episode.actions.len();
         if end == start {
