@@ -1,9 +1,12 @@
-//! A CALVIN-like tabletop: the Franka Panda of CALVIN (kinematics and IK), scene D's geometry and
-//! mechanisms, and the 34-task oracle, following `shared/specs/calvin-tabletop.md`.
+//! A CALVIN-like tabletop: the Franka Panda of CALVIN (kinematics and IK), scene D's desk,
+//! mechanisms and blocks on rapier3d, the 34-task oracle, CPU RGB-D cameras, scripted experts,
+//! play data and its language annotation, following `shared/specs/calvin-tabletop.md`.
 //!
 //! Layout: [`euler`] (CALVIN's angle convention) → [`panda`] (FK, Jacobian, IK) and [`scene`]
 //! (scene-D constants) → [`oracle`] (task checks on start/end snapshots); [`camera`] (CALVIN's
-//! pinhole cameras) → [`render`] (the CPU RGB-D rasteriser).
+//! pinhole cameras) → [`render`] (the CPU RGB-D rasteriser); [`world`] (the physics) → [`env`]
+//! (actions, resets, observations) → [`expert`] (scripted experts) → [`play`] (play episodes) →
+//! [`annotate`] (labelled windows, with [`language`]'s instructions).
 
 pub mod annotate;
 pub mod camera;
