@@ -4,6 +4,7 @@
 //! calls that do real work release the GIL; arrays go out as numpy arrays of the documented shape.
 
 mod dataset;
+mod tabletop;
 
 use gridworld::babyai::bot::{BotError as CoreBotError, BotMode};
 use gridworld::babyai::confound::Confound;
@@ -1243,6 +1244,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dataset::gen_dataset_main, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::finalize_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::part_shards, m)?)?;
+    m.add_class::<tabletop::PyTabletopEnv>()?;
+    m.add_class::<tabletop::PyTabletopVecEnv>()?;
+    m.add_class::<tabletop::PySnapshot>()?;
+    m.add_function(wrap_pyfunction!(tabletop::tabletop_tasks, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

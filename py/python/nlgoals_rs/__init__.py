@@ -2,7 +2,8 @@
 
 Positions are ``(x, y)`` with y growing down; encodings are Minigrid's ``(type, colour, state)``
 triples laid out ``[x][y][channel]``. See ``GridEnv``, ``VecEnv`` and ``Rng``; ``Dataset`` reads
-generated demonstrations (``gen-dataset``, ``python -m nlgoals.gen``).
+generated demonstrations (``gen-dataset``, ``python -m nlgoals.gen``). The CALVIN-like tabletop is
+``TabletopEnv`` / ``TabletopVecEnv`` (its oracle through ``TabletopSnapshot`` and ``tabletop_tasks``).
 """
 
 from ._native import (
@@ -11,6 +12,9 @@ from ._native import (
     DatasetError,
     GridEnv,
     Rng,
+    TabletopEnv,
+    TabletopSnapshot,
+    TabletopVecEnv,
     VecEnv,
     __version__,
     finalize_dataset,
@@ -22,6 +26,7 @@ from ._native import (
     part_shards,
     render_tile,
     solve_seeds,
+    tabletop_tasks,
 )
 
 #: Minigrid's ``OBJECT_TO_IDX``.
@@ -58,6 +63,9 @@ __all__ = [
     "DatasetError",
     "GridEnv",
     "Rng",
+    "TabletopEnv",
+    "TabletopSnapshot",
+    "TabletopVecEnv",
     "VecEnv",
     "__version__",
     "finalize_dataset",
@@ -69,9 +77,10 @@ __all__ = [
     "part_shards",
     "render_tile",
     "solve_seeds",
+    "tabletop_tasks",
 ]
 
-try:  # Gymnasium is optional: register `nlgoals/<level id>` when it is installed.
+try:  # Gymnasium is optional: register `nlgoals/<level id>` and `nlgoals/Tabletop-v0` when it is installed.
     from . import gymnasium_env as _gymnasium_env
 except ImportError:  # pragma: no cover - exercised only without gymnasium
     pass

@@ -280,3 +280,71 @@ def finalize_dataset(out: str | os.PathLike[str]) -> dict[str, Any]:
 
 def part_shards(config: str, part: int, num_parts: int) -> list[str]:
     """The shard files of one part, in order."""
+
+class TabletopSnapshot:
+    """The oracle's view of the tabletop at one moment (opaque; pass it to ``completed_tasks``)."""
+
+def tabletop_tasks() -> list[str]:
+    """CALVIN's 34 task names, in the oracle's fixed order."""
+
+class TabletopEnv:
+    """The CALVIN-like tabletop (scene D) on rapier3d, with CALVIN's state vectors and actions.
+
+    Observations are dicts of fresh arrays: ``robot_obs`` float64 (15,), ``scene_obs`` float64 (24,),
+    and with ``cameras=True`` ``rgb_static`` uint8 (200, 200, 3), ``depth_static`` float32 (200, 200),
+    ``rgb_gripper`` uint8 (84, 84, 3), ``depth_gripper`` float32 (84, 84) (eye-space depth, metres)."""
+
+    def __init__(self, cameras: bool = False) -> None: ...
+    def reset(self, seed: int | None = None) -> dict[str, npt.NDArray[Any]]:
+        """A sampled start (CALVIN §1.5); without ``seed`` the next seed of the env's stream."""
+    def reset_for_task(self, task: str, seed: int | None = None) -> dict[str, npt.NDArray[Any]]:
+        """A sampled start made ready for ``task``'s scripted expert (e.g. the LED on for ``turn_off_led``)."""
+    def reset_to_state(self, robot_obs: npt.ArrayLike, scene_obs: npt.ArrayLike) -> dict[str, npt.NDArray[Any]]:
+        """Reset to CALVIN state vectors (15,) and (24,): velocities zero, one physics step."""
+    def step(self, action: npt.ArrayLike, kind: str = "relative") -> dict[str, npt.NDArray[Any]]:
+        """One control step; ``kind`` in {"relative", "absolute"} (7 entries) or
+        {"joint_relative", "joint_absolute"} (8 entries)."""
+    def observation(self) -> dict[str, npt.NDArray[Any]]:
+        """The current observation."""
+    def render_cameras(self) -> dict[str, npt.NDArray[Any]]:
+        """Both cameras' RGB and depth images now, whether or not observations include them."""
+    def snapshot(self) -> TabletopSnapshot:
+        """The oracle's snapshot now."""
+    def completed_tasks(self, since: TabletopSnapshot, until: TabletopSnapshot | None = None) -> list[str]:
+        """Tasks done from ``since`` to ``until`` (default: now), in ``tabletop_tasks()`` order."""
+    def expert_action(self, task: str, replan: bool = False) -> npt.NDArray[np.float64] | None:
+        """The scripted expert's next relative action (7,) for ``task``, or None once its plan is done;
+        ValueError if it cannot start here."""
+    @property
+    def cameras(self) -> bool: ...
+    @property
+    def seed(self) -> int | None:
+        """The seed of the last sampled start."""
+
+class TabletopVecEnv:
+    """``num_envs`` tabletops stepped in parallel on the object's own thread pool; env ``i`` equals a
+    ``TabletopEnv`` given the same calls, bit for bit. No auto-reset."""
+
+    def __init__(self, num_envs: int, cameras: bool = False, seed: int | None = None, threads: int = 0) -> None: ...
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def cameras(self) -> bool: ...
+    @property
+    def seeds_used(self) -> list[int | None]:
+        """Each env's seed of its last sampled start."""
+    def __len__(self) -> int: ...
+    def reset(self, seed: int | None = None, seeds: Sequence[int] | None = None) -> dict[str, npt.NDArray[Any]]:
+        """Sampled starts: env ``i`` with ``seed + i``, ``seeds[i]``, or its stream's next seed."""
+    def reset_to_state(
+        self, robot_obs: npt.NDArray[np.float64], scene_obs: npt.NDArray[np.float64]
+    ) -> dict[str, npt.NDArray[Any]]:
+        """Reset env ``i`` to ``robot_obs[i]`` (N, 15) and ``scene_obs[i]`` (N, 24)."""
+    def step(self, actions: npt.NDArray[np.float64], kind: str = "relative") -> dict[str, npt.NDArray[Any]]:
+        """Step every env: actions (N, 7) for the TCP kinds, (N, 8) for the joint kinds."""
+    def observation(self) -> dict[str, npt.NDArray[Any]]:
+        """The current observations."""
+    def snapshots(self) -> list[TabletopSnapshot]:
+        """Every env's oracle snapshot now."""
+    def completed_tasks(self, since: Sequence[TabletopSnapshot]) -> list[list[str]]:
+        """For each env, the tasks done from ``since[i]`` to now."""

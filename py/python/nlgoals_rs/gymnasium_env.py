@@ -4,6 +4,10 @@ Every level id is registered as ``nlgoals/<id>``, e.g. ``gymnasium.make("nlgoals
 so it can sit beside Minigrid's own ``BabyAI-*`` ids. Observation and action spaces are Minigrid's:
 ``Dict(image=Box(0, 255, (V, V, 3), uint8), direction=Discrete(4), mission=<any string>)`` and
 ``Discrete(7)``. ``render_mode="rgb_array"`` renders Minigrid's full frame (tile 32, highlighted).
+
+The CALVIN-like tabletop is ``nlgoals/Tabletop-v0`` (`TabletopGymEnv`): CALVIN's relative actions,
+its state vectors (and optionally both RGB-D cameras) as observations, and a reward from the task
+oracle when a task is given.
 """
 
 from __future__ import annotations
@@ -175,9 +179,113 @@ class BabyAIEnv(gymnasium.Env):
             self.native.bot_action()
 
 
+#: The tabletop's Gymnasium id.
+TABLETOP_ID = f"{NAMESPACE}/Tabletop-v0"
+#: Its episode limit: CALVIN's multi-task language-control evaluation gives each task 240 steps.
+TABLETOP_MAX_EPISODE_STEPS = 240
+#: Far planes of the static and gripper cameras (m): the depth of pixels that see nothing.
+TABLETOP_DEPTH_FAR = {"depth_static": 10.0, "depth_gripper": 2.0}
+
+
+class TabletopGymEnv(gymnasium.Env):
+    """The CALVIN-like tabletop (:class:`nlgoals_rs.TabletopEnv`) as a Gymnasium env.
+
+    Actions are CALVIN's relative actions, ``Box(-1, 1, (7,), float64)``: TCP translation and Euler
+    deltas (scaled by 2 cm / 0.05 rad per step) and the gripper (> 0 opens). Observations are
+    ``Dict(robot_obs=(15,) float64, scene_obs=(24,) float64)``, plus with ``cameras=True``
+    ``rgb_static`` (200, 200, 3) uint8, ``depth_static`` (200, 200) float32, ``rgb_gripper``
+    (84, 84, 3) uint8 and ``depth_gripper`` (84, 84) float32.
+
+    ``task`` (one of :func:`nlgoals_rs.tabletop_tasks`) makes the reward 1 and ends the episode
+    (``terminated``) at the first step after which the oracle reports the task done since the
+    reset; otherwise the reward is 0 and episodes end only by the time limit (240 steps when made
+    through ``gymnasium.make``). With a task and ``task_start=True`` resets make a start its
+    scripted expert can work from (``TabletopEnv.reset_for_task``: e.g. the LED on for
+    ``turn_off_led``). ``reset(options={"robot_obs": ..., "scene_obs": ...})`` starts from CALVIN
+    state vectors instead. ``info["completed_tasks"]`` lists every task done since the reset.
+    ``render_mode="rgb_array"`` renders the static camera.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        task: str | None = None,
+        cameras: bool = False,
+        render_mode: str | None = None,
+        task_start: bool = True,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if task is not None and task not in nlgoals_rs.tabletop_tasks():
+            raise ValueError(f"task: unknown task {task!r}; see nlgoals_rs.tabletop_tasks()")
+        self.task = task
+        self.task_start = task_start
+        self.render_mode = render_mode
+        self.native = nlgoals_rs.TabletopEnv(cameras=cameras)
+        obs = self.native.observation()
+        inf = np.inf
+        fields: dict[str, spaces.Space[Any]] = {
+            "robot_obs": spaces.Box(-inf, inf, obs["robot_obs"].shape, np.float64),
+            "scene_obs": spaces.Box(-inf, inf, obs["scene_obs"].shape, np.float64),
+        }
+        if cameras:
+            for name in ("rgb_static", "rgb_gripper"):
+                fields[name] = spaces.Box(0, 255, obs[name].shape, np.uint8)
+            for name, far in TABLETOP_DEPTH_FAR.items():
+                fields[name] = spaces.Box(0.0, far, obs[name].shape, np.float32)
+        self.observation_space = spaces.Dict(fields)
+        self.action_space = spaces.Box(-1.0, 1.0, (7,), np.float64)
+        self._start: nlgoals_rs.TabletopSnapshot | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        if "robot_obs" in options or "scene_obs" in options:
+            if "robot_obs" not in options or "scene_obs" not in options:
+                raise ValueError("options: give both robot_obs and scene_obs to start from a state")
+            obs = self.native.reset_to_state(options["robot_obs"], options["scene_obs"])
+        else:
+            # Without a seed the start comes from gymnasium's own stream, so it follows `reset(seed=...)`.
+            start_seed = seed if seed is not None else int(self.np_random.integers(2**63))
+            if self.task is not None and self.task_start:
+                obs = self.native.reset_for_task(self.task, start_seed)
+            else:
+                obs = self.native.reset(start_seed)
+        self._start = self.native.snapshot()
+        return obs, {}
+
+    def step(self, action):
+        if self._start is None:
+            raise gymnasium.error.ResetNeeded("call reset() before step()")
+        obs = self.native.step(np.asarray(action, dtype=np.float64))
+        completed = self.native.completed_tasks(self._start)
+        terminated = self.task is not None and self.task in completed
+        return obs, 1.0 if terminated else 0.0, terminated, False, {"completed_tasks": completed}
+
+    def expert_action(self) -> np.ndarray | None:
+        """The scripted expert's next action for ``task`` (see ``TabletopEnv.expert_action``)."""
+        if self.task is None:
+            raise ValueError("expert_action: this env was made without a task")
+        if self._start is None:
+            raise gymnasium.error.ResetNeeded("call reset() before expert_action()")
+        return self.native.expert_action(self.task)
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return self.native.render_cameras()["rgb_static"]
+        return None
+
+
 def register_all() -> None:
-    """Register ``nlgoals/<level id>`` for every level (idempotent)."""
+    """Register ``nlgoals/<level id>`` for every level and ``nlgoals/Tabletop-v0`` (idempotent)."""
     for level_id in nlgoals_rs.level_ids():
         gym_id = f"{NAMESPACE}/{level_id}"
         if gym_id not in gymnasium.registry:
             gymnasium.register(id=gym_id, entry_point=f"{__name__}:BabyAIEnv", kwargs={"level_id": level_id})
+    if TABLETOP_ID not in gymnasium.registry:
+        gymnasium.register(
+            id=TABLETOP_ID,
+            entry_point=f"{__name__}:TabletopGymEnv",
+            max_episode_steps=TABLETOP_MAX_EPISODE_STEPS,
+        )
