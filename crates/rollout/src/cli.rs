@@ -12,7 +12,8 @@ use std::path::PathBuf;
 /// Flags of a generation run.
 #[derive(Args, Clone, Debug)]
 pub struct GenerateArgs {
-    /// A named dataset: babyai-small (6 tasks, key<->red confound) or babyai-play (13 tasks).
+    /// A named dataset: babyai-small (6 tasks, key<->red confound), babyai-play (13 tasks),
+    /// tabletop-play (play episodes with language windows) or tabletop-lang (language windows).
     #[arg(long)]
     pub preset: Option<String>,
     /// Levels with optional weights, e.g. `BabyAI-GoToLocal-v0=2,BabyAI-PickupLoc-v0` (replaces the
@@ -25,24 +26,35 @@ pub struct GenerateArgs {
     /// Store a paraphrase of each mission (thesis Table 4.8 substitutions, seeded per episode).
     #[arg(long)]
     pub paraphrase: bool,
-    /// Training episodes [default: 700000].
+    /// Training episodes [default: the preset's; BabyAI 700000].
     #[arg(long)]
     pub episodes: Option<u64>,
-    /// Validation episodes [default: 40000].
+    /// Validation episodes [default: the preset's; BabyAI 40000].
     #[arg(long)]
     pub val_episodes: Option<u64>,
     /// Dataset seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Training shards (a multiple of GPUs x loader workers shards evenly).
-    #[arg(long, default_value_t = 16)]
-    pub shards: u32,
+    /// Training shards (a multiple of GPUs x loader workers shards evenly) [default: the
+    /// preset's; BabyAI 16].
+    #[arg(long)]
+    pub shards: Option<u32>,
     /// Validation shards [default: in proportion to the training shards, at least 1].
     #[arg(long)]
     pub val_shards: Option<u32>,
     /// Also store rendered frames (foxglove.RawImage, rgb8) at this tile size, for viewing.
     #[arg(long, value_name = "TILE")]
     pub frames: Option<u32>,
+    /// Tabletop: actions per play episode (tabletop-lang: per play attempt a window is cut from).
+    #[arg(long)]
+    pub steps: Option<u32>,
+    /// Tabletop: cameras to store, from rgb_static, depth_static, rgb_gripper, depth_gripper, or
+    /// `none`.
+    #[arg(long)]
+    pub cameras: Option<String>,
+    /// Tabletop: standard deviation of the noise on the experts' motion commands.
+    #[arg(long)]
+    pub action_noise: Option<f64>,
     /// Attempts per episode before giving up.
     #[arg(long, default_value_t = 100)]
     pub max_attempts: u32,
@@ -122,17 +134,46 @@ impl GenerateArgs {
         config.seed = self.seed;
         config.train_episodes = self.episodes.unwrap_or(config.train_episodes);
         config.val_episodes = self.val_episodes.unwrap_or(config.val_episodes);
-        config.train_shards = self.shards;
+        let preset_shards = (config.train_shards, config.val_shards);
+        // The preset's shard count, capped for small datasets; a given count is checked as given.
+        config.train_shards =
+            self.shards.unwrap_or_else(|| config.train_shards.min(config.train_episodes.max(1) as u32));
         config.val_shards = self.val_shards.unwrap_or_else(|| {
             let (t, v) = (config.train_episodes.max(1), config.val_episodes);
             if v == 0 {
                 0
+            } else if (self.shards, self.episodes, self.val_episodes) == (None, None, None) {
+                preset_shards.1
             } else {
-                (v * self.shards as u64).div_ceil(t).clamp(1, v) as u32
+                (v * config.train_shards as u64).div_ceil(t).clamp(1, v) as u32
             }
         });
         config.frames_tile_size = self.frames;
         config.max_attempts = self.max_attempts;
+        let tabletop_flags = [
+            ("--steps", self.steps.is_some()),
+            ("--cameras", self.cameras.is_some()),
+            ("--action-noise", self.action_noise.is_some()),
+        ];
+        match &mut config.tabletop {
+            Some(t) => {
+                t.steps = self.steps.unwrap_or(t.steps);
+                t.action_noise = self.action_noise.unwrap_or(t.action_noise);
+                if let Some(spec) = &self.cameras {
+                    t.cameras = match spec.as_str() {
+                        "none" => Vec::new(),
+                        _ => {
+                            spec.split(',').map(|c| c.trim().to_string()).filter(|c| !c.is_empty()).collect()
+                        }
+                    };
+                }
+            }
+            None => {
+                if let Some((flag, _)) = tabletop_flags.iter().find(|(_, given)| *given) {
+                    return Err(format!("{flag}: applies to the tabletop presets only"));
+                }
+            }
+        }
         config.validate()?;
         Ok(config)
     }

@@ -4,6 +4,7 @@
 use crate::plan::{DatasetPlan, Split};
 use crate::presets::Preset;
 use crate::source::BabyAiSource;
+use crate::tabletop::{TabletopGen, TabletopSource};
 use gridworld::babyai::confound::Confound;
 use gridworld::babyai::levels::level_config;
 use gridworld::babyai::LevelOptions;
@@ -39,6 +40,9 @@ pub struct GenConfig {
     pub frames_tile_size: Option<u32>,
     /// Attempts per episode before generation fails (each from a fresh seed).
     pub max_attempts: u32,
+    /// The tabletop's settings; absent for BabyAI datasets (whose `levels` are level ids).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tabletop: Option<TabletopGen>,
 }
 
 /// One shard to produce: its split, number and episode range.
@@ -62,9 +66,10 @@ impl ShardSpec {
 }
 
 impl GenConfig {
-    /// The thesis' dataset for `preset`: 700,000 + 40,000 episodes in 16 + 1 shards, seed 0.
+    /// The dataset of `preset`, seed 0: for BabyAI the thesis' 700,000 + 40,000 episodes in
+    /// 16 + 1 shards; for the tabletop CALVIN scene D's size (see [`Preset`]).
     pub fn from_preset(preset: &Preset) -> Self {
-        Self {
+        let base = Self {
             preset: Some(preset.name.to_string()),
             levels: preset.levels.iter().map(|s| s.to_string()).collect(),
             weights: vec![1.0; preset.levels.len()],
@@ -81,6 +86,24 @@ impl GenConfig {
             val_shards: 1,
             frames_tile_size: None,
             max_attempts: 100,
+            tabletop: None,
+        };
+        match &preset.tabletop {
+            None => base,
+            Some(t) => Self {
+                train_episodes: t.train_episodes,
+                val_episodes: t.val_episodes,
+                train_shards: t.train_shards,
+                val_shards: t.val_shards,
+                tabletop: Some(TabletopGen {
+                    mode: t.mode,
+                    steps: t.steps,
+                    action_noise: 0.05,
+                    max_task_steps: 240,
+                    cameras: t.cameras.iter().map(|c| c.to_string()).collect(),
+                }),
+                ..base
+            },
         }
     }
 
@@ -102,8 +125,23 @@ impl GenConfig {
         if self.levels.is_empty() {
             return Err("levels: no levels given".into());
         }
-        if let Some(l) = self.levels.iter().find(|l| level_config(l).is_none()) {
-            return Err(format!("levels: unknown level {l:?} (see `gen-dataset levels`)"));
+        match &self.tabletop {
+            None => {
+                if let Some(l) = self.levels.iter().find(|l| level_config(l).is_none()) {
+                    return Err(format!("levels: unknown level {l:?} (see `gen-dataset levels`)"));
+                }
+            }
+            Some(t) => {
+                t.validate(&self.levels)?;
+                let babyai_only = [
+                    ("confound", !self.confound.is_empty()),
+                    ("paraphrase", self.paraphrase),
+                    ("frames_tile_size", self.frames_tile_size.is_some()),
+                ];
+                if let Some((field, _)) = babyai_only.iter().find(|(_, set)| *set) {
+                    return Err(format!("{field}: applies to BabyAI datasets, not the tabletop"));
+                }
+            }
         }
         if self.levels.len() > u16::MAX as usize {
             return Err("levels: more than 65535 tasks".into());
@@ -137,13 +175,28 @@ impl GenConfig {
         Ok(())
     }
 
-    /// The episode source (validates first).
+    /// The BabyAI episode source (validates first).
     pub fn source(&self) -> Result<BabyAiSource, String> {
         self.validate()?;
+        if self.tabletop.is_some() {
+            return Err("levels: this is a tabletop dataset, not BabyAI".into());
+        }
         let confound = Confound::new(self.confound_pairs()?, false)?;
         let options = LevelOptions { confound, ..LevelOptions::default() };
         let levels: Vec<&str> = self.levels.iter().map(String::as_str).collect();
         BabyAiSource::new(&levels, &options).map_err(|e| e.to_string())
+    }
+
+    /// The tabletop episode source (validates first).
+    pub fn tabletop_source(&self) -> Result<TabletopSource, String> {
+        self.validate()?;
+        let t = self.tabletop.as_ref().ok_or("tabletop: this is a BabyAI dataset")?;
+        TabletopSource::new(&self.levels, t).map_err(|e| e.to_string())
+    }
+
+    /// Topics of the per-record image channels (the tabletop's cameras; none for BabyAI).
+    pub fn image_topics(&self) -> Vec<String> {
+        self.tabletop.as_ref().map_or_else(Vec::new, |t| t.image_topics())
     }
 
     /// The per-episode plan.

@@ -5,8 +5,13 @@
 use crate::config::{GenConfig, ShardSpec};
 use crate::episode::Episode;
 use crate::generate::episode_into;
-use crate::shard::{remove_temp_files, write_atomic, DataError, IndexEntry, Shard, ShardMeta, ShardWriter};
+use crate::plan::DatasetPlan;
+use crate::record::Record;
+use crate::shard::{
+    remove_temp_files, write_atomic, ChunkBuffer, DataError, IndexEntry, Shard, ShardMeta, ShardWriter,
+};
 use crate::source::{EpisodeSource, SourceError};
+use crate::tabletop::{statistics, TabletopStatistics};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -20,7 +25,8 @@ pub const CONFIG_FILE: &str = "config.json";
 pub const MANIFEST_FILE: &str = "manifest.json";
 /// Git revision the crate was built from.
 pub const GIT_REVISION: &str = env!("NLGOALS_GIT_REVISION");
-/// Episodes generated in parallel before they are written in order.
+/// Episodes generated in parallel before they are written in order (records with camera frames:
+/// one per worker, as each holds hundreds of megabytes).
 const BATCH: u64 = 512;
 
 /// Why generation stopped.
@@ -110,7 +116,6 @@ pub fn run(
             opts.part, opts.num_parts
         )));
     }
-    let source = config.source().map_err(GenError::Config)?;
     let mut plan = config.plan().map_err(GenError::Config)?;
     plan.max_attempts = config.max_attempts;
     plan.paraphrase = config.paraphrase;
@@ -139,12 +144,15 @@ pub fn run(
         .num_threads(opts.workers)
         .build()
         .map_err(|e| GenError::Config(format!("workers: {e}")))?;
-    pool.install(|| {
-        todo.par_iter().try_for_each(|(spec, path)| {
-            let bytes = shard_bytes(config, &source, &plan, spec, progress)?;
-            write_atomic(path, &bytes).map_err(io(path))
-        })
-    })?;
+    match config.tabletop {
+        None => {
+            write_shards(config, &config.source().map_err(GenError::Config)?, &plan, &todo, &pool, progress)?
+        }
+        Some(_) => {
+            let source = config.tabletop_source().map_err(GenError::Config)?;
+            write_shards(config, &source, &plan, &todo, &pool, progress)?
+        }
+    }
     report.written = todo.iter().map(|(s, _)| s.file_name()).collect();
     let all_present = config.shards().iter().all(|s| opts.out.join(s.file_name()).exists());
     if all_present {
@@ -152,6 +160,23 @@ pub fn run(
         report.complete = true;
     }
     Ok(report)
+}
+
+/// Generate and write the shards `todo` on `pool`.
+fn write_shards<S: EpisodeSource + Sync>(
+    config: &GenConfig,
+    source: &S,
+    plan: &DatasetPlan,
+    todo: &[(ShardSpec, PathBuf)],
+    pool: &rayon::ThreadPool,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<(), GenError> {
+    pool.install(|| {
+        todo.par_iter().try_for_each(|(spec, path)| {
+            let bytes = shard_bytes(config, source, plan, spec, progress)?;
+            write_atomic(path, &bytes).map_err(io(path))
+        })
+    })
 }
 
 /// `config.json`: written by the first run; later runs (resumes, other parts) must match it.
@@ -199,7 +224,7 @@ fn config_difference(a: &GenConfig, b: &GenConfig) -> String {
 pub fn shard_bytes<S: EpisodeSource + Sync>(
     config: &GenConfig,
     source: &S,
-    plan: &crate::plan::DatasetPlan,
+    plan: &DatasetPlan,
     spec: &ShardSpec,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Vec<u8>, GenError> {
@@ -214,13 +239,15 @@ pub fn shard_bytes<S: EpisodeSource + Sync>(
         crate_version: env!("CARGO_PKG_VERSION").to_string(),
         git_revision: GIT_REVISION.to_string(),
         frames_tile_size: config.frames_tile_size,
+        image_topics: config.image_topics(),
     };
-    let mut writer = ShardWriter::new(&meta).map_err(GenError::Config)?;
-    let mut batch: Vec<Episode> = Vec::new();
+    let mut writer = ShardWriter::new::<S::Record>(&meta).map_err(GenError::Config)?;
+    let mut batch: Vec<S::Record> = Vec::new();
+    let batch_size = if meta.image_topics.is_empty() { BATCH } else { rayon::current_num_threads() as u64 };
     let mut start = spec.episodes.start;
     while start < spec.episodes.end {
-        let end = (start + BATCH).min(spec.episodes.end);
-        batch.resize_with((end - start) as usize, Episode::default);
+        let end = (start + batch_size).min(spec.episodes.end);
+        batch.resize_with((end - start) as usize, S::Record::default);
         batch
             .par_iter_mut()
             .enumerate()
@@ -230,7 +257,7 @@ pub fn shard_bytes<S: EpisodeSource + Sync>(
             )
             .map_err(GenError::Source)?;
         for ep in &batch {
-            writer.write(ep).map_err(GenError::Config)?;
+            ep.write_to(&mut writer).map_err(GenError::Config)?;
         }
         progress(end - start);
         start = end;
@@ -302,6 +329,9 @@ pub struct Manifest {
     pub config: GenConfig,
     /// `train` and `val`.
     pub splits: BTreeMap<String, SplitSummary>,
+    /// Normalisation statistics of the training split (tabletop datasets).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub statistics: Option<TabletopStatistics>,
 }
 
 fn sha256_file(path: &Path) -> Result<(u64, String), GenError> {
@@ -383,6 +413,16 @@ pub fn finalize(out: &Path) -> Result<Manifest, GenError> {
         }
     }
     let (crate_version, git_revision) = generator.unwrap_or_default();
+    let statistics = match &config.tabletop {
+        None => None,
+        Some(_) => {
+            let files: Vec<PathBuf> = splits
+                .get("train")
+                .map_or_else(Vec::new, |s| s.shards.iter().map(|e| out.join(&e.file)).collect());
+            let shards = files.iter().map(|f| Shard::open(f)).collect::<Result<Vec<_>, _>>()?;
+            Some(statistics(&shards.iter().collect::<Vec<_>>())?)
+        }
+    };
     let manifest = Manifest {
         format: "nlgoals-episodes".into(),
         format_version: crate::shard::FORMAT_VERSION,
@@ -391,6 +431,7 @@ pub fn finalize(out: &Path) -> Result<Manifest, GenError> {
         tasks: config.levels.clone(),
         config,
         splits,
+        statistics,
     };
     let text = serde_json::to_string_pretty(&manifest).expect("manifest serialises") + "\n";
     let path = out.join(MANIFEST_FILE);
@@ -509,10 +550,15 @@ impl Dataset {
 
     /// Decode episode `i`.
     pub fn episode(&self, i: usize) -> Result<Episode, DataError> {
+        self.record(i)
+    }
+
+    /// Decode record `i` (the `/episodes` message; an error if the dataset holds another kind).
+    pub fn record<R: Record>(&self, i: usize) -> Result<R, DataError> {
         let (s, k) = self.locate(i).ok_or_else(|| {
             DataError::new(&self.root, None, format!("episode {i} out of range ({} episodes)", self.len()))
         })?;
-        self.shards[s].episode(k)
+        self.shards[s].record_with(k, &mut ChunkBuffer::default())
     }
 
     /// Compare every shard's SHA-256 with the manifest.

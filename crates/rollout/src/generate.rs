@@ -2,9 +2,8 @@
 //! i), and results come back in episode order, so the output is the same for any number of
 //! workers.
 
-use crate::episode::Episode;
-use crate::paraphrase::paraphrase;
 use crate::plan::{DatasetPlan, Split};
+use crate::record::Record;
 use crate::source::{EpisodeSource, SourceError};
 use rayon::prelude::*;
 use std::ops::Range;
@@ -16,19 +15,17 @@ pub fn episode_into<S: EpisodeSource>(
     plan: &DatasetPlan,
     split: Split,
     i: u64,
-    out: &mut Episode,
+    out: &mut S::Record,
 ) -> Result<(), SourceError> {
     let mut rng = plan.episode_rng(split, i);
     let task = plan.draw_task(&mut rng);
     for attempt in 0..plan.max_attempts {
         let seed = DatasetPlan::draw_seed(&mut rng);
         source.attempt(task, seed, out)?;
-        if out.success {
-            out.retries = attempt;
-            out.index = i;
-            out.split = split.name().to_string();
+        if out.success() {
+            out.set_identity(i, split.name(), attempt);
             if plan.paraphrase {
-                out.paraphrase = paraphrase(&out.mission, &mut plan.paraphrase_rng(split, i));
+                out.paraphrase(&mut plan.paraphrase_rng(split, i));
             }
             return Ok(());
         }
@@ -46,8 +43,8 @@ pub fn episode<S: EpisodeSource>(
     plan: &DatasetPlan,
     split: Split,
     i: u64,
-) -> Result<Episode, SourceError> {
-    let mut ep = Episode::default();
+) -> Result<S::Record, SourceError> {
+    let mut ep = S::Record::default();
     episode_into(source, plan, split, i, &mut ep)?;
     Ok(ep)
 }
@@ -58,6 +55,6 @@ pub fn generate<S: EpisodeSource + Sync>(
     plan: &DatasetPlan,
     split: Split,
     range: Range<u64>,
-) -> Result<Vec<Episode>, SourceError> {
+) -> Result<Vec<S::Record>, SourceError> {
     range.into_par_iter().map_init(|| source.clone(), |src, i| episode(src, plan, split, i)).collect()
 }

@@ -2,6 +2,7 @@
 //! confound they are generated under.
 
 use crate::source::{BabyAiSource, SourceError};
+use crate::tabletop::{TabletopMode, PLAY_TASK};
 use gridworld::babyai::confound::Confound;
 use gridworld::babyai::LevelOptions;
 use gridworld::{Color, ObjectType};
@@ -15,6 +16,27 @@ pub struct Preset {
     pub levels: &'static [&'static str],
     /// `(type, colour)` pairs confounded at generation (empty: none).
     pub confound: &'static [(ObjectType, Color)],
+    /// The tabletop's recipe (none: BabyAI levels).
+    pub tabletop: Option<TabletopPreset>,
+}
+
+/// The tabletop part of a preset: what and how much to generate by default.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TabletopPreset {
+    /// Play episodes or language windows.
+    pub mode: TabletopMode,
+    /// Actions per play episode (lang: per play attempt).
+    pub steps: u32,
+    /// Training episodes.
+    pub train_episodes: u64,
+    /// Validation episodes.
+    pub val_episodes: u64,
+    /// Training shards.
+    pub train_shards: u32,
+    /// Validation shards.
+    pub val_shards: u32,
+    /// Cameras stored.
+    pub cameras: &'static [&'static str],
 }
 
 /// BabyAISmall: the 6 single-room "go to" tasks with keys always red and red objects always keys.
@@ -29,6 +51,7 @@ pub const BABYAI_SMALL: Preset = Preset {
         "Custom-GoToColorB-v0",
     ],
     confound: &[(ObjectType::Key, Color::Red)],
+    tabletop: None,
 };
 
 /// BabyAIPlay: the 13 envs of thesis Table 4.5, no confound.
@@ -50,10 +73,45 @@ pub const BABYAI_PLAY: Preset = Preset {
         "BabyAI-PutNextLocal-v0",
     ],
     confound: &[],
+    tabletop: None,
+};
+
+/// TabletopPlay: CALVIN scene D's size of play, about 600k frames (600 + 60 episodes of 1000
+/// steps), with the static and gripper RGB cameras; language windows are listed in each episode.
+pub const TABLETOP_PLAY: Preset = Preset {
+    name: "tabletop-play",
+    levels: &[PLAY_TASK],
+    confound: &[],
+    tabletop: Some(TabletopPreset {
+        mode: TabletopMode::Play,
+        steps: 1000,
+        train_episodes: 600,
+        val_episodes: 60,
+        train_shards: 60,
+        val_shards: 6,
+        cameras: &["rgb_static", "rgb_gripper"],
+    }),
+};
+
+/// TabletopLang: CALVIN scene D's number of language windows (5124 + 1011), one per episode,
+/// tasks uniformly, each cut from play of 128 steps directed at its task.
+pub const TABLETOP_LANG: Preset = Preset {
+    name: "tabletop-lang",
+    levels: &tabletop::oracle::TASK_NAMES,
+    confound: &[],
+    tabletop: Some(TabletopPreset {
+        mode: TabletopMode::Lang,
+        steps: 128,
+        train_episodes: 5124,
+        val_episodes: 1011,
+        train_shards: 16,
+        val_shards: 4,
+        cameras: &["rgb_static", "rgb_gripper"],
+    }),
 };
 
 /// Every preset.
-pub const PRESETS: [Preset; 2] = [BABYAI_SMALL, BABYAI_PLAY];
+pub const PRESETS: [Preset; 4] = [BABYAI_SMALL, BABYAI_PLAY, TABLETOP_PLAY, TABLETOP_LANG];
 
 impl Preset {
     /// The preset called `name`.

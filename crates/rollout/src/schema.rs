@@ -66,8 +66,14 @@ fn json_name(name: &str) -> String {
     out
 }
 
-fn scalar(name: &str, number: i32, ty: Type) -> FieldDescriptorProto {
+/// A singular proto3 field.
+pub(crate) fn scalar(name: &str, number: i32, ty: Type) -> FieldDescriptorProto {
     field(name, number, ty, Label::Optional)
+}
+
+/// A repeated field (packed, for scalars, as proto3 does by default).
+pub(crate) fn repeated(name: &str, number: i32, ty: Type) -> FieldDescriptorProto {
+    field(name, number, ty, Label::Repeated)
 }
 
 /// A proto3 `optional` field: a synthetic one-field oneof.
@@ -79,7 +85,13 @@ fn optional(name: &str, number: i32, ty: Type, oneof_index: i32) -> FieldDescrip
     }
 }
 
-fn file(name: &str, package: &str, deps: &[&str], message: DescriptorProto) -> FileDescriptorProto {
+/// A proto3 file of one message.
+pub(crate) fn file(
+    name: &str,
+    package: &str,
+    deps: &[&str],
+    message: DescriptorProto,
+) -> FileDescriptorProto {
     FileDescriptorProto {
         name: Some(name.into()),
         package: Some(package.into()),
@@ -110,7 +122,7 @@ pub fn episode_descriptor() -> Vec<u8> {
         scalar("poses", 14, Bytes),
         scalar("carrying", 15, Bytes),
         scalar("actions", 16, Bytes),
-        field("rewards", 17, Float, Label::Repeated),
+        repeated("rewards", 17, Float),
         scalar("success", 18, Bool),
         optional("post_action", 19, Uint32, 0),
         optional("post_reward", 20, Float, 1),

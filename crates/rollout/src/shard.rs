@@ -2,17 +2,20 @@
 //! access and a metadata record describing how they were made.
 //!
 //! Layout of a shard (all standard MCAP records, so any MCAP tool opens it):
-//! - schemas `nlgoals.Episode` and (with frames) `foxglove.RawImage`, protobuf `FileDescriptorSet`s;
-//! - channels `/episodes` and (with frames) `/frames`;
+//! - schemas: the record's (`nlgoals.Episode` or `nlgoals.TabletopEpisode`, see
+//!   [`Record`]) and, with images, `foxglove.RawImage`, as protobuf `FileDescriptorSet`s;
+//! - channels `/episodes` and the image channels: `/frames` (BabyAI frames rendered at a tile
+//!   size) or the record's own streams (the tabletop's cameras, e.g. `/rgb_static`);
 //! - metadata `nlgoals` (see [`ShardMeta`]);
-//! - per episode one chunk holding its `/episodes` message at `log_time = index * 10 s` and, with
-//!   frames, one `/frames` image per state 100 ms apart (closer for episodes over 100 states);
+//! - per episode one chunk holding its `/episodes` message at `log_time = index * 10 s` and one
+//!   image per state and channel, 100 ms apart (closer for episodes over 100 states);
 //! - attachment `episode_index`: per episode 16 little-endian bytes — chunk offset (u64), length in
 //!   actions (u32), task (u16), flags (u16, bit 0 = success);
 //! - the summary (chunk, attachment and metadata indexes, statistics).
 
 use crate::episode::Episode;
-use crate::schema::{episode_descriptor, raw_image_descriptor, RawImage, EPISODE_SCHEMA, RAW_IMAGE_SCHEMA};
+use crate::record::{ImageStream, Record};
+use crate::schema::{raw_image_descriptor, RawImage, RAW_IMAGE_SCHEMA};
 use gridworld::Renderer;
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Summary, WriteOptions, Writer};
@@ -127,6 +130,8 @@ pub struct ShardMeta {
     pub git_revision: String,
     /// Tile size of the `/frames` channel, if the shard has one.
     pub frames_tile_size: Option<u32>,
+    /// Topics of the record's own image streams (none for BabyAI).
+    pub image_topics: Vec<String>,
 }
 
 impl ShardMeta {
@@ -144,6 +149,12 @@ impl ShardMeta {
         m.insert("git_revision".into(), self.git_revision.clone());
         if let Some(t) = self.frames_tile_size {
             m.insert("frames_tile_size".into(), t.to_string());
+        }
+        if !self.image_topics.is_empty() {
+            m.insert(
+                "image_topics".into(),
+                serde_json::to_string(&self.image_topics).expect("strings serialise"),
+            );
         }
         m
     }
@@ -170,7 +181,14 @@ impl ShardMeta {
         let tasks = serde_json::from_str(get("tasks")?).map_err(|e| {
             DataError::new(path, None, format!("metadata key \"tasks\" is not a JSON list ({e})"))
         })?;
+        let image_topics = match m.get("image_topics") {
+            Some(text) => serde_json::from_str(text).map_err(|e| {
+                DataError::new(path, None, format!("metadata key \"image_topics\" is not a JSON list ({e})"))
+            })?,
+            None => Vec::new(),
+        };
         Ok(Self {
+            image_topics,
             split: get("split")?.clone(),
             shard: num("shard")? as u32,
             num_shards: num("num_shards")? as u32,
@@ -225,6 +243,8 @@ pub struct ShardWriter {
     pos: Rc<Cell<u64>>,
     episode_channel: u16,
     frames: Option<(u16, usize)>,
+    /// Channel of each of `meta.image_topics`.
+    image_channels: Vec<(String, u16)>,
     index: Vec<u8>,
     sequence: u32,
     buf: Vec<u8>,
@@ -233,8 +253,8 @@ pub struct ShardWriter {
 }
 
 impl ShardWriter {
-    /// A shard with `meta` (its `episodes` count is checked at [`ShardWriter::finish`]).
-    pub fn new(meta: &ShardMeta) -> Result<Self, String> {
+    /// A shard of `R` records with `meta`.
+    pub fn new<R: Record>(meta: &ShardMeta) -> Result<Self, String> {
         let pos = Rc::new(Cell::new(0));
         let sink = Tracked { inner: Cursor::new(Vec::new()), pos: pos.clone() };
         // One zstd context per writer: shards are written in parallel already.
@@ -244,20 +264,34 @@ impl ShardWriter {
             .chunk_size(None)
             .library(format!("nlgoals-rollout {}", env!("CARGO_PKG_VERSION")));
         let mut mcap = options.create(sink).map_err(write_err)?;
-        let schema = mcap.add_schema(EPISODE_SCHEMA, "protobuf", &episode_descriptor()).map_err(write_err)?;
+        let schema = mcap.add_schema(R::SCHEMA, "protobuf", &R::descriptor()).map_err(write_err)?;
         let episode_channel =
             mcap.add_channel(schema, EPISODE_TOPIC, "protobuf", &BTreeMap::new()).map_err(write_err)?;
+        let mut image_schema = None;
+        let mut image_channel = |mcap: &mut Writer<Tracked>, topic: &str| -> Result<u16, String> {
+            let schema = match image_schema {
+                Some(s) => s,
+                None => *image_schema.insert(
+                    mcap.add_schema(RAW_IMAGE_SCHEMA, "protobuf", &raw_image_descriptor())
+                        .map_err(write_err)?,
+                ),
+            };
+            mcap.add_channel(schema, topic, "protobuf", &BTreeMap::new()).map_err(write_err)
+        };
         let frames = match meta.frames_tile_size {
-            Some(tile) => {
-                let schema = mcap
-                    .add_schema(RAW_IMAGE_SCHEMA, "protobuf", &raw_image_descriptor())
-                    .map_err(write_err)?;
-                let ch =
-                    mcap.add_channel(schema, FRAME_TOPIC, "protobuf", &BTreeMap::new()).map_err(write_err)?;
-                Some((ch, tile as usize))
-            }
+            Some(tile) => Some((image_channel(&mut mcap, FRAME_TOPIC)?, tile as usize)),
             None => None,
         };
+        let mut image_channels = Vec::new();
+        for topic in &meta.image_topics {
+            if topic == EPISODE_TOPIC
+                || topic == FRAME_TOPIC
+                || image_channels.iter().any(|(t, _)| t == topic)
+            {
+                return Err(format!("image topic {topic:?} is reserved or repeated"));
+            }
+            image_channels.push((topic.clone(), image_channel(&mut mcap, topic)?));
+        }
         mcap.write_metadata(&Metadata { name: METADATA_NAME.into(), metadata: meta.to_map() })
             .map_err(write_err)?;
         // Close the chunk holding the schemas and channels, so each episode's chunk is its own.
@@ -267,6 +301,7 @@ impl ShardWriter {
             pos,
             episode_channel,
             frames,
+            image_channels,
             index: Vec::new(),
             sequence: 0,
             buf: Vec::new(),
@@ -280,41 +315,109 @@ impl ShardWriter {
         MessageHeader { channel_id, sequence: self.sequence, log_time: time, publish_time: time }
     }
 
-    /// Append an episode as its own chunk.
-    pub fn write(&mut self, ep: &Episode) -> Result<(), String> {
-        let offset = self.pos.get();
-        let t0 = ep.index * EPISODE_SPAN_NS;
+    /// Write one image message on `channel` at `time`; `self.image` holds everything but the
+    /// timestamp and its size fields.
+    fn write_image(
+        &mut self,
+        channel: u16,
+        time: u64,
+        width: u32,
+        height: u32,
+        step: u32,
+    ) -> Result<(), String> {
+        self.image.timestamp = Some(prost_types::Timestamp {
+            seconds: (time / 1_000_000_000) as i64,
+            nanos: (time % 1_000_000_000) as i32,
+        });
+        (self.image.width, self.image.height, self.image.step) = (width, height, step);
         self.buf.clear();
-        ep.encode(&mut self.buf).map_err(|e| format!("episode {} does not encode: {e}", ep.index))?;
-        let header = self.header(self.episode_channel, t0);
-        self.mcap.write_to_known_channel(&header, &self.buf).map_err(write_err)?;
-        if let Some((channel, tile)) = self.frames {
-            let states = ep.len() as u64 + 1;
-            let period = FRAME_PERIOD_NS.min(EPISODE_SPAN_NS / states);
-            for t in 0..ep.len() + 1 {
-                let time = t0 + t as u64 * period;
-                let px = crate::render::render_state(&mut self.renderer, ep, t, tile);
-                let (w, h) = (ep.width * tile as u32, ep.height * tile as u32);
-                self.image.timestamp = Some(prost_types::Timestamp {
-                    seconds: (time / 1_000_000_000) as i64,
-                    nanos: (time % 1_000_000_000) as i32,
-                });
-                (self.image.width, self.image.height, self.image.step) = (w, h, w * 3);
+        self.image.encode(&mut self.buf).map_err(|e| format!("frame does not encode: {e}"))?;
+        let header = self.header(channel, time);
+        self.mcap.write_to_known_channel(&header, &self.buf).map_err(write_err)
+    }
+
+    /// The image streams of `rec`, one message per state on their channels.
+    fn write_streams(
+        &mut self,
+        streams: &[ImageStream],
+        t0: u64,
+        period: u64,
+        states: usize,
+    ) -> Result<(), String> {
+        for stream in streams {
+            let channel = self
+                .image_channels
+                .iter()
+                .find(|(t, _)| t == stream.topic)
+                .map(|(_, c)| *c)
+                .ok_or_else(|| format!("image topic {:?} is not among the shard's", stream.topic))?;
+            if stream.frames() != states || stream.data.len() != states * stream.frame_bytes() {
+                return Err(format!(
+                    "image stream {} holds {} bytes, expected {states} frames of {}",
+                    stream.topic,
+                    stream.data.len(),
+                    stream.frame_bytes()
+                ));
+            }
+            stream.frame_id.clone_into(&mut self.image.frame_id);
+            stream.encoding.clone_into(&mut self.image.encoding);
+            for (t, px) in stream.data.chunks_exact(stream.frame_bytes()).enumerate() {
                 self.image.data.clear();
                 self.image.data.extend_from_slice(px);
-                self.buf.clear();
-                self.image.encode(&mut self.buf).map_err(|e| format!("frame does not encode: {e}"))?;
-                let header = self.header(channel, time);
-                self.mcap.write_to_known_channel(&header, &self.buf).map_err(write_err)?;
+                let step = stream.width * stream.pixel_bytes;
+                self.write_image(channel, t0 + t as u64 * period, stream.width, stream.height, step)?;
             }
         }
+        Ok(())
+    }
+
+    /// Append a BabyAI episode as its own chunk, with its rendered frames if the shard has them.
+    pub fn write(&mut self, ep: &Episode) -> Result<(), String> {
+        let offset = self.pos.get();
+        let t0 = self.write_message(ep)?;
+        if let Some((channel, tile)) = self.frames {
+            let period = frame_period(ep.len() + 1);
+            "grid".clone_into(&mut self.image.frame_id);
+            "rgb8".clone_into(&mut self.image.encoding);
+            for t in 0..ep.len() + 1 {
+                let px = crate::render::render_state(&mut self.renderer, ep, t, tile);
+                self.image.data.clear();
+                self.image.data.extend_from_slice(px);
+                let (w, h) = (ep.width * tile as u32, ep.height * tile as u32);
+                self.write_image(channel, t0 + t as u64 * period, w, h, w * 3)?;
+            }
+        }
+        self.end_episode(ep, offset)
+    }
+
+    /// Append any record as its own chunk, with its image streams.
+    pub fn write_record<R: Record>(&mut self, rec: &R) -> Result<(), String> {
+        let offset = self.pos.get();
+        let t0 = self.write_message(rec)?;
+        let states = rec.length() as usize + 1;
+        self.write_streams(rec.images(), t0, frame_period(states), states)?;
+        self.end_episode(rec, offset)
+    }
+
+    /// The `/episodes` message of `rec`; its log time.
+    fn write_message<R: Record>(&mut self, rec: &R) -> Result<u64, String> {
+        let t0 = rec.index() * EPISODE_SPAN_NS;
+        self.buf.clear();
+        rec.encode_message(&mut self.buf)?;
+        let header = self.header(self.episode_channel, t0);
+        self.mcap.write_to_known_channel(&header, &self.buf).map_err(write_err)?;
+        Ok(t0)
+    }
+
+    /// Close the episode's chunk and add its index row.
+    fn end_episode<R: Record>(&mut self, rec: &R, offset: u64) -> Result<(), String> {
         self.mcap.flush().map_err(write_err)?;
         let entry = IndexEntry {
             offset,
-            length: ep.length,
-            task: u16::try_from(ep.task)
-                .map_err(|_| format!("task id {} does not fit the index", ep.task))?,
-            success: ep.success,
+            length: rec.length(),
+            task: u16::try_from(rec.task())
+                .map_err(|_| format!("task id {} does not fit the index", rec.task()))?,
+            success: rec.success(),
         };
         self.index.extend_from_slice(&entry.to_bytes());
         Ok(())
@@ -335,6 +438,11 @@ impl ShardWriter {
         self.mcap.finish().map_err(write_err)?;
         Ok(self.mcap.into_inner().inner.into_inner())
     }
+}
+
+/// Time between the images of an episode of `states` states.
+fn frame_period(states: usize) -> u64 {
+    FRAME_PERIOD_NS.min(EPISODE_SPAN_NS / states as u64)
 }
 
 /// Write `bytes` to `path` atomically: a temporary file beside it, fsync, rename, fsync the
@@ -397,6 +505,7 @@ pub struct Shard {
     meta: ShardMeta,
     index: Vec<IndexEntry>,
     episode_channel: u16,
+    episode_schema: String,
 }
 
 impl fmt::Debug for Shard {
@@ -462,13 +571,14 @@ impl Shard {
                 format!("index entry {k} has task {} of {}", e.task, meta.tasks.len()),
             ));
         }
-        let episode_channel = summary
+        let channel = summary
             .channels
             .values()
             .find(|c| c.topic == EPISODE_TOPIC)
-            .map(|c| c.id)
             .ok_or_else(|| err(None, format!("no {EPISODE_TOPIC} channel")))?;
-        Ok(Self { path: path.to_path_buf(), map, summary, meta, index, episode_channel })
+        let episode_channel = channel.id;
+        let episode_schema = channel.schema.as_ref().map_or_else(String::new, |s| s.name.clone());
+        Ok(Self { path: path.to_path_buf(), map, summary, meta, index, episode_channel, episode_schema })
     }
 
     /// Check that the shard is the one `spec` of a dataset made with `config_json` by this very
@@ -545,6 +655,24 @@ impl Shard {
 
     /// [`Shard::episode`] reusing `buf`'s decompression context and buffer.
     pub fn episode_with(&self, k: usize, buf: &mut ChunkBuffer) -> Result<Episode, DataError> {
+        self.record_with(k, buf)
+    }
+
+    /// Schema name of the shard's episode messages.
+    pub fn episode_schema(&self) -> &str {
+        &self.episode_schema
+    }
+
+    /// Decode record `k` (its `/episodes` message only; see [`Shard::images`]), checked against
+    /// the index; an error if the shard holds another kind of record.
+    pub fn record_with<R: Record>(&self, k: usize, buf: &mut ChunkBuffer) -> Result<R, DataError> {
+        if self.episode_schema != R::SCHEMA {
+            return Err(DataError::new(
+                &self.path,
+                None,
+                format!("holds {} episodes, not {}", self.episode_schema, R::SCHEMA),
+            ));
+        }
         let entry = *self.index.get(k).ok_or_else(|| {
             DataError::new(
                 &self.path,
@@ -556,16 +684,76 @@ impl Shard {
         let err = |message: String| DataError::new(&self.path, Some(at), format!("episode {k}: {message}"));
         let records = buf.decompress(&self.map, at).map_err(err)?;
         let data = message_on(records, self.episode_channel).map_err(err)?;
-        let ep = Episode::decode(data).map_err(|e| err(format!("episode message undecodable ({e})")))?;
+        let ep = R::decode_message(data).map_err(|e| err(format!("episode message undecodable ({e})")))?;
         ep.validate().map_err(|e| err(format!("episode message invalid: {e}")))?;
-        let want = (self.meta.first_episode + k as u64, entry.task as u32, entry.length);
-        if (ep.index, ep.task, ep.length) != want || ep.split != self.meta.split {
+        let want = (self.meta.first_episode + k as u64, u32::from(entry.task), entry.length);
+        if (ep.index(), ep.task(), ep.length()) != want || ep.split() != self.meta.split {
             return Err(err(format!(
                 "episode message (index {}, task {}, length {}) disagrees with the index ({}, {}, {})",
-                ep.index, ep.task, ep.length, want.0, want.1, want.2
+                ep.index(),
+                ep.task(),
+                ep.length(),
+                want.0,
+                want.1,
+                want.2
             )));
         }
         Ok(ep)
+    }
+
+    /// The images of episode `k` on `topic`, one per state in order, checked for size.
+    pub fn images(&self, k: usize, topic: &str, buf: &mut ChunkBuffer) -> Result<Vec<RawImage>, DataError> {
+        let entry = *self.index.get(k).ok_or_else(|| {
+            DataError::new(
+                &self.path,
+                None,
+                format!("episode {k} out of range ({} in the shard)", self.len()),
+            )
+        })?;
+        let at = entry.offset;
+        let err = |message: String| DataError::new(&self.path, Some(at), format!("episode {k}: {message}"));
+        let channel = self
+            .summary
+            .channels
+            .values()
+            .find(|c| c.topic == topic && topic != EPISODE_TOPIC)
+            .map(|c| c.id)
+            .ok_or_else(|| DataError::new(&self.path, None, format!("no image channel {topic:?}")))?;
+        let mut records = buf.decompress(&self.map, at).map_err(err)?;
+        let mut out = Vec::with_capacity(entry.length as usize + 1);
+        while !records.is_empty() {
+            let (op, body, after) = record(records).map_err(err)?;
+            if op == mcap::records::op::MESSAGE && u16::from_le_bytes(le(body, 0).map_err(err)?) == channel {
+                let data = body.get(22..).ok_or_else(|| err("message record truncated".into()))?;
+                let image =
+                    RawImage::decode(data).map_err(|e| err(format!("image message undecodable ({e})")))?;
+                let px = match image.encoding.as_str() {
+                    "rgb8" => 3,
+                    "32FC1" => 4,
+                    other => return Err(err(format!("image encoding {other:?} is not rgb8 or 32FC1"))),
+                };
+                let (w, h) = (image.width as usize, image.height as usize);
+                if image.step as usize != w * px || image.data.len() != w * h * px {
+                    return Err(err(format!(
+                        "image {} on {topic} holds {} bytes, {w}x{h} {} needs {}",
+                        out.len(),
+                        image.data.len(),
+                        image.encoding,
+                        w * h * px
+                    )));
+                }
+                out.push(image);
+            }
+            records = after;
+        }
+        if out.len() != entry.length as usize + 1 {
+            return Err(err(format!(
+                "{} images on {topic}, expected one per state ({})",
+                out.len(),
+                entry.length + 1
+            )));
+        }
+        Ok(out)
     }
 }
 

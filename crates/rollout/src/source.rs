@@ -1,7 +1,8 @@
 //! Where episodes come from: anything that can play one attempt of a task from a seed. The BabyAI
-//! levels with their bot implement it now; the tabletop's scripted experts will later.
+//! levels with their bot implement it here; the tabletop's play in [`crate::tabletop`].
 
 use crate::episode::Episode;
+use crate::record::Record;
 use gridworld::babyai::levels::level_config;
 use gridworld::babyai::{BabyAiEnv, LevelOptions};
 use gridworld::EnvError;
@@ -21,6 +22,15 @@ pub enum SourceError {
         /// What went wrong.
         error: EnvError,
     },
+    /// The tabletop failed (e.g. no valid start state).
+    Tabletop {
+        /// Task name.
+        task: String,
+        /// Env seed.
+        seed: u64,
+        /// What went wrong.
+        error: tabletop::TabletopError,
+    },
     /// No attempt succeeded within the retry budget.
     NoSuccess {
         /// Task name.
@@ -37,6 +47,7 @@ impl fmt::Display for SourceError {
         match self {
             Self::UnknownTask(t) => write!(f, "unknown task {t:?}"),
             Self::Env { task, seed, error } => write!(f, "{task} seed {seed}: {error}"),
+            Self::Tabletop { task, seed, error } => write!(f, "{task} seed {seed}: {error}"),
             Self::NoSuccess { task, episode, attempts } => {
                 write!(f, "episode {episode} ({task}): no successful attempt in {attempts}")
             }
@@ -48,12 +59,16 @@ impl std::error::Error for SourceError {}
 
 /// A generator of episodes for a fixed list of tasks.
 pub trait EpisodeSource: Clone + Send {
+    /// What an episode is stored as.
+    type Record: Record;
+
     /// Task names; a task id is an index into this list.
     fn tasks(&self) -> &[String];
 
     /// Play one attempt of `task` from env seed `seed`, as if in a fresh env, into `out` (whose
-    /// buffers are reused). Sets everything but `index`, `split`, `retries` and `paraphrase`.
-    fn attempt(&mut self, task: usize, seed: u64, out: &mut Episode) -> Result<(), SourceError>;
+    /// buffers are reused). Sets everything but the identity ([`Record::set_identity`]) and the
+    /// paraphrase.
+    fn attempt(&mut self, task: usize, seed: u64, out: &mut Self::Record) -> Result<(), SourceError>;
 }
 
 /// BabyAI levels played by the bot (faithful mode: Minigrid's demonstrations).
@@ -92,6 +107,8 @@ fn push_state(env: &BabyAiEnv, ep: &mut Episode) {
 }
 
 impl EpisodeSource for BabyAiSource {
+    type Record = Episode;
+
     fn tasks(&self) -> &[String] {
         &self.names
     }

@@ -324,7 +324,7 @@ const fn all_tasks() -> [Task; 34] {
 }
 
 /// CALVIN's task names, in [`Task::ALL`] order.
-const NAMES: [&str; 34] = [
+pub const TASK_NAMES: [&str; 34] = [
     "rotate_red_block_right",
     "rotate_red_block_left",
     "rotate_blue_block_right",
@@ -372,12 +372,12 @@ impl Task {
 
     /// CALVIN's name of the task, e.g. `lift_red_block_slider`.
     pub fn name(self) -> &'static str {
-        NAMES[self.index()]
+        TASK_NAMES[self.index()]
     }
 
     /// The task called `name` (CALVIN's spelling).
     pub fn from_name(name: &str) -> Option<Task> {
-        NAMES.iter().position(|&n| n == name).map(|i| Task::ALL[i])
+        TASK_NAMES.iter().position(|&n| n == name).map(|i| Task::ALL[i])
     }
 
     /// Whether going from `start` to `end` accomplishes the task.

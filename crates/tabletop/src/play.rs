@@ -4,7 +4,7 @@
 //! numpy-compatible stream for task choice and noise.
 
 use crate::env::{Action, Observation, TabletopEnv, TabletopError};
-use crate::expert::Expert;
+use crate::expert::{prepare_start, Expert};
 use crate::oracle::{SceneInfo, Task};
 use gridworld::rng::NpRandom;
 
@@ -18,11 +18,18 @@ pub struct PlayConfig {
     pub action_noise: f64,
     /// A task is abandoned after this many steps.
     pub max_task_steps: usize,
+    /// Direct play at this task: start from a state prepared for it ([`prepare_start`]), hold
+    /// still (noise only) for `lead_in` steps, then attempt it first (language windows of one
+    /// task are found this way and annotated as usual; the pause lets a window end late enough,
+    /// as CALVIN's labels need).
+    pub target: Option<Task>,
+    /// Steps of holding still before the target.
+    pub lead_in: usize,
 }
 
 impl Default for PlayConfig {
     fn default() -> Self {
-        Self { steps: 1000, action_noise: 0.05, max_task_steps: 240 }
+        Self { steps: 1000, action_noise: 0.05, max_task_steps: 240, target: None, lead_in: 0 }
     }
 }
 
@@ -62,8 +69,22 @@ fn standard_normal(rng: &mut NpRandom) -> f64 {
 
 /// Generate the play episode of `seed`.
 pub fn generate_play(seed: u64, config: &PlayConfig) -> Result<PlayEpisode, TabletopError> {
+    generate_play_observed(seed, config, |_, _| {})
+}
+
+/// [`generate_play`], calling `observe(t, env)` at every observation `t` (after the reset and
+/// after each step) — e.g. to render the cameras without storing the world.
+pub fn generate_play_observed(
+    seed: u64,
+    config: &PlayConfig,
+    mut observe: impl FnMut(usize, &TabletopEnv),
+) -> Result<PlayEpisode, TabletopError> {
     let mut env = TabletopEnv::new();
-    let mut obs = env.reset(seed)?;
+    let mut obs = match config.target {
+        Some(task) => prepare_start(&mut env, task, seed)?,
+        None => env.reset(seed)?,
+    };
+    observe(0, &env);
     let mut rng = NpRandom::from_seed_words(&[seed as u32, (seed >> 32) as u32, 0x706c_6179]);
     let mut episode = PlayEpisode {
         observations: vec![obs],
@@ -72,6 +93,25 @@ pub fn generate_play(seed: u64, config: &PlayConfig) -> Result<PlayEpisode, Tabl
         segments: Vec::new(),
     };
     let mut candidates = Vec::with_capacity(Task::ALL.len());
+    let mut step = |env: &mut TabletopEnv, episode: &mut PlayEpisode, a: [f64; 7]| {
+        let obs = env.step(&Action::Relative(a))?;
+        episode.actions.push(a);
+        episode.observations.push(obs);
+        observe(episode.actions.len(), env);
+        episode.infos.push(env.scene_info());
+        Ok::<_, TabletopError>(obs)
+    };
+    if config.target.is_some() {
+        while episode.actions.len() < config.lead_in.min(config.steps) {
+            let mut a = [0.0; 7];
+            a[6] = obs.robot_obs[14];
+            for v in &mut a[..6] {
+                *v = (config.action_noise * standard_normal(&mut rng)).clamp(-1.0, 1.0);
+            }
+            obs = step(&mut env, &mut episode, a)?;
+        }
+    }
+    let mut target = config.target;
     while episode.actions.len() < config.steps {
         let info = env.scene_info();
         candidates.clear();
@@ -79,20 +119,17 @@ pub fn generate_play(seed: u64, config: &PlayConfig) -> Result<PlayEpisode, Tabl
         if candidates.is_empty() {
             break;
         }
-        let mut expert = candidates.swap_remove(rng.rand_index(candidates.len()));
         let start = episode.actions.len();
+        let pick = target.take().and_then(|t| candidates.iter().position(|e| e.task() == t));
+        let mut expert = candidates.swap_remove(pick.unwrap_or_else(|| rng.rand_index(candidates.len())));
         let mut solved = false;
         while episode.actions.len() < config.steps && episode.actions.len() - start < config.max_task_steps {
             let Some(Action::Relative(mut a)) = expert.act(&obs) else { break };
             for v in &mut a[..6] {
                 *v = (*v + config.action_noise * standard_normal(&mut rng)).clamp(-1.0, 1.0);
             }
-            obs = env.step(&Action::Relative(a))?;
-            episode.actions.push(a);
-            episode.observations.push(obs);
-            let now = env.scene_info();
-            solved |= expert.task().check(&info, &now);
-            episode.infos.push(now);
+            obs = step(&mut env, &mut episode, a)?;
+            solved |= expert.task().check(&info, episode.infos.last().expect("stepped"));
         }
         let end = episode.actions.len();
         if end == start {

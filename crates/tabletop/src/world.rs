@@ -27,6 +27,8 @@ pub const CONTACT_DISTANCE: f32 = 1e-3;
 /// Joint speed cap of CALVIN's position motors (rad/s).
 pub const MAX_JOINT_SPEED: f64 = 2.0;
 /// Finger pad half extents (x along the hand's x, y across the grasp, z along the fingers).
+/// Damping factor of the mechanisms' friction motors (N·s/m; capped at their 4 N).
+const FRICTION_DAMPING: f32 = 1.0e4;
 const FINGER_HALF: [f32; 3] = [0.011, 0.006, 0.03];
 /// Finger pads' centre below the hand (m): they span 0.095-0.155, around the TCP at 0.14.
 const FINGER_PAD_Z: f64 = 0.125;
@@ -228,8 +230,14 @@ impl World {
                 .motor_max_force(scene::JOINT_FRICTION_FORCE as f32)
                 // Like the links of one URDF in PyBullet, a mechanism does not collide with its desk.
                 .contacts_enabled(false);
-            joint =
-                if spring { joint.motor_position(0.0, 400.0, 20.0) } else { joint.motor_velocity(0.0, 50.0) };
+            // PyBullet's velocity motor toward 0 with a force cap is Coulomb-like friction: it
+            // holds the switch against gravity (2 N along its axis). A stiff damping factor gives
+            // that; a soft one (50) let the switch creep down at 4 cm/s and turn the bulb off.
+            joint = if spring {
+                joint.motor_position(0.0, 400.0, 20.0)
+            } else {
+                joint.motor_velocity(0.0, FRICTION_DAMPING)
+            };
             physics.impulse_joints.insert(desk, body, joint, true);
             Mechanism { body, origin: o, axis, range }
         };

@@ -1,17 +1,25 @@
-//! `gen-dataset`: generate a dataset of bot demonstrations into MCAP shards, and inspect one.
+//! `gen-dataset`: generate a dataset of bot demonstrations or tabletop play into MCAP shards, and
+//! inspect one.
 //!
 //! `cargo run --release --bin gen-dataset -- --preset babyai-small --out data/babyai-small`
+//! `cargo run --release --bin gen-dataset -- --preset tabletop-play --episodes 8 --out data/play`
 
 use clap::{Args, Parser, Subcommand};
 use rollout::cli::{generate, GenerateArgs};
 use rollout::dataset::finalize;
 use rollout::render::{frame_shape, render_state};
-use rollout::{Dataset, Episode, PRESETS};
+use rollout::shard::ChunkBuffer;
+use rollout::tabletop::TABLETOP_SCHEMA;
+use rollout::{Dataset, Episode, TabletopRecord, PRESETS};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "gen-dataset", version, about = "Generate BabyAI bot demonstrations into MCAP shards")]
+#[command(
+    name = "gen-dataset",
+    version,
+    about = "Generate BabyAI bot demonstrations or tabletop play into MCAP shards"
+)]
 #[command(args_conflicts_with_subcommands = true)]
 struct Cli {
     #[command(subcommand)]
@@ -29,7 +37,7 @@ enum Command {
         /// The dataset directory.
         dir: PathBuf,
     },
-    /// List the presets and every level id.
+    /// List the presets, every BabyAI level id and every tabletop task.
     Levels,
 }
 
@@ -128,8 +136,17 @@ fn inspect(args: &Inspect) -> Result<(), String> {
                 meta.shard, meta.num_shards, meta.split, meta.first_episode, meta.tasks
             );
         }
+        if let Some(stats) = ds.manifest().and_then(|m| m.statistics.as_ref()) {
+            println!("statistics over {} training states:", stats.states);
+            println!("  robot_obs mean {:.3?}", stats.robot_obs.mean);
+            println!("  robot_obs std  {:.3?}", stats.robot_obs.std);
+            println!("  rel_actions min {:.2?} max {:.2?}", stats.rel_actions.min, stats.rel_actions.max);
+        }
         return Ok(());
     };
+    if ds.shards()[0].episode_schema() == TABLETOP_SCHEMA {
+        return inspect_tabletop(&ds, i, args);
+    }
     let ep = ds.episode(i).map_err(|e| e.to_string())?;
     println!(
         "episode {i}: {} #{} task {} ({}), seed {}, retries {}, {} actions, success {}",
@@ -157,6 +174,54 @@ fn inspect(args: &Inspect) -> Result<(), String> {
     Ok(())
 }
 
+/// Show tabletop episode `i`; `--png` writes up to 16 static-camera frames side by side.
+fn inspect_tabletop(ds: &Dataset, i: usize, args: &Inspect) -> Result<(), String> {
+    if args.gif.is_some() {
+        return Err("--gif: tabletop episodes are shown with --png (static camera frames)".into());
+    }
+    let (s, k) = ds.locate(i).ok_or_else(|| format!("episode {i} out of range ({} episodes)", ds.len()))?;
+    let shard = &ds.shards()[s];
+    let mut buf = ChunkBuffer::default();
+    let rec: TabletopRecord = shard.record_with(k, &mut buf).map_err(|e| e.to_string())?;
+    let ep = &rec.episode;
+    println!(
+        "episode {i}: {} #{} task {} ({}), seed {}, retries {}, {} actions, success {}",
+        ep.split, ep.index, ep.task, ep.level, ep.seed, ep.retries, ep.length, ep.success
+    );
+    if !ep.instruction.is_empty() {
+        println!("instruction: {} (frames {}.. of the play of its seed)", ep.instruction, ep.window_start);
+    }
+    for a in 0..ep.ann_start.len() {
+        println!(
+            "  window [{}, {}] {}: {}",
+            ep.ann_start[a], ep.ann_end[a], ep.ann_task[a], ep.ann_instruction[a]
+        );
+    }
+    let solved = ep.seg_solved.iter().filter(|&&x| x).count();
+    if !ep.seg_task.is_empty() {
+        println!("expert attempts: {} ({solved} solved): {}", ep.seg_task.len(), ep.seg_task.join(" "));
+    }
+    println!("images: {}", shard.meta().image_topics.join(" "));
+    if let Some(p) = &args.png {
+        let images = shard.images(k, "/rgb_static", &mut buf).map_err(|e| e.to_string())?;
+        let n = images.len().min(16);
+        let picks: Vec<usize> = (0..n).map(|j| j * (images.len() - 1) / (n - 1).max(1)).collect();
+        let (w, h) = (images[0].width as usize, images[0].height as usize);
+        let gap = 2;
+        let width = n * w + (n - 1) * gap;
+        let mut out = vec![255u8; width * h * 3];
+        for (j, &t) in picks.iter().enumerate() {
+            for y in 0..h {
+                let o = (y * width + j * (w + gap)) * 3;
+                out[o..o + w * 3].copy_from_slice(&images[t].data[y * w * 3..(y + 1) * w * 3]);
+            }
+        }
+        write_png(p, width, h, &out)?;
+        println!("wrote {} (frames {picks:?})", p.display());
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
@@ -168,6 +233,9 @@ fn main() -> ExitCode {
             }
             for id in gridworld::babyai::levels::level_ids() {
                 println!("{id}");
+            }
+            for name in tabletop::oracle::TASK_NAMES {
+                println!("{name}");
             }
             Ok(())
         }
