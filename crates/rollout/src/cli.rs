@@ -55,9 +55,9 @@ pub struct GenerateArgs {
     /// Tabletop: standard deviation of the noise on the experts' motion commands.
     #[arg(long)]
     pub action_noise: Option<f64>,
-    /// Attempts per episode before giving up.
-    #[arg(long, default_value_t = 100)]
-    pub max_attempts: u32,
+    /// Attempts per episode before giving up [default: the preset's; BabyAI 100, tabletop 1000].
+    #[arg(long)]
+    pub max_attempts: Option<u32>,
     /// Worker threads (0: every core). The output does not depend on it.
     #[arg(long, default_value_t = 0)]
     pub workers: usize,
@@ -149,7 +149,7 @@ impl GenerateArgs {
             }
         });
         config.frames_tile_size = self.frames;
-        config.max_attempts = self.max_attempts;
+        config.max_attempts = self.max_attempts.unwrap_or(config.max_attempts);
         let tabletop_flags = [
             ("--steps", self.steps.is_some()),
             ("--cameras", self.cameras.is_some()),

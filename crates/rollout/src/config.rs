@@ -95,6 +95,8 @@ impl GenConfig {
                 val_episodes: t.val_episodes,
                 train_shards: t.train_shards,
                 val_shards: t.val_shards,
+                // Some tasks have few valid starts (a block on the sliding door's plank).
+                max_attempts: 1000,
                 tabletop: Some(TabletopGen {
                     mode: t.mode,
                     steps: t.steps,

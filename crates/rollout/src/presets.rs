@@ -94,14 +94,14 @@ pub const TABLETOP_PLAY: Preset = Preset {
 };
 
 /// TabletopLang: CALVIN scene D's number of language windows (5124 + 1011), one per episode,
-/// tasks uniformly, each cut from play of 128 steps directed at its task.
+/// tasks uniformly, each cut from play of 160 steps directed at its task.
 pub const TABLETOP_LANG: Preset = Preset {
     name: "tabletop-lang",
     levels: &tabletop::oracle::TASK_NAMES,
     confound: &[],
     tabletop: Some(TabletopPreset {
         mode: TabletopMode::Lang,
-        steps: 128,
+        steps: 160,
         train_episodes: 5124,
         val_episodes: 1011,
         train_shards: 16,

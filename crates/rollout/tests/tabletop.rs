@@ -129,7 +129,7 @@ fn language_windows_complete_their_task() {
     let shard = &ds.shards()[0];
     assert_eq!(shard.meta().image_topics, ["/rgb_static", "/depth_gripper"]);
     let mut buf = ChunkBuffer::default();
-    let play = PlayConfig { steps: 128, ..play_config(&c) };
+    let play = play_config(&c);
     for k in 0..shard.len() {
         let rec: TabletopRecord = shard.record_with(k, &mut buf).unwrap();
         let ep = &rec.episode;
