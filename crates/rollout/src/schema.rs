@@ -102,16 +102,24 @@ pub(crate) fn file(
     }
 }
 
-/// The `FileDescriptorSet` of `nlgoals.Episode` (mirrors [`crate::episode::Episode`]).
-pub fn episode_descriptor() -> Vec<u8> {
+/// Fields 1-6, the same in every episode message: index, split, task, level, seed, retries.
+pub(crate) fn identity_fields() -> Vec<FieldDescriptorProto> {
     use Type::*;
-    let fields = vec![
+    vec![
         scalar("index", 1, Uint64),
         scalar("split", 2, String),
         scalar("task", 3, Uint32),
         scalar("level", 4, String),
         scalar("seed", 5, Uint64),
         scalar("retries", 6, Uint32),
+    ]
+}
+
+/// The `FileDescriptorSet` of `nlgoals.Episode` (mirrors [`crate::episode::Episode`]).
+pub fn episode_descriptor() -> Vec<u8> {
+    use Type::*;
+    let mut fields = identity_fields();
+    fields.extend([
         scalar("mission", 7, String),
         scalar("paraphrase", 8, String),
         scalar("width", 9, Uint32),
@@ -126,7 +134,7 @@ pub fn episode_descriptor() -> Vec<u8> {
         scalar("success", 18, Bool),
         optional("post_action", 19, Uint32, 0),
         optional("post_reward", 20, Float, 1),
-    ];
+    ]);
     let oneofs = ["_post_action", "_post_reward"]
         .map(|n| OneofDescriptorProto { name: Some(n.into()), ..Default::default() });
     let message = DescriptorProto {

@@ -673,13 +673,7 @@ impl Shard {
                 format!("holds {} episodes, not {}", self.episode_schema, R::SCHEMA),
             ));
         }
-        let entry = *self.index.get(k).ok_or_else(|| {
-            DataError::new(
-                &self.path,
-                None,
-                format!("episode {k} out of range ({} in the shard)", self.len()),
-            )
-        })?;
+        let entry = self.entry(k)?;
         let at = entry.offset;
         let err = |message: String| DataError::new(&self.path, Some(at), format!("episode {k}: {message}"));
         let records = buf.decompress(&self.map, at).map_err(err)?;
@@ -701,15 +695,20 @@ impl Shard {
         Ok(ep)
     }
 
-    /// The images of episode `k` on `topic`, one per state in order, checked for size.
-    pub fn images(&self, k: usize, topic: &str, buf: &mut ChunkBuffer) -> Result<Vec<RawImage>, DataError> {
-        let entry = *self.index.get(k).ok_or_else(|| {
+    /// Index row `k`, or an error naming the shard.
+    fn entry(&self, k: usize) -> Result<IndexEntry, DataError> {
+        self.index.get(k).copied().ok_or_else(|| {
             DataError::new(
                 &self.path,
                 None,
                 format!("episode {k} out of range ({} in the shard)", self.len()),
             )
-        })?;
+        })
+    }
+
+    /// The images of episode `k` on `topic`, one per state in order, checked for size.
+    pub fn images(&self, k: usize, topic: &str, buf: &mut ChunkBuffer) -> Result<Vec<RawImage>, DataError> {
+        let entry = self.entry(k)?;
         let at = entry.offset;
         let err = |message: String| DataError::new(&self.path, Some(at), format!("episode {k}: {message}"));
         let channel = self

@@ -4,7 +4,7 @@
 //! each message; the manifest gets normalisation statistics ([`TabletopStatistics`]).
 
 use crate::record::{ImageStream, Record};
-use crate::schema::{file, repeated, scalar};
+use crate::schema::{file, identity_fields, repeated, scalar};
 use crate::shard::ChunkBuffer;
 use crate::source::{EpisodeSource, SourceError};
 use prost::Message;
@@ -201,13 +201,8 @@ pub struct TabletopEpisode {
 /// The `FileDescriptorSet` of `nlgoals.TabletopEpisode` (mirrors [`TabletopEpisode`]).
 pub fn tabletop_descriptor() -> Vec<u8> {
     use Type::*;
-    let fields = vec![
-        scalar("index", 1, Uint64),
-        scalar("split", 2, String),
-        scalar("task", 3, Uint32),
-        scalar("level", 4, String),
-        scalar("seed", 5, Uint64),
-        scalar("retries", 6, Uint32),
+    let mut fields = identity_fields();
+    fields.extend([
         scalar("instruction", 7, String),
         scalar("length", 8, Uint32),
         scalar("success", 9, Bool),
@@ -224,7 +219,7 @@ pub fn tabletop_descriptor() -> Vec<u8> {
         repeated("seg_start", 20, Uint32),
         repeated("seg_end", 21, Uint32),
         repeated("seg_solved", 22, Bool),
-    ];
+    ]);
     let message =
         DescriptorProto { name: Some("TabletopEpisode".into()), field: fields, ..Default::default() };
     FileDescriptorSet { file: vec![file("nlgoals/TabletopEpisode.proto", "nlgoals", &[], message)] }
