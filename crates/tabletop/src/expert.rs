@@ -3,7 +3,7 @@
 //! `rel_actions` for play data. CALVIN's play data came from human teleoperation; these replace it.
 
 use crate::env::{Action, Observation, TabletopEnv, TabletopError, MAX_REL_ORN, MAX_REL_POS};
-use crate::euler::wrap_angle;
+use crate::euler::{quaternion_from_euler, wrap_angle};
 use crate::oracle::{Part, Place, SceneInfo, Side, Task};
 use crate::scene::{Block, TableLink};
 use nalgebra::Vector3;
@@ -15,8 +15,12 @@ use std::fmt;
 pub struct Waypoint {
     /// TCP position (world).
     pub pos: Vector3<f64>,
-    /// TCP yaw (CALVIN Euler z); roll and pitch stay at the gripper-down start values.
+    /// TCP yaw (CALVIN Euler z); roll stays at the gripper-down start value.
     pub yaw: f64,
+    /// Pitch offset from CALVIN's initial gripper-down orientation (negative tips the fingers
+    /// forward, +y, at [`FORWARD_YAW`]). 0 holds the start's roll and pitch; otherwise roll and
+    /// pitch are set absolutely, so a tilt means the same from any start.
+    pub tilt: f64,
     /// Gripper command (+1 open, −1 close).
     pub gripper: f64,
     /// Largest TCP move per step (m).
@@ -77,11 +81,18 @@ const GRASP_HOLD: usize = 8;
 const GRASP_DZ: f64 = 0.002;
 /// Pad reach below the TCP (m): pads end 1.5 cm under it.
 const PAD_BELOW_TCP: f64 = 0.015;
+/// CALVIN's initial TCP yaw: the fingers close along world x, and a negative pitch offset
+/// ([`Waypoint::tilt`]) tips them forward (+y).
+pub const FORWARD_YAW: f64 = 1.50014;
+/// CALVIN's initial TCP roll and pitch (gripper down).
+const DOWN_ROLL_PITCH: (f64, f64) = (3.09045, -0.02909);
+/// Half length of a pad across the fingers, in the hand's x (m).
+const PAD_HALF_X: f64 = 0.011;
 /// Half thickness of the closed pads along the closing axis (m).
 const CLOSED_PAD_HALF: f64 = 0.012;
 
 fn wp(pos: Vector3<f64>, yaw: f64, gripper: f64, speed: f64, hold: usize) -> Waypoint {
-    Waypoint { pos, yaw, gripper, speed, hold }
+    Waypoint { pos, yaw, tilt: 0.0, gripper, speed, hold }
 }
 
 /// Open above `at`, go down, close on it.
@@ -121,6 +132,12 @@ fn grasp_yaw(block: Block, block_yaw: f64, current: f64) -> f64 {
 fn half_x(block: Block, yaw: f64) -> f64 {
     let s = block.size();
     (yaw.cos().abs() * s[0] + yaw.sin().abs() * s[1]) / 2.0
+}
+
+/// Half extent of a block along world y for its yaw.
+fn half_y(block: Block, yaw: f64) -> f64 {
+    let s = block.size();
+    (yaw.sin().abs() * s[0] + yaw.cos().abs() * s[1]) / 2.0
 }
 
 fn block_yaw(info: &SceneInfo, b: Block) -> f64 {
@@ -195,14 +212,28 @@ impl Expert {
                 if !info.lightbulb {
                     return fail("the bulb is already off");
                 }
+                // Gripper down, the lever's top (z 0.61 at full travel) is out of reach: tip the
+                // fingers forward and press the top face's front strip with the pads' lower edge
+                // down along the axis, which keeps the pads in front of the housing's back plate
+                // (y ≥ 0.10) while the lever sinks below the plate's top.
+                let tilt = -0.6;
                 let axis = Vector3::new(0.0, 0.5, 0.866);
-                // On the lever's top face, then down along its axis.
-                let top = Vector3::new(0.30, 0.072, 0.532) + axis * info.switch;
-                let start = Vector3::new(top.x, top.y, top.z + PAD_BELOW_TCP + 0.003);
-                plan.push(wp(above(start, 0.06), yaw0, CLOSED, SPEED, 0));
-                plan.push(wp(start, yaw0, CLOSED, SLOW, 0));
-                plan.push(wp(start - axis * (info.switch + 0.01), yaw0, CLOSED, SLOW, 1));
-                plan.push(wp(above(start - axis * (info.switch + 0.01), 0.08), yaw0, CLOSED, SLOW, 0));
+                let yaw = FORWARD_YAW;
+                let (roll, pitch) = DOWN_ROLL_PITCH;
+                let rot = quaternion_from_euler(&Vector3::new(roll, pitch + tilt, yaw));
+                let along = rot * Vector3::z();
+                let hx = rot * Vector3::x();
+                let down = if hx.z < 0.0 { hx } else { -hx };
+                let edge = along * PAD_BELOW_TCP + down * PAD_HALF_X;
+                let contact =
+                    Vector3::new(0.30, 0.045 + 0.5 * info.switch + 0.006, 0.532 + 0.866 * info.switch);
+                let start = contact - edge + Vector3::new(0.0, 0.0, 0.004);
+                let end = start - axis * (info.switch - 0.015);
+                let tilted = |w: Waypoint| Waypoint { tilt, ..w };
+                plan.push(tilted(wp(start + Vector3::new(0.0, -0.03, 0.02), yaw, CLOSED, SPEED, 0)));
+                plan.push(tilted(wp(start, yaw, CLOSED, SLOW, 0)));
+                plan.push(tilted(wp(end, yaw, CLOSED, SLOW, 1)));
+                plan.push(tilted(wp(end + Vector3::new(0.0, -0.05, 0.05), yaw, CLOSED, SLOW, 0)));
             }
             Task::OpenDrawer | Task::CloseDrawer => {
                 let open = task == Task::OpenDrawer;
@@ -287,13 +318,38 @@ impl Expert {
                     // A long block pushed off-centre turns; near the front edge it falls off.
                     return fail("the block is too close to the table's front edge to push it");
                 }
-                let hx = half_x(b, block_yaw(info, b));
-                let start = Vector3::new(p.x - dir * (hx + CLOSED_PAD_HALF + 0.012), p.y, p.z);
-                let end = start + Vector3::new(dir * 0.15, 0.0, 0.0);
-                plan.push(wp(above(start, 0.08), yaw0, CLOSED, SPEED, 0));
-                plan.push(wp(start, yaw0, CLOSED, SLOW, 0));
-                plan.push(wp(end, yaw0, CLOSED, SLOW, 0));
-                plan.push(wp(above(end, 0.08), yaw0, CLOSED, SLOW, 0));
+                let by = block_yaw(info, b);
+                let hx = half_x(b, by);
+                let hy = half_y(b, by);
+                // The block travels 0.138 (the stroke less the gap) unless the button's plate is
+                // in its way: then only up to the plate, if that still moves it over 0.1.
+                let mut travel: f64 = 0.138;
+                let plate = crate::world::BUTTON_PLATE;
+                if p.y - hy < plate.max[1] + 0.005 && p.y + hy > plate.min[1] - 0.005 {
+                    let room = if dir < 0.0 && p.x > plate.max[0] {
+                        p.x - hx - plate.max[0] - 0.005
+                    } else if dir > 0.0 && p.x < plate.min[0] {
+                        plate.min[0] - p.x - hx - 0.005
+                    } else {
+                        f64::INFINITY
+                    };
+                    travel = travel.min(room);
+                }
+                if travel < 0.112 {
+                    return fail("the button's plate is in the block's way");
+                }
+                let gap = 0.012;
+                let start = Vector3::new(p.x - dir * (hx + CLOSED_PAD_HALF + gap), p.y, p.z);
+                let end = start + Vector3::new(dir * (travel + gap), 0.0, 0.0);
+                // Far right the gripper cannot point straight down at the table's height (the
+                // arm is stretched and IK tracking fails): tip the fingers forward there.
+                let tilt = if start.x > 0.26 { -0.6 } else { 0.0 };
+                let yaw = if tilt != 0.0 { FORWARD_YAW } else { yaw0 };
+                let tilted = |w: Waypoint| Waypoint { tilt, ..w };
+                plan.push(tilted(wp(above(start, 0.08), yaw, CLOSED, SPEED, 0)));
+                plan.push(tilted(wp(start, yaw, CLOSED, SLOW, 0)));
+                plan.push(tilted(wp(end, yaw, CLOSED, SLOW, 0)));
+                plan.push(tilted(wp(above(end, 0.08), yaw, CLOSED, SLOW, 0)));
             }
             Task::Rotate(b, side) => {
                 if !on(info, b, TableLink::Base) || info.block(b).pos.y > 0.0 {
@@ -356,11 +412,19 @@ impl Expert {
                     plan.push(wp(at(dest), yaw, OPEN, SLOW, 5));
                     plan.push(wp(at(front), yaw, OPEN, SPEED, 0));
                 } else {
-                    plan.push(wp(at(above(hp, 0.05)), yaw, CLOSED, SLOW, 0));
-                    plan.push(wp(at(above(dest, 0.06)), yaw, CLOSED, SLOW, 0));
-                    plan.push(wp(at(dest), yaw, CLOSED, SLOW, 1));
-                    plan.push(wp(at(dest), yaw, OPEN, SLOW, 5));
-                    plan.push(wp(at(above(dest, 0.08)), yaw, OPEN, SPEED, 0));
+                    // Far right, as for pushes, the arm cannot hold the gripper down above the
+                    // base: carry lower and tip the fingers forward (the block turns with them
+                    // about the grasp axis and settles flat when let go).
+                    let far = dest.x > 0.27;
+                    let tilt = if far { -0.35 } else { 0.0 };
+                    let (lift, hover) = if far { (0.02, 0.03) } else { (0.05, 0.06) };
+                    let yaw = if far { FORWARD_YAW } else { yaw };
+                    let tilted = |w: Waypoint| Waypoint { tilt, ..w };
+                    plan.push(wp(at(above(hp, lift)), yaw, CLOSED, SLOW, 0));
+                    plan.push(tilted(wp(at(above(dest, hover)), yaw, CLOSED, SLOW, 0)));
+                    plan.push(tilted(wp(at(dest), yaw, CLOSED, SLOW, 1)));
+                    plan.push(tilted(wp(at(dest), yaw, OPEN, SLOW, 5)));
+                    plan.push(tilted(wp(at(above(dest, 0.08)), yaw, OPEN, SPEED, 0)));
                 }
             }
             Task::UnstackBlock => {
@@ -423,13 +487,19 @@ impl Expert {
         let r = &obs.robot_obs;
         let d = w.pos - Vector3::new(r[0], r[1], r[2]);
         let dyaw = wrap_angle(w.yaw - r[5]);
-        let err = d.norm() + 0.05 * dyaw.abs();
+        let (roll, pitch) =
+            if w.tilt == 0.0 { self.roll_pitch } else { (DOWN_ROLL_PITCH.0, DOWN_ROLL_PITCH.1 + w.tilt) };
+        let droll = wrap_angle(roll - r[3]);
+        let dpitch = wrap_angle(pitch - r[4]);
+        // Untilted waypoints only hold the pitch (as before tilts existed); tilted ones wait for it.
+        let pitch_err = if w.tilt == 0.0 { 0.0 } else { droll.abs() + dpitch.abs() };
+        let err = d.norm() + 0.05 * (dyaw.abs() + pitch_err);
         if err < self.best - 1e-3 {
             (self.best, self.stalled) = (err, 0);
         } else {
             self.stalled += 1;
         }
-        let arrived = d.norm() < 2e-3 && dyaw.abs() < 0.02;
+        let arrived = d.norm() < 2e-3 && dyaw.abs() < 0.02 && pitch_err < 0.02;
         if arrived {
             self.held += 1;
         }
@@ -444,8 +514,8 @@ impl Expert {
             clip(step.x, MAX_REL_POS),
             clip(step.y, MAX_REL_POS),
             clip(step.z, MAX_REL_POS),
-            clip(wrap_angle(self.roll_pitch.0 - r[3]), MAX_REL_ORN),
-            clip(wrap_angle(self.roll_pitch.1 - r[4]), MAX_REL_ORN),
+            clip(droll, MAX_REL_ORN),
+            clip(dpitch, MAX_REL_ORN),
             clip(dyaw, MAX_REL_ORN),
             w.gripper,
         ]))

@@ -11,6 +11,7 @@ fn experts_solve_articulated_and_block_tasks() {
     let mut env = TabletopEnv::new();
     let tasks = [
         Task::TurnOnLed,
+        Task::TurnOnLightbulb,
         Task::TurnOffLightbulb,
         Task::OpenDrawer,
         Task::CloseDrawer,
