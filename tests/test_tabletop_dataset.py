@@ -95,3 +95,45 @@ def test_the_babyai_reader_says_what_a_tabletop_dataset_holds(play):
 def test_bad_tabletop_flags_name_the_flag(tmp_path):
     with pytest.raises(ValueError, match='unknown camera "thermal"'):
         nlgoals_rs.gen_dataset_main(["--preset", "tabletop-play", "--cameras", "thermal", "--out", str(tmp_path)])
+
+
+def test_tabletop_dataset_reads_what_the_official_reader_decodes(play):
+    import pickle
+
+    ds = nlgoals_rs.TabletopDataset(play)
+    assert len(ds) == 3 and ds.tasks == ["play"] and ds.cameras == ["rgb_static", "depth_static"]
+    assert ds.manifest["statistics"]["states"] == 122
+    np.testing.assert_array_equal(ds.info()["split"], [0, 0, 1])
+    episodes = [ep for _, eps, _ in decoded_shards(play) for ep in eps]
+    for i, official in enumerate(episodes):
+        ep = ds[i]
+        assert (ep["index"], ep["seed"], ep["length"]) == (official.index, official.seed, 60)
+        np.testing.assert_array_equal(ep["robot_obs"], np.array(official.robot_obs).reshape(61, 15))
+        np.testing.assert_array_equal(ep["rel_actions"], np.array(official.rel_actions).reshape(60, 7))
+        assert [w["task"] for w in ep["windows"]] == list(official.ann_task)
+        assert [a["task"] for a in ep["attempts"]] == list(official.seg_task)
+    env = nlgoals_rs.TabletopEnv(cameras=True)
+    obs = env.reset(seed=ds[1]["seed"])
+    frames = ds.frames(1)
+    assert frames.shape == (61, 200, 200, 3) and frames.dtype == np.uint8
+    np.testing.assert_array_equal(frames[0], obs["rgb_static"])
+    depth = ds.frames(1, "depth_static", 0, 2)
+    assert depth.shape == (2, 200, 200) and depth.dtype == np.float32
+    np.testing.assert_array_equal(depth[0], obs["depth_static"])
+    assert len(pickle.loads(pickle.dumps(ds))) == 3
+    with pytest.raises(ValueError, match='camera "rgb_gripper" is not stored'):
+        ds.frames(0, "rgb_gripper")
+    with pytest.raises(ValueError, match='camera "thermal" is not one of'):
+        ds.frames(0, "thermal")
+    with pytest.raises(IndexError, match=r"frames 50\.\.70 out of range"):
+        ds.frames(0, start=50, stop=70)
+    with pytest.raises(IndexError, match="episode 3 out of range"):
+        ds[3]
+
+
+def test_tabletop_dataset_refuses_a_babyai_dataset(tmp_path):
+    out = tmp_path / "babyai"
+    nlgoals_rs.gen_dataset_main(["--preset", "babyai-small", "--episodes", "4", "--val-episodes", "0", "--shards", "1",
+                                 "--out", str(out), "--quiet"])  # fmt: skip
+    with pytest.raises(nlgoals_rs.DatasetError, match=r"holds nlgoals\.Episode episodes, not tabletop ones"):
+        nlgoals_rs.TabletopDataset(out)

@@ -20,7 +20,7 @@ pyo3::create_exception!(
     "A dataset file is missing, incomplete or damaged: `path` names the file, `offset` the byte (or None)."
 );
 
-fn data_err(py: Python<'_>, e: &DataError) -> PyErr {
+pub(crate) fn data_err(py: Python<'_>, e: &DataError) -> PyErr {
     let err = DatasetError::new_err(e.to_string());
     let v = err.value(py);
     if let Err(set) =

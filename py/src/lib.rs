@@ -5,6 +5,7 @@
 
 mod dataset;
 mod tabletop;
+mod tabletop_dataset;
 
 use gridworld::babyai::bot::{BotError as CoreBotError, BotMode};
 use gridworld::babyai::confound::Confound;
@@ -1244,6 +1245,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dataset::gen_dataset_main, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::finalize_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::part_shards, m)?)?;
+    m.add_class::<tabletop_dataset::PyTabletopDataset>()?;
     m.add_class::<tabletop::PyTabletopEnv>()?;
     m.add_class::<tabletop::PyTabletopVecEnv>()?;
     m.add_class::<tabletop::PySnapshot>()?;

@@ -3,7 +3,8 @@
 Positions are ``(x, y)`` with y growing down; encodings are Minigrid's ``(type, colour, state)``
 triples laid out ``[x][y][channel]``. See ``GridEnv``, ``VecEnv`` and ``Rng``; ``Dataset`` reads
 generated demonstrations (``gen-dataset``, ``python -m nlgoals.gen``). The CALVIN-like tabletop is
-``TabletopEnv`` / ``TabletopVecEnv`` (its oracle through ``TabletopSnapshot`` and ``tabletop_tasks``).
+``TabletopEnv`` / ``TabletopVecEnv`` (its oracle through ``TabletopSnapshot`` and ``tabletop_tasks``);
+``TabletopDataset`` reads its generated play and language windows.
 """
 
 from ._native import (
@@ -12,6 +13,7 @@ from ._native import (
     DatasetError,
     GridEnv,
     Rng,
+    TabletopDataset,
     TabletopEnv,
     TabletopSnapshot,
     TabletopVecEnv,
@@ -63,6 +65,7 @@ __all__ = [
     "DatasetError",
     "GridEnv",
     "Rng",
+    "TabletopDataset",
     "TabletopEnv",
     "TabletopSnapshot",
     "TabletopVecEnv",

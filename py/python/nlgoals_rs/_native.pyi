@@ -287,6 +287,26 @@ class TabletopSnapshot:
 def tabletop_tasks() -> list[str]:
     """CALVIN's 34 task names, in the oracle's fixed order."""
 
+class TabletopDataset:
+    """Episodes of a tabletop dataset (``gen-dataset --preset tabletop-play|tabletop-lang``). Picklable."""
+
+    def __init__(self, path: str | os.PathLike[str]) -> None: ...
+    def __len__(self) -> int: ...
+    def __getitem__(self, i: int) -> dict[str, Any]:
+        """``robot_obs`` (L, 15), ``scene_obs`` (L, 24), ``actions``/``rel_actions`` (L-1, 7) float64,
+        ``windows`` and ``attempts`` (lists of dicts), ``split``, ``index``, ``task``, ``level``, ``seed``,
+        ``retries``, ``instruction``, ``window_start``, ``length``, ``success``."""
+    @property
+    def tasks(self) -> list[str]: ...
+    @property
+    def manifest(self) -> dict[str, Any] | None: ...
+    @property
+    def cameras(self) -> list[str]: ...
+    def frames(self, i: int, camera: str = "rgb_static", start: int = 0, stop: int | None = None) -> np.ndarray:
+        """(n, H, W, 3) uint8 (RGB cameras) or (n, H, W) float32 metres (depth)."""
+    def info(self) -> dict[str, np.ndarray]:
+        """``split`` (0 train, 1 val), ``task``, ``length`` per episode, from the index."""
+
 class TabletopEnv:
     """The CALVIN-like tabletop (scene D) on rapier3d, with CALVIN's state vectors and actions.
 
