@@ -43,7 +43,7 @@ setup: $(STAMP)
 develop: setup
 	$(BIN)/maturin develop --release --quiet -m py/Cargo.toml
 
-## bench: criterion benches, then the ratio tables against Minigrid and the thesis reference
+## bench: criterion benches, then the ratio tables against Minigrid, the thesis reference and PyBullet
 bench: develop
 	cargo bench -p gridworld
 	$(BIN)/python bench/bench_gridworld.py
@@ -52,6 +52,7 @@ bench: develop
 	$(BIN)/python bench/bench_gen.py
 	$(BIN)/python bench/bench_loader.py
 	$(BIN)/python bench/bench_train.py
+	$(BIN)/python bench/bench_tabletop.py
 
 ## bench-quick: the same in a minute or two (CI; timings are informational)
 bench-quick: develop
@@ -62,6 +63,7 @@ bench-quick: develop
 	$(BIN)/python bench/bench_gen.py --quick
 	$(BIN)/python bench/bench_loader.py --quick
 	$(BIN)/python bench/bench_train.py --quick
+	$(BIN)/python bench/bench_tabletop.py --quick
 
 ## lint: formatting and lints, Rust and Python
 lint: setup
