@@ -18,8 +18,9 @@ pub struct Waypoint {
     /// TCP yaw (CALVIN Euler z); roll stays at the gripper-down start value.
     pub yaw: f64,
     /// Pitch offset from CALVIN's initial gripper-down orientation (negative tips the fingers
-    /// forward, +y, at [`FORWARD_YAW`]). 0 holds the start's roll and pitch; otherwise roll and
-    /// pitch are set absolutely, so a tilt means the same from any start.
+    /// forward, +y, at [`FORWARD_YAW`]). 0 holds the start's roll and pitch if the gripper points
+    /// down there, else turns it down (after a tilted plan in play); otherwise roll and pitch are
+    /// set absolutely, so a tilt means the same from any start.
     pub tilt: f64,
     /// Gripper command (+1 open, −1 close).
     pub gripper: f64,
@@ -61,6 +62,7 @@ pub struct Expert {
     plan: Vec<Waypoint>,
     index: usize,
     held: usize,
+    /// Roll and pitch that untilted waypoints hold.
     roll_pitch: (f64, f64),
     /// Closest approach to the current waypoint so far, and steps since it last improved.
     best: f64,
@@ -86,6 +88,18 @@ const PAD_BELOW_TCP: f64 = 0.015;
 pub const FORWARD_YAW: f64 = 1.50014;
 /// CALVIN's initial TCP roll and pitch (gripper down).
 const DOWN_ROLL_PITCH: (f64, f64) = (3.09045, -0.02909);
+/// The roll and pitch an expert's untilted waypoints hold from a start at (`roll`, `pitch`): the
+/// start's own while the gripper points (nearly) down, else straight down, so a plan that follows
+/// a tilted one in play (chained without resets) turns the gripper back down.
+fn down_roll_pitch(roll: f64, pitch: f64) -> (f64, f64) {
+    let (r0, p0) = DOWN_ROLL_PITCH;
+    if wrap_angle(roll - r0).abs() + wrap_angle(pitch - p0).abs() < 0.15 {
+        (roll, pitch)
+    } else {
+        DOWN_ROLL_PITCH
+    }
+}
+
 /// Half length of a pad across the fingers, in the hand's x (m).
 const PAD_HALF_X: f64 = 0.011;
 /// Half thickness of the closed pads along the closing axis (m).
@@ -128,6 +142,24 @@ fn grasp_yaw(block: Block, block_yaw: f64, current: f64) -> f64 {
     best
 }
 
+/// [`grasp_yaw`] for a grasp followed by a turn of `turn`: among the grasp yaws, the nearest
+/// `current` that keeps the last wrist joint (`q7` now) clear of its limits through the turn.
+/// Gripper down, the TCP yaw turns against q7 one to one (roughly); a turn past the limit leaves
+/// the arm stuck and the yaw target wound up, and the arm swings wildly once the plan moves on.
+fn turning_grasp_yaw(block: Block, block_yaw: f64, current: f64, q7: f64, turn: f64) -> f64 {
+    let step = if block == Block::Blue { FRAC_PI_2 } else { PI };
+    let limit = crate::panda::JOINT_UPPER[6] - 0.2;
+    let fits = |y: f64| {
+        let at_grasp = q7 - wrap_angle(y - current);
+        at_grasp.abs() < limit && (at_grasp - turn).abs() < limit
+    };
+    (-4..=4)
+        .map(|k| wrap_angle(block_yaw + k as f64 * step))
+        .filter(|&y| fits(y))
+        .min_by(|a, b| wrap_angle(a - current).abs().total_cmp(&wrap_angle(b - current).abs()))
+        .unwrap_or_else(|| grasp_yaw(block, block_yaw, current))
+}
+
 /// Half extent of a block along world x for its yaw.
 fn half_x(block: Block, yaw: f64) -> f64 {
     let s = block.size();
@@ -158,6 +190,18 @@ fn held_block(info: &SceneInfo) -> Option<Block> {
     })
 }
 
+/// Pitch offset of the switch plans (both tip the fingers forward).
+const SWITCH_TILT: f64 = -0.6;
+
+/// For the gripper tipped by `tilt` at [`FORWARD_YAW`]: the fingers' direction (from the TCP to
+/// their tips) and the pads' long axis (the hand's x) signed to point up.
+fn tilted_pad_axes(tilt: f64) -> (Vector3<f64>, Vector3<f64>) {
+    let (roll, pitch) = DOWN_ROLL_PITCH;
+    let rot = quaternion_from_euler(&Vector3::new(roll, pitch + tilt, FORWARD_YAW));
+    let hx = rot * Vector3::x();
+    (rot * Vector3::z(), if hx.z > 0.0 { hx } else { -hx })
+}
+
 /// Handle of the drawer at joint value `d` (its bar's centre).
 fn drawer_handle(d: f64) -> Vector3<f64> {
     Vector3::new(0.18, -0.2325 - d, 0.355)
@@ -172,12 +216,10 @@ impl Expert {
     /// Plan `task` from the start state (`obs`, `info`).
     pub fn new(task: Task, obs: &Observation, info: &SceneInfo) -> Result<Expert, ExpertError> {
         let r = &obs.robot_obs;
-        let here = Vector3::new(r[0], r[1], r[2]);
         let yaw0 = r[5];
         let name = task.name();
         let fail = |why| Err(ExpertError::Precondition { task: name, why });
         let above = |p: Vector3<f64>, dz: f64| Vector3::new(p.x, p.y, p.z + dz);
-        let lift_off = here.z.max(0.54);
         let mut plan = Vec::new();
         match task {
             Task::TurnOnLed | Task::TurnOffLed => {
@@ -193,20 +235,24 @@ impl Expert {
                 if info.lightbulb {
                     return fail("the bulb is already on");
                 }
+                // Gripper down, the lever's front face is at the edge of the arm's reach (IK
+                // tracking ran away and left the arm wound up): as for turning it off, tip the
+                // fingers forward and push the front face up along the switch's axis with the
+                // pads' leading edge, to 0.075 (the bulb is on above 0.044).
                 let axis = Vector3::new(0.0, 0.5, 0.866);
-                // In front of the lever's front face, pads overlapping its height, then along its axis.
-                let lever = 0.045 + info.switch * axis.y;
-                let start = Vector3::new(0.30, lever - 0.011 - 0.003, 0.495 + info.switch * axis.z);
-                plan.push(wp(Vector3::new(start.x, start.y - 0.06, lift_off), yaw0, CLOSED, SPEED, 0));
-                plan.push(wp(start, yaw0, CLOSED, SLOW, 0));
-                plan.push(wp(start + axis * (0.095 - info.switch), yaw0, CLOSED, SLOW, 1));
-                plan.push(wp(
-                    start + axis * (0.095 - info.switch) - Vector3::new(0.0, 0.05, 0.0),
-                    yaw0,
-                    CLOSED,
-                    SLOW,
-                    0,
-                ));
+                let (along, up) = tilted_pad_axes(SWITCH_TILT);
+                let tip = along * PAD_BELOW_TCP + up * PAD_HALF_X; // the pads' most forward edge
+                let contact =
+                    Vector3::new(0.30, 0.045 + 0.5 * info.switch - 0.003, 0.516 + 0.866 * info.switch);
+                let start = contact - tip;
+                let end = start + axis * (0.075 - info.switch);
+                let tilted = |w: Waypoint| Waypoint { tilt: SWITCH_TILT, ..w };
+                let yaw = FORWARD_YAW;
+                plan.push(tilted(wp(start + Vector3::new(0.0, -0.05, 0.03), yaw, CLOSED, SPEED, 0)));
+                plan.push(tilted(wp(start + Vector3::new(0.0, -0.04, 0.0), yaw, CLOSED, SLOW, 0)));
+                plan.push(tilted(wp(start, yaw, CLOSED, SLOW, 0)));
+                plan.push(tilted(wp(end, yaw, CLOSED, SLOW, 1)));
+                plan.push(tilted(wp(end + Vector3::new(0.0, -0.05, 0.02), yaw, CLOSED, SLOW, 0)));
             }
             Task::TurnOffLightbulb => {
                 if !info.lightbulb {
@@ -216,15 +262,11 @@ impl Expert {
                 // fingers forward and press the top face's front strip with the pads' lower edge
                 // down along the axis, which keeps the pads in front of the housing's back plate
                 // (y ≥ 0.10) while the lever sinks below the plate's top.
-                let tilt = -0.6;
+                let tilt = SWITCH_TILT;
                 let axis = Vector3::new(0.0, 0.5, 0.866);
                 let yaw = FORWARD_YAW;
-                let (roll, pitch) = DOWN_ROLL_PITCH;
-                let rot = quaternion_from_euler(&Vector3::new(roll, pitch + tilt, yaw));
-                let along = rot * Vector3::z();
-                let hx = rot * Vector3::x();
-                let down = if hx.z < 0.0 { hx } else { -hx };
-                let edge = along * PAD_BELOW_TCP + down * PAD_HALF_X;
+                let (along, up) = tilted_pad_axes(tilt);
+                let edge = along * PAD_BELOW_TCP - up * PAD_HALF_X;
                 let contact =
                     Vector3::new(0.30, 0.045 + 0.5 * info.switch + 0.006, 0.532 + 0.866 * info.switch);
                 let start = contact - edge + Vector3::new(0.0, 0.0, 0.004);
@@ -356,8 +398,8 @@ impl Expert {
                     return fail("the block is not on the table");
                 }
                 let p = info.block(b).pos;
-                let yaw = grasp_yaw(b, block_yaw(info, b), yaw0);
                 let turn = if side == Side::Left { 1.65 } else { -1.65 };
+                let yaw = turning_grasp_yaw(b, block_yaw(info, b), yaw0, r[13], turn);
                 let grasp = Vector3::new(p.x, p.y, p.z + GRASP_DZ);
                 grasp_from_above(&mut plan, grasp, yaw);
                 plan.push(wp(above(grasp, 0.03), yaw, CLOSED, SLOW, 0));
@@ -470,7 +512,7 @@ impl Expert {
             plan,
             index: 0,
             held: 0,
-            roll_pitch: (r[3], r[4]),
+            roll_pitch: down_roll_pitch(r[3], r[4]),
             best: f64::INFINITY,
             stalled: 0,
         })
@@ -491,7 +533,8 @@ impl Expert {
             if w.tilt == 0.0 { self.roll_pitch } else { (DOWN_ROLL_PITCH.0, DOWN_ROLL_PITCH.1 + w.tilt) };
         let droll = wrap_angle(roll - r[3]);
         let dpitch = wrap_angle(pitch - r[4]);
-        // Untilted waypoints only hold the pitch (as before tilts existed); tilted ones wait for it.
+        // Untilted waypoints steer the roll and pitch without waiting for them (as before tilts
+        // existed); tilted ones wait for the tilt.
         let pitch_err = if w.tilt == 0.0 { 0.0 } else { droll.abs() + dpitch.abs() };
         let err = d.norm() + 0.05 * (dyaw.abs() + pitch_err);
         if err < self.best - 1e-3 {
