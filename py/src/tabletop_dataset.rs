@@ -163,18 +163,19 @@ impl PyTabletopDataset {
                 self.cameras()
             )));
         }
-        let images = py
-            .detach(|| self.inner.shards()[s].images(k, topic, &mut ChunkBuffer::default()))
-            .map_err(|e| data_err(py, &e))?;
-        let stop = stop.unwrap_or(images.len());
-        if start > stop || stop > images.len() {
+        let states = self.inner.shards()[s].index()[k].length as usize + 1;
+        let stop = stop.unwrap_or(states);
+        if start > stop || stop > states {
             return Err(PyIndexError::new_err(format!(
-                "frames {start}..{stop} out of range for an episode of {} states",
-                images.len()
+                "frames {start}..{stop} out of range for an episode of {states} states"
             )));
         }
-        let (w, h) = (images[0].width as usize, images[0].height as usize);
-        let picked = &images[start..stop];
+        let picked = py
+            .detach(|| {
+                self.inner.shards()[s].images_range(k, topic, start..stop, &mut ChunkBuffer::default())
+            })
+            .map_err(|e| data_err(py, &e))?;
+        let (w, h) = picked.first().map_or((0, 0), |im| (im.width as usize, im.height as usize));
         if camera.starts_with("rgb") {
             let data: Vec<u8> = picked.iter().flat_map(|im| im.data.iter().copied()).collect();
             let a = ArrayD::from_shape_vec(IxDyn(&[picked.len(), h, w, 3]), data).expect("checked sizes");

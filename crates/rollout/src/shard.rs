@@ -1,4 +1,4 @@
-//! Shards: MCAP files of episodes, one zstd chunk per episode, with an episode index for random
+//! Shards: MCAP files of episodes, a zstd chunk per episode (plus its camera chunks), with an episode index for random
 //! access and a metadata record describing how they were made.
 //!
 //! Layout of a shard (all standard MCAP records, so any MCAP tool opens it):
@@ -8,7 +8,9 @@
 //!   size) or the record's own streams (the tabletop's cameras, e.g. `/rgb_static`);
 //! - metadata `nlgoals` (see [`ShardMeta`]);
 //! - per episode one chunk holding its `/episodes` message at `log_time = index * 10 s` and one
-//!   image per state and channel, 100 ms apart (closer for episodes over 100 states);
+//!   image per state and channel, 100 ms apart (closer for episodes over 100 states): BabyAI
+//!   frames in that same chunk, a record's camera streams in following chunks of
+//!   [`FRAMES_PER_CHUNK`] states;
 //! - attachment `episode_index`: per episode 16 little-endian bytes — chunk offset (u64), length in
 //!   actions (u32), task (u16), flags (u16, bit 0 = success);
 //! - the summary (chunk, attachment and metadata indexes, statistics).
@@ -43,6 +45,8 @@ pub const FORMAT_VERSION: u32 = 1;
 /// Log-time span of one episode, nanoseconds.
 pub const EPISODE_SPAN_NS: u64 = 10_000_000_000;
 const FRAME_PERIOD_NS: u64 = 100_000_000;
+/// States per chunk of a record's image streams (the record's message has its own chunk).
+pub const FRAMES_PER_CHUNK: usize = 32;
 const INDEX_ENTRY_BYTES: usize = 16;
 
 /// A data error: what is wrong, in which file, at which byte offset if known.
@@ -345,12 +349,9 @@ impl ShardWriter {
         states: usize,
     ) -> Result<(), String> {
         for stream in streams {
-            let channel = self
-                .image_channels
-                .iter()
-                .find(|(t, _)| t == stream.topic)
-                .map(|(_, c)| *c)
-                .ok_or_else(|| format!("image topic {:?} is not among the shard's", stream.topic))?;
+            if !self.image_channels.iter().any(|(t, _)| t == stream.topic) {
+                return Err(format!("image topic {:?} is not among the shard's", stream.topic));
+            }
             if stream.frames() != states || stream.data.len() != states * stream.frame_bytes() {
                 return Err(format!(
                     "image stream {} holds {} bytes, expected {states} frames of {}",
@@ -359,13 +360,21 @@ impl ShardWriter {
                     stream.frame_bytes()
                 ));
             }
-            stream.frame_id.clone_into(&mut self.image.frame_id);
-            stream.encoding.clone_into(&mut self.image.encoding);
-            for (t, px) in stream.data.chunks_exact(stream.frame_bytes()).enumerate() {
-                self.image.data.clear();
-                self.image.data.extend_from_slice(px);
-                let step = stream.width * stream.pixel_bytes;
-                self.write_image(channel, t0 + t as u64 * period, stream.width, stream.height, step)?;
+        }
+        // The message's chunk stays small, and a window of frames costs one or two chunk reads.
+        for group in (0..states).step_by(FRAMES_PER_CHUNK) {
+            self.mcap.flush().map_err(write_err)?;
+            for stream in streams {
+                let channel = self.image_channels.iter().find(|(t, _)| t == stream.topic).expect("checked").1;
+                stream.frame_id.clone_into(&mut self.image.frame_id);
+                stream.encoding.clone_into(&mut self.image.encoding);
+                let n = stream.frame_bytes();
+                for t in group..(group + FRAMES_PER_CHUNK).min(states) {
+                    self.image.data.clear();
+                    self.image.data.extend_from_slice(&stream.data[t * n..(t + 1) * n]);
+                    let step = stream.width * stream.pixel_bytes;
+                    self.write_image(channel, t0 + t as u64 * period, stream.width, stream.height, step)?;
+                }
             }
         }
         Ok(())
@@ -643,6 +652,11 @@ impl Shard {
         &self.index
     }
 
+    /// Number of chunks in the file.
+    pub fn chunk_count(&self) -> usize {
+        self.summary.chunk_indexes.len()
+    }
+
     /// Channel ids by topic.
     pub fn topics(&self) -> HashMap<String, u16> {
         self.summary.channels.values().map(|c| (c.topic.clone(), c.id)).collect()
@@ -708,9 +722,26 @@ impl Shard {
 
     /// The images of episode `k` on `topic`, one per state in order, checked for size.
     pub fn images(&self, k: usize, topic: &str, buf: &mut ChunkBuffer) -> Result<Vec<RawImage>, DataError> {
+        let states = self.entry(k)?.length as usize + 1;
+        self.images_range(k, topic, 0..states, buf)
+    }
+
+    /// The images of states `range` of episode `k` on `topic`, in order: only the chunks holding
+    /// them are read.
+    pub fn images_range(
+        &self,
+        k: usize,
+        topic: &str,
+        range: std::ops::Range<usize>,
+        buf: &mut ChunkBuffer,
+    ) -> Result<Vec<RawImage>, DataError> {
         let entry = self.entry(k)?;
         let at = entry.offset;
         let err = |message: String| DataError::new(&self.path, Some(at), format!("episode {k}: {message}"));
+        let states = entry.length as usize + 1;
+        if range.start > range.end || range.end > states {
+            return Err(err(format!("states {}..{} out of range ({states} states)", range.start, range.end)));
+        }
         let channel = self
             .summary
             .channels
@@ -718,11 +749,36 @@ impl Shard {
             .find(|c| c.topic == topic && topic != EPISODE_TOPIC)
             .map(|c| c.id)
             .ok_or_else(|| DataError::new(&self.path, None, format!("no image channel {topic:?}")))?;
-        let mut records = buf.decompress(&self.map, at).map_err(err)?;
-        let mut out = Vec::with_capacity(entry.length as usize + 1);
-        while !records.is_empty() {
-            let (op, body, after) = record(records).map_err(err)?;
-            if op == mcap::records::op::MESSAGE && u16::from_le_bytes(le(body, 0).map_err(err)?) == channel {
+        let (t0, period) = ((self.meta.first_episode + k as u64) * EPISODE_SPAN_NS, frame_period(states));
+        let (lo, hi) = (t0 + range.start as u64 * period, t0 + range.end as u64 * period);
+        let end = self.index.get(k + 1).map_or(u64::MAX, |e| e.offset);
+        let mut chunks: Vec<u64> = self
+            .summary
+            .chunk_indexes
+            .iter()
+            .filter(|c| (at..end).contains(&c.chunk_start_offset))
+            .filter(|c| c.message_start_time < hi && c.message_end_time >= lo)
+            .map(|c| c.chunk_start_offset)
+            .collect();
+        chunks.sort_unstable();
+        let mut out: Vec<Option<RawImage>> = vec![None; range.len()];
+        for offset in chunks {
+            let err =
+                |message: String| DataError::new(&self.path, Some(offset), format!("episode {k}: {message}"));
+            let mut records = buf.decompress(&self.map, offset).map_err(err)?;
+            while !records.is_empty() {
+                let (op, body, after) = record(records).map_err(err)?;
+                records = after;
+                if op != mcap::records::op::MESSAGE
+                    || u16::from_le_bytes(le(body, 0).map_err(err)?) != channel
+                {
+                    continue;
+                }
+                let time = u64::from_le_bytes(le(body, 6).map_err(err)?);
+                if !(lo..hi).contains(&time) || (time - t0) % period != 0 {
+                    continue;
+                }
+                let slot = ((time - t0) / period) as usize - range.start;
                 let data = body.get(22..).ok_or_else(|| err("message record truncated".into()))?;
                 let image =
                     RawImage::decode(data).map_err(|e| err(format!("image message undecodable ({e})")))?;
@@ -734,25 +790,22 @@ impl Shard {
                 let (w, h) = (image.width as usize, image.height as usize);
                 if image.step as usize != w * px || image.data.len() != w * h * px {
                     return Err(err(format!(
-                        "image {} on {topic} holds {} bytes, {w}x{h} {} needs {}",
-                        out.len(),
+                        "image of state {} on {topic} holds {} bytes, {w}x{h} {} needs {}",
+                        slot + range.start,
                         image.data.len(),
                         image.encoding,
                         w * h * px
                     )));
                 }
-                out.push(image);
+                if out[slot].replace(image).is_some() {
+                    return Err(err(format!("two images of state {} on {topic}", slot + range.start)));
+                }
             }
-            records = after;
         }
-        if out.len() != entry.length as usize + 1 {
-            return Err(err(format!(
-                "{} images on {topic}, expected one per state ({})",
-                out.len(),
-                entry.length + 1
-            )));
+        match out.iter().position(Option::is_none) {
+            Some(missing) => Err(err(format!("no image of state {} on {topic}", missing + range.start))),
+            None => Ok(out.into_iter().map(|im| im.expect("checked")).collect()),
         }
-        Ok(out)
     }
 }
 

@@ -53,6 +53,10 @@ fn play_dataset_is_deterministic_and_replays_from_its_seeds() {
 
     let ds = Dataset::open(&a).unwrap();
     assert_eq!(ds.len(), 4);
+    // Per shard: the schemas' chunk, then per episode its message and 121 states' frames in
+    // chunks of 32.
+    let chunks: usize = ds.shards().iter().map(|s| s.chunk_count()).sum();
+    assert_eq!(chunks, ds.shards().len() + 4 * (1 + 121usize.div_ceil(rollout::shard::FRAMES_PER_CHUNK)));
     let stats = ds.manifest().unwrap().statistics.clone().expect("tabletop manifests carry statistics");
     let mut buf = ChunkBuffer::default();
     let (mut states, mut sum_z) = (0u64, 0.0);
@@ -91,6 +95,11 @@ fn play_dataset_is_deterministic_and_replays_from_its_seeds() {
             assert_eq!(&grippers[*t].data, gr, "episode {i} gripper frame {t}");
         }
         assert!(shard.images(k, "/depth_static", &mut buf).is_err(), "depth not stored by default");
+        // A range of states reads only its chunks and equals the slice of all frames.
+        let window = shard.images_range(k, "/rgb_static", 30..70, &mut buf).unwrap();
+        assert_eq!(window, statics[30..70]);
+        let err = shard.images_range(k, "/rgb_static", 100..122, &mut buf).unwrap_err().to_string();
+        assert!(err.contains("states 100..122 out of range (121 states)"), "{err}");
         // Language windows hold the task they name.
         for a in 0..ep.ann_start.len() {
             let task = Task::from_name(&ep.ann_task[a]).unwrap();
