@@ -1,5 +1,5 @@
-//! Shards: MCAP files of episodes, a zstd chunk per episode (plus its camera chunks), with an episode index for random
-//! access and a metadata record describing how they were made.
+//! Shards: MCAP files of episodes, a zstd chunk per episode (plus its camera chunks), with an
+//! episode index for random access and a metadata record describing how they were made.
 //!
 //! Layout of a shard (all standard MCAP records, so any MCAP tool opens it):
 //! - schemas: the record's (`nlgoals.Episode` or `nlgoals.TabletopEpisode`, see
