@@ -26,9 +26,9 @@ pub const CONTROL_DT: f64 = 1.0 / 30.0;
 pub const CONTACT_DISTANCE: f32 = 1e-3;
 /// Joint speed cap of CALVIN's position motors (rad/s).
 pub const MAX_JOINT_SPEED: f64 = 2.0;
-/// Finger pad half extents (x along the hand's x, y across the grasp, z along the fingers).
 /// Damping factor of the mechanisms' friction motors (N·s/m; capped at their 4 N).
 const FRICTION_DAMPING: f32 = 1.0e4;
+/// Finger pad half extents (x along the hand's x, y across the grasp, z along the fingers).
 const FINGER_HALF: [f32; 3] = [0.011, 0.006, 0.03];
 /// Finger pads' centre below the hand (m): they span 0.095-0.155, around the TCP at 0.14.
 const FINGER_PAD_Z: f64 = 0.125;
