@@ -12,10 +12,11 @@ use crate::camera::Camera;
 use crate::euler::{euler_from_quaternion, quaternion_from_euler};
 use crate::oracle::{ContactSet, ObjectInfo, Part, SceneInfo};
 use crate::panda::{self, IkConfig, IkSolution, Joints, Panda, FINGER_MAX};
-use crate::render::{push_box, render, Lighting, RgbdImage, Triangle};
+use crate::render::{push_box, render, render_over, Lighting, RgbdImage, StaticLayer, Triangle};
 use crate::scene::{self, Block, TableLink};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
+use std::sync::OnceLock;
 
 /// Physics substeps per control step (240 Hz physics, 30 Hz control).
 pub const SUBSTEPS: usize = 8;
@@ -161,6 +162,11 @@ pub struct World {
     led: bool,
     lightbulb: bool,
     button_was_pressed: bool,
+    /// How many of [`World::push_triangles`]' triangles come first from the fixed desk body's
+    /// colliders (inserted first, never moved): the static camera's [`StaticLayer`].
+    desk_triangles: usize,
+    /// The static camera's view of those, made on the first render.
+    static_layer: OnceLock<StaticLayer>,
 }
 
 impl World {
@@ -359,7 +365,11 @@ impl World {
             fingers[k] = body;
         }
 
+        // Every collider so far is the desk's: the first boxes `push_triangles` emits.
+        let desk_triangles = 12 * physics.colliders.iter().filter(|(_, c)| c.parent() == Some(desk)).count();
         let mut world = Self {
+            desk_triangles,
+            static_layer: OnceLock::new(),
             physics,
             arm,
             blocks: [block_bodies[0], block_bodies[1], block_bodies[2]],
@@ -623,7 +633,11 @@ impl World {
     ) {
         self.push_triangles(triangles);
         let lighting = Lighting::default();
-        render(&Camera::static_camera(), triangles, &lighting, static_image);
+        // The desk never moves: the static camera draws only the rest over its stored view (the
+        // same image bit for bit; the lights' colours come from this frame's triangles).
+        let desk = &triangles[..self.desk_triangles];
+        let layer = self.static_layer.get_or_init(|| StaticLayer::new(&Camera::static_camera(), desk));
+        render_over(layer, triangles, &lighting, static_image);
         let hand = self.arm.frames(&self.q).hand;
         render(&Camera::gripper_camera(&hand), triangles, &lighting, gripper_image);
     }
