@@ -57,6 +57,17 @@ thread_local! {
         std::cell::RefCell::new((gridworld::Renderer::new(), ChunkBuffer::default()));
 }
 
+/// A dataset's `manifest.json` as a Python dict (None for a single shard).
+pub(crate) fn manifest_dict<'py>(py: Python<'py>, ds: &Dataset) -> PyResult<Option<Bound<'py, PyAny>>> {
+    match ds.manifest() {
+        None => Ok(None),
+        Some(m) => {
+            let text = serde_json::to_string(m).expect("manifest serialises");
+            Ok(Some(py.import("json")?.call_method1("loads", (text,))?))
+        }
+    }
+}
+
 /// `__reduce__`'s `(callable, (path, selection))`.
 type Reduced<'py> = (Bound<'py, PyAny>, (String, Bound<'py, PyArray1<u32>>));
 
@@ -209,13 +220,7 @@ impl PyDataset {
     /// `manifest.json` as a dict (None for a single shard).
     #[getter]
     fn manifest<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
-        match self.inner.manifest() {
-            None => Ok(None),
-            Some(m) => {
-                let text = serde_json::to_string(m).expect("manifest serialises");
-                Ok(Some(py.import("json")?.call_method1("loads", (text,))?))
-            }
-        }
+        manifest_dict(py, &self.inner)
     }
 
     /// Per-episode columns of this view from the episode index (no decoding): `id` (global

@@ -1,7 +1,7 @@
 //! `nlgoals_rs.TabletopDataset`: tabletop shards (play episodes or language windows) read in
 //! Rust — the state/action columns as numpy arrays and any stored camera's frames.
 
-use crate::dataset::{data_err, DatasetError};
+use crate::dataset::{data_err, manifest_dict, DatasetError};
 use numpy::ndarray::{Array1, Array2, ArrayD, IxDyn};
 use numpy::IntoPyArray;
 use pyo3::exceptions::{PyIndexError, PyValueError};
@@ -75,13 +75,7 @@ impl PyTabletopDataset {
     /// split's normalisation statistics.
     #[getter]
     fn manifest<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
-        match self.inner.manifest() {
-            None => Ok(None),
-            Some(m) => {
-                let text = serde_json::to_string(m).expect("manifest serialises");
-                Ok(Some(py.import("json")?.call_method1("loads", (text,))?))
-            }
-        }
+        manifest_dict(py, &self.inner)
     }
 
     /// Camera names stored in every shard (`rgb_static`, `depth_static`, `rgb_gripper`,
