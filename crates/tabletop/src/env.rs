@@ -153,7 +153,8 @@ impl TabletopEnv {
     }
 
     /// Reset to CALVIN state vectors (as its `reset(robot_obs, scene_obs)`): velocities zero, one
-    /// physics step. Non-finite entries are refused with the vector and index named.
+    /// physics step, in a fresh physics world, so the result depends on the vectors alone.
+    /// Non-finite entries are refused with the vector and index named.
     pub fn reset_to_state(
         &mut self,
         robot_obs: &[f64],
@@ -171,6 +172,9 @@ impl TabletopEnv {
         })?;
         check_finite("robot_obs", &r)?;
         check_finite("scene_obs", &s)?;
+        // A fresh world: the solver's warm starts and contact caches of the old one would make
+        // the result depend on the env's history, not only on the two vectors.
+        self.world = World::new(None);
         self.world.set_state(&r, &s);
         self.sync_target();
         Ok(self.observation())

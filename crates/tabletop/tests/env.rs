@@ -75,6 +75,29 @@ fn sampled_starts_are_valid_and_reproducible() {
 }
 
 #[test]
+fn reset_to_state_depends_only_on_the_vectors_not_on_the_envs_history() {
+    let mut source = TabletopEnv::new();
+    source.reset(3).unwrap();
+    let state = source.observation();
+    let action = Action::Relative([0.4, 0.1, -0.6, 0.0, 0.2, 0.1, -1.0]);
+    let run = |env: &mut TabletopEnv| {
+        let mut trace = vec![env.reset_to_state(&state.robot_obs, &state.scene_obs).unwrap()];
+        for _ in 0..40 {
+            trace.push(env.step(&action).unwrap());
+        }
+        trace.iter().map(|o| (o.robot_obs, o.scene_obs)).collect::<Vec<_>>()
+    };
+    let fresh = run(&mut TabletopEnv::new());
+    let mut used = TabletopEnv::new();
+    used.reset(11).unwrap();
+    for _ in 0..25 {
+        used.step(&Action::Relative([-0.5, 0.3, -0.4, 0.1, 0.0, -0.3, 1.0])).unwrap();
+    }
+    assert_eq!(run(&mut used), fresh, "an env with a history resets to the same trajectory, bit for bit");
+    assert_eq!(run(&mut used), fresh, "and so does the same env reset twice");
+}
+
+#[test]
 fn a_state_round_trips_through_reset_to_state() {
     let mut env = TabletopEnv::new();
     env.reset(5).unwrap();
