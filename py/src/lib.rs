@@ -1250,6 +1250,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<tabletop::PyTabletopVecEnv>()?;
     m.add_class::<tabletop::PySnapshot>()?;
     m.add_function(wrap_pyfunction!(tabletop::tabletop_tasks, m)?)?;
+    m.add_function(wrap_pyfunction!(tabletop::tabletop_instructions, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

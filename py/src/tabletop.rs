@@ -317,6 +317,14 @@ pub fn tabletop_tasks() -> Vec<&'static str> {
     Task::ALL.iter().map(|t| t.name()).collect()
 }
 
+/// A task's instructions: (its training phrasings, its held-out phrasing). The held-out one is
+/// never used to annotate data, so conditioning on it at evaluation tests unseen wording.
+#[pyfunction]
+pub fn tabletop_instructions(task: &str) -> PyResult<(Vec<String>, String)> {
+    let task = parse_task(task)?;
+    Ok((tabletop::language::instructions(task), tabletop::language::held_out_instruction(task)))
+}
+
 /// The CALVIN-like tabletop (scene D: the Franka Panda, desk, drawer, sliding door, button/LED,
 /// switch/bulb, three blocks) on rapier3d, with CALVIN's state vectors and action formats.
 ///

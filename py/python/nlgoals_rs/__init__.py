@@ -28,6 +28,7 @@ from ._native import (
     part_shards,
     render_tile,
     solve_seeds,
+    tabletop_instructions,
     tabletop_tasks,
 )
 
@@ -80,6 +81,7 @@ __all__ = [
     "part_shards",
     "render_tile",
     "solve_seeds",
+    "tabletop_instructions",
     "tabletop_tasks",
 ]
 

@@ -287,6 +287,9 @@ class TabletopSnapshot:
 def tabletop_tasks() -> list[str]:
     """CALVIN's 34 task names, in the oracle's fixed order."""
 
+def tabletop_instructions(task: str) -> tuple[list[str], str]:
+    """(training phrasings, held-out phrasing) of ``task``; ValueError for an unknown task."""
+
 class TabletopDataset:
     """Episodes of a tabletop dataset (``gen-dataset --preset tabletop-play|tabletop-lang``). Picklable."""
 
