@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.requirements-installed
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: gmg gmg-tiny demo test test-slow setup develop bench bench-quick lint fmt clean
+.PHONY: gmg gmg-tiny tabletop tabletop-tiny demo test test-slow setup develop bench bench-quick lint fmt clean
 
 ## gmg: set everything up, then run the main job: the thesis' goal-misgeneralization experiment at
 ## CPU scale (data, backbone, CLIPT, RCBC/GCBC x 3 seeds, evaluation) into results/gmg-small
@@ -17,6 +17,15 @@ gmg: develop
 ## gmg-tiny: the same pipeline in about two minutes (what CI runs; checks the stages, not the science)
 gmg-tiny: develop
 	$(BIN)/nlgoals reproduce gmg --scale tiny --out results/gmg-tiny
+
+## tabletop: the thesis' CALVIN experiment (§4.1) on our tabletop at CPU scale: data, backbone,
+## CLIPT, GCBC with the DLML actor, Table 4.4's evaluation and 5-task chains, into results/tabletop-small
+tabletop: develop
+	$(BIN)/nlgoals reproduce tabletop --scale small --out results/tabletop-small
+
+## tabletop-tiny: the same pipeline in about three minutes (checks the stages, not the science)
+tabletop-tiny: develop
+	$(BIN)/nlgoals reproduce tabletop --scale tiny --out results/tabletop-tiny
 
 ## demo: step a world with random actions, write PNGs to results/demo
 demo: develop

@@ -49,6 +49,25 @@ def build_parser() -> argparse.ArgumentParser:
     eval_gmg.add_arguments(
         sub.add_parser("eval-gmg", help="the goal-misgeneralization test of one policy", description=eval_gmg.__doc__)
     )
+    from nlgoals.train import tabletop as train_tabletop
+
+    train_tabletop.add_arguments(
+        sub.add_parser(
+            "train-tabletop",
+            help="train GCBC (DLML actor, visual goals) on tabletop play data",
+            description=train_tabletop.__doc__,
+        )
+    )
+    evaluate = sub.add_parser("eval", help="evaluate a trained policy").add_subparsers(dest="protocol", required=True)
+    from nlgoals.eval import tabletop as eval_tabletop
+
+    eval_tabletop.add_arguments(
+        evaluate.add_parser(
+            "tabletop",
+            help="single-task success per task (thesis Table 4.4), or 5-task chains",
+            description=eval_tabletop.__doc__,
+        )
+    )
     reproduce = sub.add_parser("reproduce", help="run a whole experiment of the thesis").add_subparsers(
         dest="experiment", required=True
     )
@@ -56,6 +75,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     gmg.add_arguments(
         reproduce.add_parser("gmg", help="the BabyAI goal-misgeneralization experiment", description=gmg.__doc__)
+    )
+    from nlgoals.experiments import tabletop
+
+    tabletop.add_arguments(
+        reproduce.add_parser("tabletop", help="the tabletop (CALVIN) GCBC experiment", description=tabletop.__doc__)
     )
     return parser
 

@@ -96,18 +96,19 @@ def encode_dataset(
     )
 
 
-def cached_features(
-    backbone: Backbone, data: str | os.PathLike, cache_dir: str | os.PathLike, *, frame_size: int = 64, **kw
-) -> Features:
-    """``encode_dataset``, cached in ``cache_dir`` under the dataset's and backbone's digests."""
+def is_tabletop(data: str | os.PathLike) -> bool:
+    """Whether ``data`` is a tabletop dataset (its manifest's config has a ``tabletop`` part)."""
     manifest = Path(data) / "manifest.json"
-    data_key = hashlib.sha256(manifest.read_bytes()).hexdigest()[:12] if manifest.exists() else "nomanifest"
-    text = kw.get("text", "mission")
-    path = Path(cache_dir) / f"features-{data_key}-{backbone_digest(backbone)}-{frame_size}-{text}.npz"
+    return manifest.exists() and json.loads(manifest.read_text())["config"].get("tabletop") is not None
+
+
+def cached(path: str | os.PathLike, compute) -> Features:
+    """The ``Features`` saved at ``path``, or ``compute()``'s, saved there first (atomically)."""
+    path = Path(path)
     if path.exists():
         with np.load(path) as z:
             return Features(dict(z))
-    feats = encode_dataset(backbone, data, frame_size=frame_size, **kw)
+    feats = compute()
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")  # unique per process (DDP ranks may race)
     np.savez(
@@ -118,3 +119,19 @@ def cached_features(
     )
     tmp.replace(path)
     return feats
+
+
+def cached_features(
+    backbone: Backbone, data: str | os.PathLike, cache_dir: str | os.PathLike, *, frame_size: int = 64, **kw
+) -> Features:
+    """``encode_dataset``, cached in ``cache_dir`` under the dataset's and backbone's digests. A
+    tabletop language dataset gives its windows' first/last frames and instructions instead."""
+    if is_tabletop(data):
+        from nlgoals.data.tabletop import window_features
+
+        return window_features(backbone, data, cache_dir, frame_size=frame_size, progress=kw.get("progress", True))
+    manifest = Path(data) / "manifest.json"
+    data_key = hashlib.sha256(manifest.read_bytes()).hexdigest()[:12] if manifest.exists() else "nomanifest"
+    text = kw.get("text", "mission")
+    path = Path(cache_dir) / f"features-{data_key}-{backbone_digest(backbone)}-{frame_size}-{text}.npz"
+    return cached(path, lambda: encode_dataset(backbone, data, frame_size=frame_size, **kw))

@@ -1,9 +1,11 @@
-"""The embedded backbone: a small image+text dual encoder pre-trained on BabyAI play data.
+"""The embedded backbone: a small image+text dual encoder pre-trained on our own play data.
 
 It stands in for CLIP on a CPU. It is trained CLIP-style (symmetric InfoNCE, learnable
-temperature) on (goal frame, mission) pairs of a ``babyai-play`` dataset, so, like CLIP, it maps a
-scene and a sentence describing it to nearby vectors. Unlike CLIP it has seen nothing but BabyAI:
-its words are Baby Language plus the paraphrase synonyms, and its images are Minigrid frames.
+temperature) on (goal frame, instruction) pairs of a ``babyai-play`` dataset or of tabletop
+language windows, so, like CLIP, it maps a scene and a sentence describing it to nearby vectors.
+Unlike CLIP it has seen nothing but its world: its words are Baby Language plus the paraphrase
+synonyms (``words="babyai"``) or the tabletop's instruction set (``words="tabletop"``), and its
+images are that world's frames.
 
 Images: frames resized to ``image_size`` (64) -> 8x8 patches (one per tile) -> two 3x3 layers -> MLP.
 Text: words -> embeddings -> a bidirectional GRU -> MLP. Word order matters ("put X next to Y").
@@ -43,17 +45,47 @@ VOCAB = ("<pad>", "<unk>", *sorted(set(_WORDS.split())))
 _IDS = {w: i for i, w in enumerate(VOCAB)}
 
 
-def tokenize(texts: list[str], max_len: int = 32) -> tuple[torch.Tensor, torch.Tensor]:
-    """Word ids (N, L) padded with 0, and lengths (N,); lower-cased, punctuation split off."""
+def _words(text: str) -> list[str]:
+    return re.findall(r"[a-z]+", text.lower())
+
+
+def tabletop_vocab() -> tuple[str, ...]:
+    """Every word of the tabletop's instructions, training and held-out (a held-out-only word
+    gets an embedding that training never updates: unseen wording stays unseen)."""
+    import nlgoals_rs
+
+    words = set()
+    for task in nlgoals_rs.tabletop_tasks():
+        train, held_out = nlgoals_rs.tabletop_instructions(task)
+        for text in [*train, held_out]:
+            words.update(_words(text))
+    return ("<pad>", "<unk>", *sorted(words))
+
+
+def vocabulary(name: str) -> tuple[str, ...]:
+    """The word list named ``"babyai"`` or ``"tabletop"``."""
+    if name == "babyai":
+        return VOCAB
+    if name == "tabletop":
+        return tabletop_vocab()
+    raise ValueError(f"words must be 'babyai' or 'tabletop', got {name!r}")
+
+
+def tokenize(
+    texts: list[str], max_len: int = 32, ids: dict[str, int] | None = None
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Word ids (N, L) padded with 0, and lengths (N,); lower-cased, punctuation split off.
+    ``ids`` maps words to ids (default: the BabyAI vocabulary); other words are unknown (1)."""
+    ids = _IDS if ids is None else ids
     rows = []
     for t in texts:
-        words = re.findall(r"[a-z]+", t.lower())[:max_len] or ["<unk>"]
-        rows.append([_IDS.get(w, 1) for w in words])
+        words = _words(t)[:max_len] or ["<unk>"]
+        rows.append([ids.get(w, 1) for w in words])
     lens = torch.tensor([len(r) for r in rows])
-    ids = torch.zeros(len(rows), int(lens.max()) if rows else 1, dtype=torch.long)
+    out = torch.zeros(len(rows), int(lens.max()) if rows else 1, dtype=torch.long)
     for i, r in enumerate(rows):
-        ids[i, : len(r)] = torch.tensor(r)
-    return ids, lens
+        out[i, : len(r)] = torch.tensor(r)
+    return out, lens
 
 
 @dataclass
@@ -65,6 +97,8 @@ class EmbeddedConfig:
     channels: int = 64
     word_dim: int = 64
     text_hidden: int = 128
+    #: The vocabulary: "babyai" or "tabletop" (see ``vocabulary``).
+    words: str = "babyai"
 
 
 class EmbeddedBackbone(Backbone):
@@ -90,7 +124,9 @@ class EmbeddedBackbone(Backbone):
         self.image_head = nn.Sequential(
             nn.Flatten(), nn.Linear(c * side * side, 256), nn.ReLU(), nn.Linear(256, config.emb_dim)
         )
-        self.words = nn.Embedding(len(VOCAB), config.word_dim, padding_idx=0)
+        self.vocab = vocabulary(config.words)
+        self._ids = {w: i for i, w in enumerate(self.vocab)}
+        self.words = nn.Embedding(len(self.vocab), config.word_dim, padding_idx=0)
         self.text_rnn = nn.GRU(config.word_dim, config.text_hidden, batch_first=True, bidirectional=True)
         self.text_head = nn.Sequential(
             nn.Linear(2 * config.text_hidden, 256), nn.ReLU(), nn.Linear(256, config.emb_dim)
@@ -105,7 +141,7 @@ class EmbeddedBackbone(Backbone):
         return self.image_head(self.conv(x))
 
     def encode_text(self, texts: list[str]) -> torch.Tensor:
-        ids, lens = tokenize(texts)
+        ids, lens = tokenize(texts, ids=self._ids)
         ids = ids.to(self.words.weight.device)
         packed = nn.utils.rnn.pack_padded_sequence(self.words(ids), lens, batch_first=True, enforce_sorted=False)
         _, h = self.text_rnn(packed)  # (2, N, H): the last state of each direction
@@ -119,7 +155,7 @@ class EmbeddedBackbone(Backbone):
         return {
             "kind": "embedded",
             "config": dataclasses.asdict(self.config),
-            "vocab": list(VOCAB),
+            "vocab": list(self.vocab),
             "state": state,
             "sha256": hashlib.sha256(state).hexdigest(),
         }
@@ -127,12 +163,13 @@ class EmbeddedBackbone(Backbone):
     @classmethod
     def from_reference(cls, ref: dict) -> EmbeddedBackbone:
         """Rebuild from ``reference()``'s dict."""
-        if tuple(ref.get("vocab", ())) != VOCAB:
+        config = EmbeddedConfig(**ref["config"])
+        if tuple(ref.get("vocab", ())) != vocabulary(config.words):
             raise ValueError("embedded backbone: its vocabulary differs from this version's (retrain it)")
         state = ref["state"]
         if hashlib.sha256(state).hexdigest() != ref.get("sha256"):
             raise ValueError("embedded backbone: weights do not match their sha256 (corrupted file)")
-        model = cls(EmbeddedConfig(**ref["config"]))
+        model = cls(config)
         model.load_state_dict(torch.load(io.BytesIO(state), map_location="cpu", weights_only=True))
         return model
 
@@ -193,14 +230,19 @@ def retrieval_accuracy(model: EmbeddedBackbone, loader, max_batches: int = 8) ->
     return hits / max(total, 1)
 
 
-def pretrain_backbone(config: PretrainConfig, *, progress: bool = True) -> Path:
-    """Train the embedded backbone on (final frame, mission) pairs; writes ``config.out``."""
+def pretrain_backbone(config: PretrainConfig, *, progress: bool = True, train=None, val=None) -> Path:
+    """Train the embedded backbone on (final frame, mission) pairs; writes ``config.out``.
+
+    ``train`` and ``val`` replace the BabyAI loaders of ``config.data``: re-iterable sources of
+    batches ``{"frames": uint8 (B, K, 3, H, W) whose last frame is the goal, "text": [str]}``."""
     out = Path(config.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(config.seed)
     model = EmbeddedBackbone(config.model)
-    train = _pairs_loader(config.data, "train", config, True, config.max_episodes)
-    val = _pairs_loader(config.data, "val", config, False, None)
+    if train is None:
+        train = _pairs_loader(config.data, "train", config, True, config.max_episodes)
+    if val is None:
+        val = _pairs_loader(config.data, "val", config, False, None)
     optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
     log_path = out.with_suffix(".csv")
     with open(log_path, "w", newline="") as f:
@@ -234,7 +276,7 @@ def pretrain_backbone(config: PretrainConfig, *, progress: bool = True) -> Path:
 
 def add_arguments(p) -> None:
     """``nlgoals pretrain-backbone`` flags."""
-    p.add_argument("--data", required=True, help="a babyai-play dataset directory")
+    p.add_argument("--data", required=True, help="a babyai-play or tabletop-lang dataset directory")
     p.add_argument("--out", required=True, help="output file, e.g. runs/backbone.pt (log: backbone.csv)")
     p.add_argument("--epochs", type=int, default=3)
     p.add_argument("--batch-size", type=int, default=256)
@@ -247,10 +289,13 @@ def add_arguments(p) -> None:
 
 
 def _run(args) -> int:
+    from nlgoals.features import is_tabletop
+
+    tabletop = is_tabletop(args.data)
     config = PretrainConfig(
         data=args.data,
         out=args.out,
-        model=EmbeddedConfig(emb_dim=args.emb_dim),
+        model=EmbeddedConfig(emb_dim=args.emb_dim, words="tabletop" if tabletop else "babyai"),
         batch_size=args.batch_size,
         epochs=args.epochs,
         lr=args.lr,
@@ -258,6 +303,13 @@ def _run(args) -> int:
         max_episodes=args.max_episodes,
         text=args.text,
     )
-    path = pretrain_backbone(config)
+    loaders = {}
+    if tabletop:  # (last frame, instruction) pairs of the language windows
+        from nlgoals.data.tabletop import PairBatches, goal_pairs
+
+        size = config.model.image_size
+        loaders["train"] = PairBatches(*goal_pairs(args.data, "train", size), config.batch_size, seed=config.seed)
+        loaders["val"] = PairBatches(*goal_pairs(args.data, "val", size), config.batch_size, seed=None)
+    path = pretrain_backbone(config, **loaders)
     print(f"wrote {path}")
     return 0

@@ -161,11 +161,12 @@ def _log(msg: str) -> None:
     print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
 
 
-def _generate(out: Path, preset_name: str, episodes: int, val: int, seed: int) -> None:
+def _generate(out: Path, preset_name: str, episodes: int, val: int, seed: int, extra: tuple = ()) -> None:
+    """``gen-dataset`` into ``out`` unless it is finished; an interrupted run is resumed."""
     if (out / "manifest.json").exists():
         return
     argv = ["--preset", preset_name, "--episodes", str(episodes), "--val-episodes", str(val)]
-    argv += ["--seed", str(seed), "--out", str(out)]
+    argv += ["--seed", str(seed), "--out", str(out), *extra]
     if (out / "config.json").exists():
         argv.append("--resume")
     nlgoals_rs.gen_dataset_main(argv)
@@ -201,7 +202,9 @@ def _backbone(exp: GMGExperiment, out: Path, play: Path, progress: bool):
     return load_backbone_file(path)
 
 
-def _clipt_stage(exp: GMGExperiment, out: Path, feats, ref: dict, progress: bool) -> dict[str, Path]:
+def _clipt_stage(exp, out: Path, feats, ref: dict, progress: bool, extras=None) -> dict[str, Path]:
+    """CLIPT 1P, 2P, single-phase and random pairs, then their checks (top-k table, similarity
+    matrices) and ``extras(exp, out, feats, paths)`` (default: the BabyAI UMAPs and classifier)."""
     from nlgoals.eval.clipt import plot_similarity, sample_ids, similarity, top_k_accuracy, top_k_table
     from nlgoals.models.clipt import CLIPTConfig
     from nlgoals.train.clipt import CLIPTTrainConfig, load_clipt, train_clipt
@@ -254,7 +257,7 @@ def _clipt_stage(exp: GMGExperiment, out: Path, feats, ref: dict, progress: bool
             slug = label.split(" (")[0].replace(" ", "-").lower()
             plot_similarity(sim, out / "clipt" / f"similarity-{slug}.png", f"{label}: {c.sample} held-out pairs")
         table_path.write_text(top_k_table(rows) + "\n")
-    _clipt_extras(exp, out, feats, paths)
+    (extras or _clipt_extras)(exp, out, feats, paths)
     key_path.write_text(digest + "\n")
     return paths
 
@@ -265,8 +268,8 @@ GOTO_TASKS = tuple(range(6))
 
 def _clipt_extras(exp: GMGExperiment, out: Path, feats, paths: dict[str, Path]) -> None:
     """UMAP plots (Fig 4.5/4.6) and the task classifier (appendix A.3), each written once."""
-    from nlgoals.eval.clipt import embeddings, goal_objects, plot_umap, task_classifier
-    from nlgoals.train.clipt import CLIPTTrainConfig, load_clipt, split_ids
+    from nlgoals.eval.clipt import embeddings, goal_objects, plot_umap
+    from nlgoals.train.clipt import load_clipt
 
     play = out / "data" / "babyai-play"
     held_out = feats.ids("val")
@@ -279,6 +282,16 @@ def _clipt_extras(exp: GMGExperiment, out: Path, feats, paths: dict[str, Path]) 
                 model, _ = load_clipt(paths[key])
                 v, t = embeddings(model, feats, goto)
                 plot_umap(v.numpy(), t.numpy(), {"colour": colors, "type": types}, png)
+    task_classifier_table(out, feats, paths)
+
+
+def task_classifier_table(out: Path, feats, paths: dict[str, Path]) -> None:
+    """``clipt/task_classifier.md``: the classifier on CLIPT-1P visual embeddings, tested on both
+    modalities (appendix A.3; 3 seeds), unless it exists."""
+    from nlgoals.eval.clipt import task_classifier
+    from nlgoals.train.clipt import CLIPTTrainConfig, load_clipt, split_ids
+
+    held_out = feats.ids("val")
     md = out / "clipt" / "task_classifier.md"
     if not md.exists():
         model, ck = load_clipt(paths["1p"])

@@ -194,7 +194,7 @@ def train_clipt(config: CLIPTTrainConfig, features: Features, backbone_ref: dict
 
 def add_arguments(p) -> None:
     """``nlgoals train-clipt`` flags."""
-    p.add_argument("--data", required=True, help="a babyai-play dataset directory")
+    p.add_argument("--data", required=True, help="a babyai-play or tabletop-lang dataset directory")
     p.add_argument("--backbone", required=True, help="backbone.pt from pretrain-backbone, or openclip:MODEL:PRETRAINED")
     p.add_argument("--out", required=True, help="run directory (clipt.pt, log.csv)")
     p.add_argument("--phase", choices=PHASES, default="1p")

@@ -1,0 +1,368 @@
+"""``nlgoals reproduce tabletop``: the thesis' CALVIN experiment (§4.1) on our tabletop, end to end.
+
+Stages (each skipped when its output exists, so an interrupted run resumes where it stopped):
+
+1. data: ``tabletop-play`` (GCBC) and ``tabletop-lang`` (CLIPT; its held-out windows give the
+   evaluation's start states), static camera only;
+2. the embedded backbone, pre-trained on (last frame, instruction) pairs of the language windows
+   (or an OpenCLIP model);
+3. CLIPT 1P and 2P, plus the single-phase and random-pair controls, on the windows' first/last
+   frames and instructions; top-k table and similarity matrices (thesis Table 4.3, Fig 4.2,
+   including the masked ablation) and the task classifier (appendix A.3);
+4. GCBC with the DLML actor on play windows, visual goals through CLIPT-2P;
+5. the single-task evaluation (thesis Table 4.4): textual and visual goals with a GRU reset every
+   28 steps and never (NCR), CLIPT-1P textual goals, and random goals; then CALVIN's 5-task chains;
+6. ``results.md`` (ours beside the thesis), ``results.json``, ``per-task.png`` and the config.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from nlgoals.experiments.config import from_dict, load_file, merge, preset
+from nlgoals.experiments.gmg import (
+    SCALES,
+    BackboneConfig,
+    CLIPTStageConfig,
+    _clipt_stage,
+    _generate,
+    _log,
+    task_classifier_table,
+)
+
+
+@dataclass
+class TabletopDataConfig:
+    """Dataset sizes (CALVIN D: ~660k play frames; 5,124 + 1,011 language windows)."""
+
+    play_episodes: int = 600
+    play_val_episodes: int = 60
+    #: Actions per play episode.
+    play_steps: int = 1000
+    lang_episodes: int = 5124
+    lang_val_episodes: int = 1011
+    seed: int = 0
+
+
+@dataclass
+class TabletopPolicyConfig:
+    """GCBC training (thesis: GRU 2048, 224 px, batch 16, 10 epochs, Adam 5e-5, windows 16-32)."""
+
+    hidden_dim: int = 2048
+    frame_size: int = 224
+    batch_size: int = 16
+    epochs: int = 10
+    lr: float = 5e-5
+    lr_schedule: str = "constant"
+    window_min: int = 16
+    window_max: int = 32
+    window_stride: int = 1
+    max_steps: int | None = None
+
+
+@dataclass
+class TabletopEvalStageConfig:
+    """The evaluation (thesis: 100 starts per task, 240 steps, reset every 28; CALVIN: 1000
+    chains of 5 tasks, 360 steps each)."""
+
+    num_rollouts: int = 100
+    max_steps: int = 240
+    reset_every: int = 28
+    chains: int = 1000
+    chain_steps: int = 360
+    #: Rollouts stepped together (0: all at once).
+    num_envs: int = 0
+
+
+@dataclass
+class TabletopExperiment:
+    """The whole experiment; ``--scale`` picks a packaged preset of these fields."""
+
+    scale: str = "paper"
+    data: TabletopDataConfig = field(default_factory=TabletopDataConfig)
+    backbone: BackboneConfig = field(default_factory=BackboneConfig)
+    clipt: CLIPTStageConfig = field(default_factory=lambda: CLIPTStageConfig(train_subset=None))
+    policy: TabletopPolicyConfig = field(default_factory=TabletopPolicyConfig)
+    eval: TabletopEvalStageConfig = field(default_factory=TabletopEvalStageConfig)
+    seed: int = 1
+    #: CLIPT as the reference code had it (un-exponentiated clamped temperature, [text ; start]).
+    reference_compat: bool = False
+
+
+def load_experiment(scale: str, config_file: str | None = None, overrides: dict | None = None) -> TabletopExperiment:
+    """The preset for ``scale``, then ``config_file`` and ``overrides`` on top."""
+    if scale not in SCALES:
+        raise ValueError(f"scale must be one of {SCALES}, got {scale!r}")
+    d = preset(f"tabletop-{scale}")
+    if config_file:
+        d = merge(d, load_file(config_file))
+    if overrides:
+        d = merge(d, overrides)
+    return from_dict(TabletopExperiment, d)
+
+
+#: Thesis Table 4.4 (mean, median, min, max, std err across the 34 tasks), one seed.
+THESIS = {
+    "Text. SR (ref)": (0.41, 0.27, 0.05, 0.97, 0.05),
+    "Vis. SR (ref)": (0.36, 0.32, 0.08, 0.79, 0.04),
+    "Text. SR (NCR)": (0.28, 0.15, 0.04, 0.92, 0.04),
+    "Vis. SR (NCR)": (0.25, 0.15, 0.01, 0.82, 0.04),
+    "Text. SR (CLIPT-1P)": (0.16, 0.14, 0.00, 0.69, 0.03),
+    # §4.1.3: "the mean and median success rate drop to 0.09 and 0.04" with random goals.
+    "Random goal": (0.09, 0.04, None, None, None),
+}
+
+#: (label, modality, GRU reset period or None for the preset's, CLIPT to use: "2p" (the policy's) or "1p").
+ROWS = (
+    ("Text. SR (ref)", "textual", None, "2p"),
+    ("Vis. SR (ref)", "visual", None, "2p"),
+    ("Text. SR (NCR)", "textual", 0, "2p"),
+    ("Vis. SR (NCR)", "visual", 0, "2p"),
+    ("Text. SR (CLIPT-1P)", "textual", None, "1p"),
+    ("Random goal", "random", None, "2p"),
+)
+
+#: The articulated tasks the issue singles out as the easy ones (LED, bulb, drawer, slider).
+EASY_TASKS = (
+    "turn_on_led",
+    "turn_off_led",
+    "turn_on_lightbulb",
+    "turn_off_lightbulb",
+    "open_drawer",
+    "close_drawer",
+    "move_slider_left",
+    "move_slider_right",
+)
+
+
+def _backbone(exp: TabletopExperiment, out: Path, lang: Path, progress: bool):
+    from nlgoals.backbones import load_backbone, load_backbone_file
+
+    b = exp.backbone
+    if b.kind == "openclip":
+        from nlgoals.backbones.openclip import OpenCLIPBackbone
+
+        return load_backbone(OpenCLIPBackbone.reference_for(b.openclip_model, b.openclip_pretrained))
+    if b.kind != "embedded":
+        raise ValueError(f"backbone.kind must be 'embedded' or 'openclip', got {b.kind!r}")
+    from nlgoals.backbones.embedded import EmbeddedConfig, PretrainConfig, pretrain_backbone
+    from nlgoals.data.tabletop import PairBatches, goal_pairs
+
+    path = out / "backbone" / "backbone.pt"
+    if not path.exists():
+        _log("pre-training the embedded backbone on the language windows' goal frames")
+        train = PairBatches(*goal_pairs(lang, "train", b.frame_size), b.batch_size, seed=exp.seed)
+        val = PairBatches(*goal_pairs(lang, "val", b.frame_size), b.batch_size, seed=None)
+        pretrain_backbone(
+            PretrainConfig(
+                data=str(lang),
+                out=str(path),
+                model=EmbeddedConfig(emb_dim=b.emb_dim, image_size=b.frame_size, words="tabletop"),
+                batch_size=b.batch_size,
+                epochs=b.epochs,
+                lr=b.lr,
+            ),
+            progress=progress,
+            train=train,
+            val=val,
+        )
+    return load_backbone_file(path)
+
+
+def _train_gcbc(exp: TabletopExperiment, out: Path, play: Path, clipt: Path, progress: bool) -> Path:
+    from nlgoals.train.tabletop import TabletopGCBCConfig, tabletop_policy_config, train_tabletop_gcbc
+
+    p = exp.policy
+    config = TabletopGCBCConfig(
+        data=str(play),
+        clipt=str(clipt),
+        out=str(out / "gcbc"),
+        policy=tabletop_policy_config(p.hidden_dim),
+        frame_size=p.frame_size,
+        window_min=p.window_min,
+        window_max=p.window_max,
+        window_stride=p.window_stride,
+        batch_size=p.batch_size,
+        epochs=p.epochs,
+        lr=p.lr,
+        lr_schedule=p.lr_schedule,
+        seed=exp.seed,
+        max_steps=p.max_steps,
+        cache=str(out / "cache"),
+    )
+    _log("training GCBC (DLML actor, visual goals through CLIPT-2P)")
+    return train_tabletop_gcbc(config, progress=progress)
+
+
+def _fmt(v) -> str:
+    return "—" if v is None or not np.isfinite(v) else f"{v:.2f}"
+
+
+def results_table(summaries: dict[str, dict]) -> str:
+    """Markdown: thesis Table 4.4's rows, ours then the thesis'."""
+    stats = ("mean", "median", "min", "max", "std_err")
+    lines = [
+        "| | mean | median | min | max | std err | thesis: mean | median | min | max | std err |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for label, s in summaries.items():
+        ours = [_fmt(s[k]) for k in stats]
+        ref = [_fmt(v) for v in THESIS.get(label, (None,) * 5)]
+        lines.append(f"| {label} | " + " | ".join(ours + ref) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def easy_table(results: dict[str, dict]) -> str:
+    """Markdown: the articulated tasks' success per evaluated row."""
+    labels = list(results)
+    lines = ["| task | " + " | ".join(labels) + " |", "|---|" + "---|" * len(labels)]
+    for task in EASY_TASKS:
+        cells = [_fmt(results[lab]["per_task"].get(task, {}).get("success_rate")) for lab in labels]
+        lines.append(f"| {task} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def chains_table(chains: dict) -> str:
+    """Markdown: success for 1..5 tasks in a row and the average length."""
+    head = "| | 1 | 2 | 3 | 4 | 5 | avg. length |\n|---|---|---|---|---|---|---|\n"
+    row = " | ".join(f"{chains['in_a_row'][str(i)]:.3f}" for i in range(1, 6))
+    return head + f"| GCBC, textual goals | {row} | {chains['average_length']:.2f} |\n"
+
+
+def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bool = True) -> Path:
+    """Run every stage into ``out``; returns the path of ``results.md``."""
+    from nlgoals.data.tabletop import window_features
+    from nlgoals.eval.tabletop import (
+        ChainEvalConfig,
+        TabletopEvalConfig,
+        evaluate_chains,
+        evaluate_tabletop,
+        plot_per_task,
+    )
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.json").write_text(json.dumps(dataclasses.asdict(exp), indent=2) + "\n")
+    t0 = time.perf_counter()
+    timings: dict[str, float] = {}
+
+    def lap(name: str) -> None:
+        timings[name] = time.perf_counter() - t0 - sum(timings.values())
+
+    d = exp.data
+    play, lang = out / "data" / "tabletop-play", out / "data" / "tabletop-lang"
+    _log("generating data")
+    cams = ("--cameras", "rgb_static")
+    _generate(
+        play, "tabletop-play", d.play_episodes, d.play_val_episodes, d.seed, (*cams, "--steps", str(d.play_steps))
+    )
+    _generate(lang, "tabletop-lang", d.lang_episodes, d.lang_val_episodes, d.seed, cams)
+    lap("data")
+    backbone = _backbone(exp, out, lang, progress)
+    lap("backbone")
+    feats = window_features(backbone, lang, out / "features", frame_size=exp.backbone.frame_size, progress=progress)
+    clipt = _clipt_stage(exp, out, feats, backbone.reference(), progress, extras=_clipt_extras)
+    lap("clipt")
+    ckpt = _train_gcbc(exp, out, play, clipt["2p"], progress)
+    lap("gcbc")
+    e = exp.eval
+    results = {}
+    for label, modality, reset, which in ROWS:
+        _log(f"evaluating: {label}")
+        config = TabletopEvalConfig(
+            data=str(lang),
+            modality=modality,
+            num_rollouts=e.num_rollouts,
+            max_steps=e.max_steps,
+            reset_every=e.reset_every if reset is None else reset,
+            clipt=str(clipt["1p"]) if which == "1p" else None,
+            num_envs=e.num_envs,
+        )
+        slug = label.lower().replace(". ", "-").replace(" ", "-").replace("(", "").replace(")", "")
+        results[label] = evaluate_tabletop(ckpt, config, out / "eval" / f"{slug}.json", progress=progress)
+    lap("eval")
+    chains = None
+    if e.chains > 0:
+        _log(f"evaluating {e.chains} long-horizon chains")
+        chain_cfg = ChainEvalConfig(
+            num_sequences=e.chains, max_steps=e.chain_steps, reset_every=e.reset_every, num_envs=e.num_envs
+        )
+        chains = evaluate_chains(ckpt, chain_cfg, out / "eval" / "chains.json", progress=progress)
+    lap("chains")
+    plot_per_task({k: results[k] for k in ("Text. SR (ref)", "Vis. SR (ref)", "Random goal")}, out / "per-task.png")
+    summaries = {label: r["summary"] for label, r in results.items()}
+    gcbc_log = json.loads((out / "gcbc" / "config.json").read_text())
+    md = [
+        f"# GCBC on the tabletop (thesis §4.1) — `--scale {exp.scale}`",
+        "",
+        f"{e.num_rollouts} start states per task from held-out language windows (fewer where a task has fewer), "
+        f"at most {e.max_steps} steps, GRU reset every {e.reset_every} steps (NCR: never). "
+        f"Backbone: {exp.backbone.kind} at {exp.backbone.frame_size} px; policy frames "
+        f"{gcbc_log['frame_size']} px, GRU {exp.policy.hidden_dim}. Statistics across tasks "
+        f"(thesis Table 4.4; one training seed, as in the thesis).",
+        "",
+        results_table(summaries),
+        "The articulated tasks (success rate per row):",
+        "",
+        easy_table(results),
+    ]
+    if chains is not None:
+        md += [
+            f"Long-horizon chains (CALVIN's protocol, {e.chains} chains, {e.chain_steps} steps per task):",
+            "",
+            chains_table(chains),
+        ]
+    md += [
+        "CLIPT top-k accuracy on held-out language windows (thesis Table 4.3):",
+        "",
+        (out / "clipt" / "top_k.md").read_text(),
+        "Task classifier on CLIPT-1P visual embeddings, tested on both modalities (appendix A.3; 3 seeds):",
+        "",
+        (out / "clipt" / "task_classifier.md").read_text(),
+        "Stage times of the last invocation (s; a resumed run skips finished stages): "
+        + ", ".join(f"{k} {v:.0f}" for k, v in timings.items()),
+        "",
+    ]
+    (out / "results.md").write_text("\n".join(md))
+    (out / "results.json").write_text(
+        json.dumps(
+            {
+                "summary": summaries,
+                "per_task": {k: r["per_task"] for k, r in results.items()},
+                "chains": None if chains is None else {k: chains[k] for k in ("in_a_row", "average_length")},
+                "timings_s": timings,
+            },
+            indent=2,
+        )
+        + "\n"
+    )
+    _log(f"done in {time.perf_counter() - t0:.0f} s: {out / 'results.md'}")
+    return out / "results.md"
+
+
+def _clipt_extras(exp: TabletopExperiment, out: Path, feats, paths: dict[str, Path]) -> None:
+    task_classifier_table(out, feats, paths)
+
+
+def add_arguments(p) -> None:
+    """``nlgoals reproduce tabletop`` flags."""
+    p.add_argument("--scale", choices=SCALES, default="small", help="preset: tiny (CI), small (this CPU), paper (GPU)")
+    p.add_argument("--config", default=None, help="a JSON file of fields overriding the preset")
+    p.add_argument("--out", default=None, help="output directory (default results/tabletop-<scale>)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.set_defaults(run=_run)
+
+
+def _run(args) -> int:
+    exp = load_experiment(args.scale, args.config)
+    torch.set_num_threads(max(1, torch.get_num_threads()))
+    path = reproduce_tabletop(exp, args.out or f"results/tabletop-{args.scale}", progress=not args.no_progress)
+    print(path.read_text())
+    return 0

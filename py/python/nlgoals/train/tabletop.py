@@ -1,0 +1,375 @@
+"""GCBC on tabletop play data (thesis §4.1.3, spec §2.6-2.8, §4.1-4.2): the DLML actor over the
+7-D relative actions, trained on visual goals only.
+
+A sample is a window of ``window_min..window_max`` consecutive play states (CALVIN: 16-32) with
+their static-camera frames, 8-D proprio and relative actions; its goal is CLIPT's visual embedding
+of the window's [first frame ; last frame] through the frozen backbone. Backbone features of every
+play frame are computed once, so a goal costs one small MLP call.
+
+Checkpoints are self-contained (policy, config, CLIPT and its backbone, the proprio statistics,
+optimiser and RNG state): training resumes exactly and evaluation needs nothing else.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import hashlib
+import json
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.nn import functional
+from tqdm import tqdm
+
+from nlgoals.checkpoint import read_checkpoint
+from nlgoals.data.tabletop import PlayArrays, ProprioNormaliser, frame_features, load_play, play_windows, window_rows
+from nlgoals.models import CBCPolicy, PolicyConfig
+from nlgoals.models.policy import pack_targets
+from nlgoals.train.cbc import lr_factor, use_bf16
+
+
+def tabletop_policy_config(hidden_dim: int = 2048) -> PolicyConfig:
+    """The thesis' CALVIN policy: 8-D proprio, DLML over 7 dims with K = 10 (256 bins in [-1, 1])."""
+    return PolicyConfig(spec_dim=0, hidden_dim=hidden_dim, proprio=8, actor="dlml", num_actions=7, num_mixtures=10)
+
+
+@dataclass
+class TabletopGCBCConfig:
+    """One GCBC run on tabletop play data."""
+
+    #: Play dataset directory (``gen-dataset --preset tabletop-play`` with ``rgb_static``).
+    data: str
+    #: The CLIPT checkpoint whose visual head makes the goals (the thesis: CLIPT-2P).
+    clipt: str
+    #: Output directory (checkpoint, CSV log, config, TensorBoard events).
+    out: str
+    policy: PolicyConfig = field(default_factory=tabletop_policy_config)
+    #: Frames the policy sees are resized to this (the thesis: 224; CLIP's processor).
+    frame_size: int = 224
+    window_min: int = 16
+    window_max: int = 32
+    #: A window starts every ``window_stride`` states of every episode per epoch (CALVIN: 1).
+    window_stride: int = 1
+    batch_size: int = 16
+    epochs: int = 10
+    lr: float = 5e-5
+    lr_schedule: str = "constant"
+    #: Gaussian noise on the normalised proprio during training (CALVIN: 0.01).
+    proprio_noise: float = 0.01
+    seed: int = 1
+    max_steps: int | None = None
+    log_every: int = 50
+    #: Validation windows (from the val split) scored after every epoch.
+    val_windows: int = 256
+    #: Cache for decoded frames and backbone features (default ``out/cache``).
+    cache: str | None = None
+    precision: str = "auto"
+    tensorboard: bool = True
+    #: Hold the decoded frames in memory (fast; ~N x S x S x 3 bytes) or read windows from the
+    #: shards as they are drawn (CALVIN-sized play at 224 px).
+    frames_in_memory: bool = True
+    #: "auto" (CUDA when available), "cpu" or "cuda".
+    device: str = "auto"
+
+
+def resolve_device(name: str) -> torch.device:
+    """``"auto"`` is CUDA when available, else the CPU."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name not in ("cpu", "cuda") and not name.startswith("cuda:"):
+        raise ValueError(f"device must be 'auto', 'cpu' or 'cuda[:N]', got {name!r}")
+    return torch.device(name)
+
+
+def config_from_dict(d: dict) -> TabletopGCBCConfig:
+    """Inverse of ``dataclasses.asdict``."""
+    d = dict(d)
+    d["policy"] = PolicyConfig(**d["policy"])
+    return TabletopGCBCConfig(**d)
+
+
+def load_tabletop_policy(path: str | os.PathLike) -> tuple[CBCPolicy, TabletopGCBCConfig, dict]:
+    """A trained tabletop policy, its config and the raw checkpoint (CLIPT, backbone and proprio
+    statistics inside)."""
+    ckpt = read_checkpoint(path, "tabletop policy checkpoint", "policy")
+    if ckpt.get("kind") != "tabletop-gcbc":
+        raise ValueError(f"{path}: not a tabletop GCBC checkpoint (kind {ckpt.get('kind')!r})")
+    config = config_from_dict(ckpt["config"])
+    policy = CBCPolicy(config.policy)
+    policy.load_state_dict(ckpt["policy"])
+    policy.eval()
+    return policy, config, ckpt
+
+
+class Goals:
+    """CLIPT visual goals of play windows from per-frame backbone features."""
+
+    def __init__(self, clipt_path: str, arrays: dict[str, PlayArrays], cache: Path, progress: bool, device):
+        from nlgoals.backbones import load_backbone
+        from nlgoals.features import backbone_digest
+        from nlgoals.train.clipt import load_clipt
+
+        self.clipt, self.clipt_ckpt = load_clipt(clipt_path)
+        self.sha256 = hashlib.sha256(Path(clipt_path).read_bytes()).hexdigest()
+        backbone = load_backbone(self.clipt_ckpt["backbone"]).to(device)
+        self.frame_size = int(self.clipt_ckpt["frame_size"])
+        digest = backbone_digest(backbone)
+        self.features = {}
+        for split, a in arrays.items():
+            path = cache / f"play-features-{split}-{digest}-{self.frame_size}-{len(a.proprio)}.npy"
+            if path.exists():
+                self.features[split] = torch.from_numpy(np.load(path))
+                continue
+            f = frame_features(backbone, a.frames[self.frame_size], progress=progress)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp.npy")
+            np.save(tmp, f)
+            tmp.replace(path)
+            self.features[split] = torch.from_numpy(f)
+        self.dim = int(self.clipt.visual(self.features["train"][:1], self.features["train"][:1]).shape[1])
+        self.device = device
+
+    @torch.no_grad()
+    def __call__(self, split: str, first: np.ndarray, last: np.ndarray) -> torch.Tensor:
+        f = self.features[split]
+        return self.clipt.visual(f[torch.from_numpy(first)], f[torch.from_numpy(last)]).to(self.device)
+
+
+def batch_tensors(arrays: PlayArrays, windows: np.ndarray, size: int, device=None) -> tuple[torch.Tensor, ...]:
+    """(frames uint8 (B, T, 3, S, S), proprio (B, T, 8), actions (B, T, 7), lens (B,), first row,
+    last row) of a batch of windows, padded by repeating the last state; tensors on ``device``."""
+    rows, lens = window_rows(arrays, windows)
+    frames = torch.from_numpy(arrays.frames[size][rows]).to(device).permute(0, 1, 4, 2, 3)
+    return (
+        frames,
+        torch.from_numpy(arrays.proprio[rows]).to(device),
+        torch.from_numpy(arrays.actions[rows]).to(device),
+        torch.from_numpy(lens),
+        rows[:, 0],
+        rows[np.arange(len(rows)), lens - 1],
+    )
+
+
+@torch.no_grad()
+def action_metrics(sampled: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
+    """The reference's CALVIN metrics: cosine similarity of the 7-D actions, L1 over dims 0-5,
+    gripper accuracy on sign(dim 6)."""
+    return {
+        "action_cos": float(functional.cosine_similarity(sampled, target, dim=-1).mean()),
+        "action_l1": float((sampled[:, :6] - target[:, :6]).abs().mean()),
+        "gripper_acc": float(((sampled[:, 6] > 0) == (target[:, 6] > 0)).float().mean()),
+    }
+
+
+def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, progress: bool = True) -> Path:
+    """Train, writing ``out/checkpoint.pt`` after every epoch and ``out/log.csv`` as it goes;
+    resumes from the checkpoint if there is one. Returns the checkpoint path."""
+    if config.window_max > 0 and config.window_min > config.window_max:
+        raise ValueError(f"window_min {config.window_min} > window_max {config.window_max}")
+    out = Path(config.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cache = Path(config.cache or out / "cache")
+    from nlgoals.train.clipt import load_clipt
+
+    _, clipt_ckpt = load_clipt(config.clipt)
+    sizes = tuple(sorted({config.frame_size, int(clipt_ckpt["frame_size"])}))
+    normaliser = ProprioNormaliser.from_dataset(config.data)
+    device = resolve_device(config.device)
+    arrays = {
+        s: load_play(config.data, s, sizes, normaliser, cache, in_memory=config.frames_in_memory, progress=progress)
+        for s in ("train", "val")
+    }
+    goals = Goals(config.clipt, arrays, cache, progress, device)
+    config = dataclasses.replace(config, policy=dataclasses.replace(config.policy, spec_dim=goals.dim))
+    torch.manual_seed(config.seed)
+    policy = CBCPolicy(config.policy)
+    policy.vision.use_channels_last(device.type == "cpu")  # oneDNN's fast layout; same maths
+    policy.to(device)
+    optimiser = torch.optim.Adam(policy.parameters(), lr=config.lr)
+    rng = np.random.default_rng(config.seed)
+    per_epoch = len(
+        play_windows(arrays["train"].lengths, config.window_min, config.window_max, config.window_stride, rng)
+    )
+    total_steps = config.epochs * (per_epoch // config.batch_size)
+    if config.max_steps is not None:
+        total_steps = min(total_steps, config.max_steps)
+    scheduler = torch.optim.lr_scheduler.LambdaLR(optimiser, lr_factor(config.lr_schedule, max(total_steps, 1)))
+    val_rng = np.random.default_rng(config.seed + 7)
+    val_all = play_windows(arrays["val"].lengths, config.window_min, config.window_max, 1, val_rng)
+    val_set = val_all[val_rng.permutation(len(val_all))[: config.val_windows]]
+    ckpt_path = out / "checkpoint.pt"
+    epoch, step = 0, 0
+    as_dict = dataclasses.asdict
+    if resume and ckpt_path.exists():
+        _, saved, ckpt = load_tabletop_policy(ckpt_path)
+        if as_dict(saved) != as_dict(config):
+            raise ValueError(f"{ckpt_path} was trained with another configuration; use another out")
+        if ckpt.get("clipt_sha256") != goals.sha256:
+            raise ValueError(f"{ckpt_path} was trained with other CLIPT weights than {config.clipt}; use another out")
+        policy.load_state_dict(ckpt["policy"])
+        optimiser.load_state_dict(ckpt["optimiser"])  # moved to the parameters' device by torch
+        scheduler.load_state_dict(ckpt["scheduler"])
+        epoch, step = ckpt["epoch"], ckpt["step"]
+        torch.set_rng_state(ckpt["torch_rng"])
+        if device.type == "cuda" and ckpt.get("cuda_rng") is not None:
+            torch.cuda.set_rng_state(ckpt["cuda_rng"], device)
+        rng = ckpt["window_rng"]
+    bf16 = use_bf16(config.precision) if device.type == "cpu" else config.precision != "fp32"
+    finished = epoch >= config.epochs or (config.max_steps is not None and step >= config.max_steps)
+    (out / "config.json").write_text(json.dumps(as_dict(config), indent=2) + "\n")
+    writer = None
+    if config.tensorboard and not finished:
+        from torch.utils.tensorboard import SummaryWriter
+
+        writer = SummaryWriter(str(out / "tb"), purge_step=step or None)
+    log_new = not (out / "log.csv").exists() or step == 0
+    with open(out / "log.csv", "w" if log_new else "a", newline="") as log_file:
+        log = csv.writer(log_file)
+        if log_new:
+            log.writerow(["split", "epoch", "step", "loss", "action_cos", "action_l1", "gripper_acc", "frames_per_s"])
+
+        def record(split: str, loss: float, metrics: dict, rate: float) -> None:
+            log.writerow([split, epoch, step, loss, *metrics.values(), rate])
+            log_file.flush()
+            if writer is not None:
+                for k, v in {"loss": loss, **metrics}.items():
+                    writer.add_scalar(f"{split}/{k}", v, step)
+
+        while not finished:
+            windows = play_windows(
+                arrays["train"].lengths, config.window_min, config.window_max, config.window_stride, rng
+            )
+            order = windows[rng.permutation(len(windows))]
+            n_batches = len(order) // config.batch_size
+            policy.train()
+            bar = tqdm(range(n_batches), desc=f"epoch {epoch + 1}/{config.epochs}", disable=not progress, leave=False)
+            losses, sampled, targets, frames_seen, t0 = [], [], [], 0, time.perf_counter()
+            for b in bar:
+                batch = order[b * config.batch_size : (b + 1) * config.batch_size]
+                frames, proprio, actions, lens, first, last = batch_tensors(
+                    arrays["train"], batch, config.frame_size, device
+                )
+                spec = goals("train", first, last)
+                if config.proprio_noise > 0:
+                    proprio = proprio + config.proprio_noise * torch.randn_like(proprio)
+                with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
+                    out_ = policy(frames, proprio, spec, lens)
+                out_ = tuple(t.float() for t in out_)
+                loss = policy.loss(out_, actions, lens)
+                optimiser.zero_grad(set_to_none=True)
+                loss.backward()
+                optimiser.step()
+                scheduler.step()
+                step += 1
+                losses.append(loss.item())
+                with torch.no_grad():
+                    sampled.append(policy.actor.act(out_))
+                    targets.append(pack_targets(actions, lens))
+                frames_seen += int(lens.sum())
+                if step % config.log_every == 0 or b == n_batches - 1:
+                    metrics = action_metrics(torch.cat(sampled), torch.cat(targets))
+                    rate = frames_seen / (time.perf_counter() - t0)
+                    record("train", float(np.mean(losses[-config.log_every :])), metrics, rate)
+                    sampled, targets = [], []
+                    bar.set_postfix(
+                        loss=f"{np.mean(losses[-config.log_every :]):.3f}", cos=f"{metrics['action_cos']:.2f}"
+                    )
+                if config.max_steps is not None and step >= config.max_steps:
+                    break
+            epoch += 1
+            finished = epoch >= config.epochs or (config.max_steps is not None and step >= config.max_steps)
+            val_loss, val_metrics = evaluate_windows(policy, goals, arrays["val"], val_set, config)
+            record("val", val_loss, val_metrics, float("nan"))
+            tmp = ckpt_path.with_suffix(".tmp")
+            torch.save(
+                {
+                    "kind": "tabletop-gcbc",
+                    "config": as_dict(config),
+                    "policy": {k: v.cpu() for k, v in policy.state_dict().items()},
+                    "optimiser": optimiser.state_dict(),
+                    "scheduler": scheduler.state_dict(),
+                    "epoch": epoch,
+                    "step": step,
+                    "epoch_loss": float(np.mean(losses)) if losses else None,
+                    "val_loss": val_loss,
+                    "torch_rng": torch.get_rng_state(),
+                    "cuda_rng": torch.cuda.get_rng_state(device) if device.type == "cuda" else None,
+                    "window_rng": rng,
+                    "proprio_stats": normaliser.state(),
+                    "clipt": goals.clipt_ckpt,
+                    "clipt_sha256": goals.sha256,
+                },
+                tmp,
+            )
+            tmp.replace(ckpt_path)  # never a half-written checkpoint
+    if writer is not None:
+        writer.close()
+    return ckpt_path
+
+
+@torch.no_grad()
+def evaluate_windows(
+    policy: CBCPolicy, goals: Goals, arrays: PlayArrays, windows: np.ndarray, config: TabletopGCBCConfig
+) -> tuple[float, dict[str, float]]:
+    """Mean DLML loss and action metrics over held-out windows (no proprio noise)."""
+    policy.eval()
+    losses, weights, sampled, targets = [], [], [], []
+    gen = torch.Generator(goals.device).manual_seed(0)
+    for lo in range(0, len(windows), 64):
+        batch = windows[lo : lo + 64]
+        frames, proprio, actions, lens, first, last = batch_tensors(arrays, batch, config.frame_size, goals.device)
+        out_ = policy(frames, proprio, goals("val", first, last), lens)
+        losses.append(float(policy.loss(out_, actions, lens)))
+        weights.append(int(lens.sum()))
+        sampled.append(policy.actor.act(out_, generator=gen))
+        targets.append(pack_targets(actions, lens))
+    policy.train()
+    return float(np.average(losses, weights=weights)), action_metrics(torch.cat(sampled), torch.cat(targets))
+
+
+def add_arguments(p) -> None:
+    """``nlgoals train-tabletop`` flags."""
+    p.add_argument("--data", required=True, help="tabletop-play dataset directory (with rgb_static)")
+    p.add_argument("--clipt", required=True, help="CLIPT checkpoint for the visual goals (thesis: 2P)")
+    p.add_argument("--out", required=True, help="run directory (checkpoint.pt, log.csv, config.json)")
+    p.add_argument("--frame-size", type=int, default=224, help="policy frame size (thesis 224)")
+    p.add_argument("--hidden", type=int, default=2048, help="GRU hidden size (thesis 2048)")
+    p.add_argument("--window-min", type=int, default=16)
+    p.add_argument("--window-max", type=int, default=32)
+    p.add_argument("--window-stride", type=int, default=1, help="a window every this many states per epoch")
+    p.add_argument("--batch-size", type=int, default=16)
+    p.add_argument("--epochs", type=int, default=10)
+    p.add_argument("--lr", type=float, default=5e-5)
+    p.add_argument("--lr-schedule", choices=["constant", "cosine"], default="constant")
+    p.add_argument("--max-steps", type=int, default=None)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--precision", choices=["auto", "bf16", "fp32"], default="auto")
+    p.add_argument("--cache", default=None, help="decoded-frame and feature cache (default OUT/cache)")
+    p.set_defaults(run=_run)
+
+
+def _run(args) -> int:
+    config = TabletopGCBCConfig(
+        data=args.data,
+        clipt=args.clipt,
+        out=args.out,
+        policy=tabletop_policy_config(args.hidden),
+        frame_size=args.frame_size,
+        window_min=args.window_min,
+        window_max=args.window_max,
+        window_stride=args.window_stride,
+        batch_size=args.batch_size,
+        epochs=args.epochs,
+        lr=args.lr,
+        lr_schedule=args.lr_schedule,
+        max_steps=args.max_steps,
+        seed=args.seed,
+        precision=args.precision,
+        cache=args.cache,
+    )
+    print(f"wrote {train_tabletop_gcbc(config)}")
+    return 0
