@@ -293,3 +293,19 @@ def test_each_stage_is_one_command_on_tabletop_data(tiny_run, tmp_path):
     assert len(json.loads(chains.read_text())["completed"]) == 3
     with pytest.raises(ValueError, match="clipt.pt is not a tabletop policy checkpoint"):
         main([*ev[:3], str(c2 / "clipt.pt"), "--data", lang])
+
+
+def test_task_top_k_counts_any_episode_of_the_instructions_task():
+    from nlgoals.eval.clipt import task_top_k, top_k_accuracy
+
+    tasks = np.array([0, 0, 1, 2])
+    sim = np.array(
+        [
+            [0.5, 0.9, 0.1, 0.0],  # its twin of the same task first: a task hit, not an episode hit
+            [0.1, 0.2, 0.9, 0.8],  # two other tasks first: its task only at rank 3
+            [0.0, 0.0, 0.3, 0.1],
+            [0.9, 0.0, 0.0, 0.1],
+        ]
+    )
+    assert task_top_k(sim, tasks, ks=(1, 2, 3)) == {1: 0.5, 2: 0.75, 3: 1.0}
+    assert top_k_accuracy(sim, ks=(1,)) == {1: 0.25}

@@ -47,6 +47,16 @@ def top_k_accuracy(sim: np.ndarray, ks=TOP_K) -> dict[int, float]:
     return {k: float((rank < k).mean()) for k in ks}
 
 
+def task_top_k(sim: np.ndarray, tasks: np.ndarray, ks=TOP_K) -> dict[int, float]:
+    """For each k, the share of rows (instructions) whose k most similar trajectories include one
+    of the row's task: retrieval of the task rather than of the exact episode, which is what a
+    goal needs when many held-out episodes share a task."""
+    order = np.argsort(-sim, axis=1, kind="stable")
+    same = tasks[order] == tasks[:, None]
+    first = np.where(same.any(axis=1), same.argmax(axis=1), len(tasks))
+    return {k: float((first < k).mean()) for k in ks}
+
+
 def plot_similarity(sim: np.ndarray, path, title: str) -> None:
     """Fig 4.2-style heatmaps: the row-softmaxed probability and the similarity."""
     import matplotlib

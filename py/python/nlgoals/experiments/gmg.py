@@ -172,7 +172,9 @@ def _generate(out: Path, preset_name: str, episodes: int, val: int, seed: int, e
     nlgoals_rs.gen_dataset_main(argv)
 
 
-def _backbone(exp: GMGExperiment, out: Path, play: Path, progress: bool):
+def _backbone(exp, out: Path, play: Path, progress: bool, *, words: str = "babyai", pairs=None):
+    """The experiment's backbone: OpenCLIP, or the embedded one pre-trained once into
+    ``out/backbone`` on ``play`` (BabyAI's loaders, or ``pairs()``'s train/val batches)."""
     from nlgoals.backbones import load_backbone, load_backbone_file
 
     b = exp.backbone
@@ -186,20 +188,31 @@ def _backbone(exp: GMGExperiment, out: Path, play: Path, progress: bool):
 
     path = out / "backbone" / "backbone.pt"
     if not path.exists():
-        _log("pre-training the embedded backbone")
+        _log(f"pre-training the embedded backbone on {play.name}")
         pretrain_backbone(
             PretrainConfig(
                 data=str(play),
                 out=str(path),
-                model=EmbeddedConfig(emb_dim=b.emb_dim, image_size=b.frame_size),
+                model=EmbeddedConfig(emb_dim=b.emb_dim, image_size=b.frame_size, words=words),
                 batch_size=b.batch_size,
                 epochs=b.epochs,
                 lr=b.lr,
                 max_episodes=b.max_episodes,
             ),
             progress=progress,
+            **(pairs() if pairs else {}),
         )
     return load_backbone_file(path)
+
+
+#: The CLIPT checks' rows (thesis Table 4.3): label, checkpoint, mask.
+CLIPT_VARIANTS = (
+    ("CLIPT-2P (baseline)", "2p", "none"),
+    ("masked second half", "2p", "second_half"),
+    ("single phase", "single", "none"),
+    ("random pairs", "random", "none"),
+    ("CLIPT-1P", "1p", "none"),
+)
 
 
 def _clipt_stage(exp, out: Path, feats, ref: dict, progress: bool, extras=None) -> dict[str, Path]:
@@ -238,18 +251,13 @@ def _clipt_stage(exp, out: Path, feats, ref: dict, progress: bool, extras=None) 
     digest = hashlib.sha256(b"".join(paths[k].read_bytes() for k in sorted(paths))).hexdigest()
     key_path = out / "clipt" / "checks.sha256"
     if not key_path.exists() or key_path.read_text().strip() != digest:
-        for stale in [table_path, out / "clipt" / "task_classifier.md", *(out / "clipt").glob("umap-*.png")]:
+        derived = [out / "clipt" / "task_classifier.md", out / "clipt" / "task_top_k.md"]
+        for stale in [table_path, *derived, *(out / "clipt").glob("umap-*.png")]:
             stale.unlink(missing_ok=True)
     if not table_path.exists():
         ids = sample_ids(feats, c.sample, seed=0)
         rows = {}
-        for label, key, mask in (
-            ("CLIPT-2P (baseline)", "2p", "none"),
-            ("masked second half", "2p", "second_half"),
-            ("single phase", "single", "none"),
-            ("random pairs", "random", "none"),
-            ("CLIPT-1P", "1p", "none"),
-        ):
+        for label, key, mask in CLIPT_VARIANTS:
             model, _ = load_clipt(paths[key])
             model.set_mask(mask)
             sim = similarity(model, feats, ids)

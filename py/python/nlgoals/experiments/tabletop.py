@@ -28,9 +28,11 @@ import torch
 
 from nlgoals.experiments.config import from_dict, load_file, merge, preset
 from nlgoals.experiments.gmg import (
+    CLIPT_VARIANTS,
     SCALES,
     BackboneConfig,
     CLIPTStageConfig,
+    _backbone,
     _clipt_stage,
     _generate,
     _log,
@@ -142,38 +144,15 @@ EASY_TASKS = (
 )
 
 
-def _backbone(exp: TabletopExperiment, out: Path, lang: Path, progress: bool):
-    from nlgoals.backbones import load_backbone, load_backbone_file
-
-    b = exp.backbone
-    if b.kind == "openclip":
-        from nlgoals.backbones.openclip import OpenCLIPBackbone
-
-        return load_backbone(OpenCLIPBackbone.reference_for(b.openclip_model, b.openclip_pretrained))
-    if b.kind != "embedded":
-        raise ValueError(f"backbone.kind must be 'embedded' or 'openclip', got {b.kind!r}")
-    from nlgoals.backbones.embedded import EmbeddedConfig, PretrainConfig, pretrain_backbone
+def _goal_pairs(exp: TabletopExperiment, lang: Path) -> dict:
+    """The backbone's pre-training batches: the language windows' (last frame, instruction)."""
     from nlgoals.data.tabletop import PairBatches, goal_pairs
 
-    path = out / "backbone" / "backbone.pt"
-    if not path.exists():
-        _log("pre-training the embedded backbone on the language windows' goal frames")
-        train = PairBatches(*goal_pairs(lang, "train", b.frame_size), b.batch_size, seed=exp.seed)
-        val = PairBatches(*goal_pairs(lang, "val", b.frame_size), b.batch_size, seed=None)
-        pretrain_backbone(
-            PretrainConfig(
-                data=str(lang),
-                out=str(path),
-                model=EmbeddedConfig(emb_dim=b.emb_dim, image_size=b.frame_size, words="tabletop"),
-                batch_size=b.batch_size,
-                epochs=b.epochs,
-                lr=b.lr,
-            ),
-            progress=progress,
-            train=train,
-            val=val,
-        )
-    return load_backbone_file(path)
+    b = exp.backbone
+    return {
+        "train": PairBatches(*goal_pairs(lang, "train", b.frame_size), b.batch_size, seed=exp.seed),
+        "val": PairBatches(*goal_pairs(lang, "val", b.frame_size), b.batch_size, seed=None),
+    }
 
 
 def _train_gcbc(exp: TabletopExperiment, out: Path, play: Path, clipt: Path, progress: bool) -> Path:
@@ -265,7 +244,7 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
     )
     _generate(lang, "tabletop-lang", d.lang_episodes, d.lang_val_episodes, d.seed, cams)
     lap("data")
-    backbone = _backbone(exp, out, lang, progress)
+    backbone = _backbone(exp, out, lang, progress, words="tabletop", pairs=lambda: _goal_pairs(exp, lang))
     lap("backbone")
     feats = window_features(backbone, lang, out / "features", frame_size=exp.backbone.frame_size, progress=progress)
     clipt = _clipt_stage(exp, out, feats, backbone.reference(), progress, extras=_clipt_extras)
@@ -323,6 +302,10 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
         "CLIPT top-k accuracy on held-out language windows (thesis Table 4.3):",
         "",
         (out / "clipt" / "top_k.md").read_text(),
+        "The same pairs, counting a hit when a trajectory of the instruction's task is among the k nearest "
+        "(many held-out windows share a task, so exact-episode retrieval undercounts what a goal needs):",
+        "",
+        (out / "clipt" / "task_top_k.md").read_text(),
         "Task classifier on CLIPT-1P visual embeddings, tested on both modalities (appendix A.3; 3 seeds):",
         "",
         (out / "clipt" / "task_classifier.md").read_text(),
@@ -348,7 +331,20 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
 
 
 def _clipt_extras(exp: TabletopExperiment, out: Path, feats, paths: dict[str, Path]) -> None:
+    """The task classifier and ``clipt/task_top_k.md`` (task-level retrieval), each written once."""
+    from nlgoals.eval.clipt import sample_ids, similarity, task_top_k, top_k_table
+    from nlgoals.train.clipt import load_clipt
+
     task_classifier_table(out, feats, paths)
+    md = out / "clipt" / "task_top_k.md"
+    if not md.exists():
+        ids = sample_ids(feats, exp.clipt.sample, seed=0)
+        rows = {}
+        for label, key, mask in CLIPT_VARIANTS:
+            model, _ = load_clipt(paths[key])
+            model.set_mask(mask)
+            rows[label] = task_top_k(similarity(model, feats, ids), feats.task[ids])
+        md.write_text(top_k_table(rows) + "\n")
 
 
 def add_arguments(p) -> None:

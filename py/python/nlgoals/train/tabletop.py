@@ -86,20 +86,15 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-def config_from_dict(d: dict) -> TabletopGCBCConfig:
-    """Inverse of ``dataclasses.asdict``."""
-    d = dict(d)
-    d["policy"] = PolicyConfig(**d["policy"])
-    return TabletopGCBCConfig(**d)
-
-
 def load_tabletop_policy(path: str | os.PathLike) -> tuple[CBCPolicy, TabletopGCBCConfig, dict]:
     """A trained tabletop policy, its config and the raw checkpoint (CLIPT, backbone and proprio
     statistics inside)."""
     ckpt = read_checkpoint(path, "tabletop policy checkpoint", "policy")
     if ckpt.get("kind") != "tabletop-gcbc":
         raise ValueError(f"{path}: not a tabletop GCBC checkpoint (kind {ckpt.get('kind')!r})")
-    config = config_from_dict(ckpt["config"])
+    from nlgoals.experiments.config import from_dict
+
+    config = from_dict(TabletopGCBCConfig, ckpt["config"])
     policy = CBCPolicy(config.policy)
     policy.load_state_dict(ckpt["policy"])
     policy.eval()
