@@ -34,11 +34,11 @@ demo: develop
 ## test: set everything up, then run every test (Rust unit/integration, Python differential)
 test: develop
 	cargo test --release
-	$(BIN)/python -m pytest -n auto
+	$(BIN)/python -m pytest -n auto --dist loadgroup
 
 ## test-slow: the long sweeps kept out of CI (run before resolving an issue)
 test-slow: develop
-	$(BIN)/python -m pytest -n auto -m slow
+	$(BIN)/python -m pytest -n auto --dist loadgroup -m slow
 
 $(STAMP): py/requirements-dev.txt py/pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)

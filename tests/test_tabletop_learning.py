@@ -22,7 +22,8 @@ from nlgoals.data.tabletop import (
     window_rows,
 )
 
-pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+# One xdist worker runs the module, so the shared tiny pipeline is built once.
+pytestmark = pytest.mark.xdist_group("tabletop-tiny")
 
 
 @pytest.fixture(scope="module")
@@ -291,7 +292,7 @@ def test_each_stage_is_one_command_on_tabletop_data(tiny_run, tmp_path):
     chains = tmp_path / "eval" / "chains.json"
     assert main([*ev[:6], "--chains", "3", "--chain-steps", "4", "--out", str(chains)]) == 0
     assert len(json.loads(chains.read_text())["completed"]) == 3
-    with pytest.raises(ValueError, match="clipt.pt is not a tabletop policy checkpoint"):
+    with pytest.raises(ValueError, match=r"clipt\.pt is not a tabletop policy checkpoint"):
         main([*ev[:3], str(c2 / "clipt.pt"), "--data", lang])
 
 
