@@ -196,6 +196,28 @@ def test_step_by_step_rollout_equals_the_packed_forward_and_resets_per_env():
         CBCPolicy(PolicyConfig(actor="continuous"))
 
 
+def test_spec_sphere_makes_the_policy_see_only_the_goals_direction():
+    torch.manual_seed(0)
+    frames, proprio, lens = torch.randn(2, 3, 3, 40, 40), torch.randn(2, 3, 1), torch.tensor([3, 2])
+    spec = torch.randn(2, 6) * 0.01  # the scale of our CLIPT heads' outputs
+    sphere = CBCPolicy(PolicyConfig(spec_dim=6, hidden_dim=32, actor="dlml", num_actions=3, spec_sphere=True)).eval()
+    raw = CBCPolicy(PolicyConfig(spec_dim=6, hidden_dim=32, actor="dlml", num_actions=3)).eval()
+    raw.load_state_dict(sphere.state_dict())
+    with torch.no_grad():
+        small, large = sphere(frames, proprio, spec, lens)[0], sphere(frames, proprio, spec * 80, lens)[0]
+        assert torch.allclose(small, large, atol=1e-5)  # only the direction matters
+        assert not torch.allclose(raw(frames, proprio, spec, lens)[0], raw(frames, proprio, spec * 80, lens)[0])
+        # On the sphere the goal carries sqrt(d) of norm: flipping it moves the outputs far more
+        # than it does with the raw 0.01-scale vector.
+        moved = (sphere(frames, proprio, -spec, lens)[0] - small).abs().mean()
+        raw_moved = (raw(frames, proprio, -spec, lens)[0] - raw(frames, proprio, spec, lens)[0]).abs().mean()
+        assert moved > 10 * raw_moved
+        zero = sphere(frames, proprio, torch.zeros_like(spec), lens)[0]
+        assert torch.isfinite(zero).all()  # a zero goal stays zero rather than NaN
+        stepped = sphere.step(frames[:, 0], proprio[:, 0], spec * 80)[0]
+        assert torch.allclose(stepped[0], small[0], atol=1e-5)  # rollouts normalise the same way
+
+
 def test_contrastive_loss_is_the_symmetric_cross_entropy_of_scaled_cosines():
     v, t = torch.randn(5, 8, dtype=torch.float64), torch.randn(5, 8, dtype=torch.float64)
     scale = torch.tensor(3.0, dtype=torch.float64)

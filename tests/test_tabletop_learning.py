@@ -5,6 +5,7 @@ the whole ``reproduce tabletop --scale tiny`` pipeline."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -190,8 +191,11 @@ def test_reproduce_tabletop_tiny_runs_every_stage_and_resumes(tiny_run):
     _, config, raw = load_tabletop_policy(out / "gcbc" / "checkpoint.pt")
     assert config.policy.actor == "dlml" and config.policy.proprio == 8 and config.policy.num_actions == 7
     assert raw["clipt"]["config"]["phase"] == "2p" and raw["clipt"]["backbone"]["config"]["words"] == "tabletop"
+    assert config.policy.spec_sphere  # goals on one scale whichever head made them
     log = (out / "gcbc" / "log.csv").read_text().splitlines()
-    assert log[0].startswith("split,epoch,step,loss") and any(r.startswith("val,") for r in log)
+    assert log[0].startswith("split,epoch,step,loss") and log[0].endswith(",goal_gain")
+    val_rows = [r.split(",") for r in log if r.startswith("val,")]
+    assert val_rows and all(np.isfinite(float(r[-1])) for r in val_rows)
     stamp = (out / "gcbc" / "checkpoint.pt").stat().st_mtime_ns
     assert (
         reproduce_tabletop(exp, out, progress=False).read_text().split("Stage times")[0] == text.split("Stage times")[0]
@@ -268,6 +272,36 @@ def test_evaluation_scores_replayed_windows_as_the_oracle_does(tiny_run):
     still[..., 6] = 1.0
     done_still, _ = run_rollouts(ReplayPolicy(still), *args, max_steps=steps, reset_every=7)
     assert done_still.sum() == 0
+
+
+def test_goal_gain_is_zero_for_a_policy_blind_to_its_goal_and_positive_otherwise(tiny_run):
+    """``goal_gain`` (the validation loss with swapped goals minus the true goals') measures how
+    much the policy relies on its goal."""
+    from nlgoals.train.tabletop import evaluate_windows, load_tabletop_policy
+
+    _, out, _ = tiny_run
+    policy, config, raw = load_tabletop_policy(out / "gcbc" / "checkpoint.pt")
+    cache, sizes = Path(config.cache), tuple(sorted({config.frame_size, int(raw["clipt"]["frame_size"])}))
+    val = load_play(config.data, "val", sizes, ProprioNormaliser.from_dataset(config.data), cache, progress=False)
+
+    class DistinctGoals:
+        """A fixed random goal per first state (the tiny CLIPT's goals are nearly all alike)."""
+
+        device = torch.device("cpu")
+        table = torch.randn(len(val.proprio), config.policy.spec_dim, generator=torch.Generator().manual_seed(0))
+
+        def __call__(self, split, first, last):
+            return self.table[torch.from_numpy(first)]
+
+    windows = play_windows(val.lengths, 16, 32, 8, np.random.default_rng(0))[:64]
+    with torch.no_grad():
+        w = policy.gru.weight_ih_l0
+        w[:, : config.policy.spec_dim] = 0.0
+        _, blind = evaluate_windows(policy, DistinctGoals(), val, windows, config)
+        assert blind["goal_gain"] == pytest.approx(0.0, abs=1e-6)
+        w[:, : config.policy.spec_dim] = torch.randn_like(w[:, : config.policy.spec_dim])
+        _, seeing = evaluate_windows(policy, DistinctGoals(), val, windows, config)
+    assert abs(seeing["goal_gain"]) > 1e-3
 
 
 def test_each_stage_is_one_command_on_tabletop_data(tiny_run, tmp_path):

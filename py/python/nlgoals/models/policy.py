@@ -29,6 +29,11 @@ class PolicyConfig:
     actor: str = "discrete"
     num_actions: int = 7
     num_mixtures: int = 10
+    #: Put the specification on the sphere of radius sqrt(spec_dim) before the GRU. CLIPT's
+    #: contrastive loss fixes only the heads' directions: their norms are arbitrary, tiny next to
+    #: the perception's features and different per head (tabletop: visual 0.12, textual 0.21 for 2P,
+    #: 0.90 for 1P), so raw goals are ignored in training and out of scale at evaluation.
+    spec_sphere: bool = False
 
 
 def pack_targets(targets: torch.Tensor, seq_lens: torch.Tensor) -> torch.Tensor:
@@ -68,7 +73,10 @@ class CBCPolicy(nn.Module):
             frames = normalise(frames)
         lead = frames.shape[:-3]
         v = self.vision(frames.reshape(-1, *frames.shape[-3:])).reshape(*lead, -1)
-        return torch.cat([spec.float(), v, self.proprio(proprio)], dim=-1)
+        spec = spec.float()
+        if self.config.spec_sphere and spec.shape[-1] > 0:
+            spec = nn.functional.normalize(spec, dim=-1) * spec.shape[-1] ** 0.5
+        return torch.cat([spec, v, self.proprio(proprio)], dim=-1)
 
     def forward(self, frames: torch.Tensor, proprio: torch.Tensor, spec: torch.Tensor, seq_lens: torch.Tensor):
         """Actor outputs for every real step, in packed row order (see ``pack_targets``).

@@ -34,8 +34,11 @@ from nlgoals.train.cbc import lr_factor, use_bf16
 
 
 def tabletop_policy_config(hidden_dim: int = 2048) -> PolicyConfig:
-    """The thesis' CALVIN policy: 8-D proprio, DLML over 7 dims with K = 10 (256 bins in [-1, 1])."""
-    return PolicyConfig(spec_dim=0, hidden_dim=hidden_dim, proprio=8, actor="dlml", num_actions=7, num_mixtures=10)
+    """The thesis' CALVIN policy: 8-D proprio, DLML over 7 dims with K = 10 (256 bins in [-1, 1]);
+    goals on the sphere (``PolicyConfig.spec_sphere``), so visual, textual and random goals share a scale."""
+    return PolicyConfig(
+        spec_dim=0, hidden_dim=hidden_dim, proprio=8, actor="dlml", num_actions=7, num_mixtures=10, spec_sphere=True
+    )
 
 
 @dataclass
@@ -225,10 +228,12 @@ def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, prog
     with open(out / "log.csv", "w" if log_new else "a", newline="") as log_file:
         log = csv.writer(log_file)
         if log_new:
-            log.writerow(["split", "epoch", "step", "loss", "action_cos", "action_l1", "gripper_acc", "frames_per_s"])
+            metric_names = ["action_cos", "action_l1", "gripper_acc", "frames_per_s", "goal_gain"]
+            log.writerow(["split", "epoch", "step", "loss", *metric_names])
 
         def record(split: str, loss: float, metrics: dict, rate: float) -> None:
-            log.writerow([split, epoch, step, loss, *metrics.values(), rate])
+            names = ("action_cos", "action_l1", "gripper_acc")
+            log.writerow([split, epoch, step, loss, *(metrics[k] for k in names), rate, metrics.get("goal_gain", "")])
             log_file.flush()
             if writer is not None:
                 for k, v in {"loss": loss, **metrics}.items():
@@ -310,20 +315,28 @@ def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, prog
 def evaluate_windows(
     policy: CBCPolicy, goals: Goals, arrays: PlayArrays, windows: np.ndarray, config: TabletopGCBCConfig
 ) -> tuple[float, dict[str, float]]:
-    """Mean DLML loss and action metrics over held-out windows (no proprio noise)."""
+    """Mean DLML loss and action metrics over held-out windows (no proprio noise), and
+    ``goal_gain``: how much worse (nats per step) the loss gets when each window is given another
+    window's goal, i.e. how much the policy relies on its goal (0: it ignores it)."""
     policy.eval()
-    losses, weights, sampled, targets = [], [], [], []
+    losses, swapped, weights, sampled, targets = [], [], [], [], []
     gen = torch.Generator(goals.device).manual_seed(0)
     for lo in range(0, len(windows), 64):
         batch = windows[lo : lo + 64]
         frames, proprio, actions, lens, first, last = batch_tensors(arrays, batch, config.frame_size, goals.device)
-        out_ = policy(frames, proprio, goals("val", first, last), lens)
+        spec = goals("val", first, last)
+        out_ = policy(frames, proprio, spec, lens)
         losses.append(float(policy.loss(out_, actions, lens)))
+        # The windows are in random order, so the next one's goal is an unrelated goal.
+        swapped.append(float(policy.loss(policy(frames, proprio, spec.roll(1, 0), lens), actions, lens)))
         weights.append(int(lens.sum()))
         sampled.append(policy.actor.act(out_, generator=gen))
         targets.append(pack_targets(actions, lens))
     policy.train()
-    return float(np.average(losses, weights=weights)), action_metrics(torch.cat(sampled), torch.cat(targets))
+    loss = float(np.average(losses, weights=weights))
+    metrics = action_metrics(torch.cat(sampled), torch.cat(targets))
+    metrics["goal_gain"] = float(np.average(swapped, weights=weights)) - loss
+    return loss, metrics
 
 
 def add_arguments(p) -> None:
