@@ -274,6 +274,45 @@ def test_evaluation_scores_replayed_windows_as_the_oracle_does(tiny_run):
     assert done_still.sum() == 0
 
 
+def test_random_goals_are_fixed_per_row_of_the_whole_evaluation_however_it_is_chunked(tiny_run):
+    from nlgoals.eval.tabletop import Goals, load_evaluation_models, run_rollouts
+
+    class SpecRecorder(ReplayPolicy):
+        def step(self, frames, proprio, spec):
+            if self.t == 0:
+                self.first_spec = spec.clone()
+            return super().step(frames, proprio, spec)
+
+    _, out, _ = tiny_run
+    lang = nlgoals_rs.TabletopDataset(out / "data" / "tabletop-lang")
+    eps = [lang[int(i)] for i in range(4)]
+    _, pconfig, clipt, backbone, bb_size, norm = load_evaluation_models(out / "gcbc" / "checkpoint.pt")
+    goals = Goals(clipt, backbone, "random", pconfig.policy.spec_dim, 5)
+
+    def first_specs(part, first_row):
+        policy = SpecRecorder(np.zeros((len(part), 1, 7)))
+        robot, scene = (np.stack([eps[i][k][0] for i in part]) for k in ("robot_obs", "scene_obs"))
+        plans = [[lang.tasks[eps[i]["task"]]] for i in part]
+        run_rollouts(
+            policy,
+            goals,
+            norm,
+            (pconfig.frame_size, bb_size),
+            robot,
+            scene,
+            plans,
+            max_steps=1,
+            reset_every=0,
+            first_row=first_row,
+        )
+        return policy.first_spec
+
+    whole = first_specs([0, 1, 2, 3], 0)
+    halves = [first_specs([0, 1], 0), first_specs([2, 3], 2)]
+    assert torch.equal(torch.cat(halves), whole)
+    assert not torch.equal(halves[0], halves[1])
+
+
 def test_goal_gain_is_zero_for_a_policy_blind_to_its_goal_and_positive_otherwise(tiny_run):
     """``goal_gain`` (the validation loss with swapped goals minus the true goals') measures how
     much the policy relies on its goal."""
@@ -299,9 +338,11 @@ def test_goal_gain_is_zero_for_a_policy_blind_to_its_goal_and_positive_otherwise
         w[:, : config.policy.spec_dim] = 0.0
         _, blind = evaluate_windows(policy, DistinctGoals(), val, windows, config)
         assert blind["goal_gain"] == pytest.approx(0.0, abs=1e-6)
-        w[:, : config.policy.spec_dim] = torch.randn_like(w[:, : config.policy.spec_dim])
+        # Weights of the trained ones' scale, so the goal moves the GRU without saturating it.
+        gen = torch.Generator().manual_seed(1)
+        w[:, : config.policy.spec_dim] = w.std() * torch.randn(w.shape[0], config.policy.spec_dim, generator=gen)
         _, seeing = evaluate_windows(policy, DistinctGoals(), val, windows, config)
-    assert abs(seeing["goal_gain"]) > 1e-3
+    assert abs(seeing["goal_gain"]) > 1e-3, seeing
 
 
 def test_each_stage_is_one_command_on_tabletop_data(tiny_run, tmp_path):

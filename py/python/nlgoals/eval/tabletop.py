@@ -80,7 +80,7 @@ class Goals:
     @torch.no_grad()
     def spec(self, now: torch.Tensor, instructions: list[str], goal_feats, rows: np.ndarray) -> torch.Tensor:
         """(k, d) goals for the envs ``rows`` from their current frames' backbone features ``now``
-        (random goals: a fixed standard-normal vector per env)."""
+        (random goals: a fixed standard-normal vector per row of the whole evaluation)."""
         if self.modality == "textual":
             return self.clipt.textual(self.text(instructions).to(now.device), now)
         if self.modality == "visual":
@@ -105,13 +105,15 @@ def run_rollouts(
     reset_every: int,
     goal_feats: torch.Tensor | None = None,
     seed: int = 0,
+    first_row: int = 0,
     threads: int = 0,
     progress: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Run env ``i`` from (``robot_obs[i]``, ``scene_obs[i]``) through the tasks ``plans[i]`` in
     order, at most ``max_steps`` steps each, with no reset between them (CALVIN's chains; a plan
     of one task is the single-task protocol). A failed task ends its env's run. Returns the tasks
-    completed per env (n,) and the steps each completed task took (n, max plan length; -1 none)."""
+    completed per env (n,) and the steps each completed task took (n, max plan length; -1 none).
+    ``first_row`` is env 0's index in the whole evaluation: a random goal is fixed per such index."""
     n = len(plans)
     policy_size, backbone_size = frame_sizes
     params = list(policy.parameters()) if hasattr(policy, "parameters") else []
@@ -139,7 +141,7 @@ def run_rollouts(
             now = goals.backbone.encode_images(now)
             texts = [nlgoals_rs.tabletop_instructions(plans[r][stage[r]])[1] for r in rows]
             g = None if goal_feats is None else goal_feats[torch.from_numpy(rows).to(goal_feats.device)]
-            spec[torch.from_numpy(rows).to(device)] = goals.spec(now, texts, g, rows).to(spec.dtype)
+            spec[torch.from_numpy(rows).to(device)] = goals.spec(now, texts, g, rows + first_row).to(spec.dtype)
         frames = resize(obs[CAMERA], policy_size).to(device).permute(0, 3, 1, 2)
         proprio = torch.from_numpy(normaliser(obs["robot_obs"])).to(device)
         out = policy.step(frames, proprio, spec)
@@ -273,6 +275,7 @@ def evaluate_tabletop(ckpt_path, config: TabletopEvalConfig, path=None, *, progr
             reset_every=config.reset_every,
             goal_feats=goal_feats,
             seed=config.seed + lo,
+            first_row=lo,
             threads=config.threads,
             progress=progress,
         )
@@ -345,6 +348,7 @@ def evaluate_chains(ckpt_path, config: ChainEvalConfig, path=None, *, progress: 
             max_steps=config.max_steps,
             reset_every=config.reset_every,
             seed=config.seed + lo,
+            first_row=lo,
             threads=config.threads,
             progress=progress,
         )
