@@ -152,6 +152,10 @@ def batch_tensors(arrays: PlayArrays, windows: np.ndarray, size: int, device=Non
     )
 
 
+#: The columns ``action_metrics`` fills, in the log's order.
+ACTION_METRICS = ("action_cos", "action_l1", "gripper_acc")
+
+
 @torch.no_grad()
 def action_metrics(sampled: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
     """The reference's CALVIN metrics: cosine similarity of the 7-D actions, L1 over dims 0-5,
@@ -228,12 +232,11 @@ def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, prog
     with open(out / "log.csv", "w" if log_new else "a", newline="") as log_file:
         log = csv.writer(log_file)
         if log_new:
-            metric_names = ["action_cos", "action_l1", "gripper_acc", "frames_per_s", "goal_gain"]
-            log.writerow(["split", "epoch", "step", "loss", *metric_names])
+            log.writerow(["split", "epoch", "step", "loss", *ACTION_METRICS, "frames_per_s", "goal_gain"])
 
         def record(split: str, loss: float, metrics: dict, rate: float) -> None:
-            names = ("action_cos", "action_l1", "gripper_acc")
-            log.writerow([split, epoch, step, loss, *(metrics[k] for k in names), rate, metrics.get("goal_gain", "")])
+            row = [split, epoch, step, loss, *(metrics[k] for k in ACTION_METRICS), rate]
+            log.writerow([*row, metrics.get("goal_gain", "")])  # validation rows only
             log_file.flush()
             if writer is not None:
                 for k, v in {"loss": loss, **metrics}.items():
