@@ -313,7 +313,7 @@ def test_random_goals_are_fixed_per_row_of_the_whole_evaluation_however_it_is_ch
     assert not torch.equal(halves[0], halves[1])
 
 
-def test_goal_gain_is_zero_for_a_policy_blind_to_its_goal_and_positive_otherwise(tiny_run):
+def test_goal_gain_is_zero_for_a_policy_blind_to_its_goal_and_nonzero_otherwise(tiny_run):
     """``goal_gain`` (the validation loss with swapped goals minus the true goals') measures how
     much the policy relies on its goal."""
     from nlgoals.train.tabletop import evaluate_windows, load_tabletop_policy
