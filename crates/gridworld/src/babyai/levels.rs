@@ -1,6 +1,7 @@
 //! Every registered BabyAI level (Minigrid 3.1 ids and parameters) as data, and the mission
 //! generators that build them, each in Minigrid's exact RNG order.
 
+use super::confound::Goal;
 use super::instr::{Instr, Loc, ObjDesc, Scene};
 use super::roomgrid::{DoorSlot, Gen, GenError, GenResult};
 use crate::object::{Color, ObjId, ObjectType, WorldObj};
@@ -478,6 +479,26 @@ pub fn gen_scene<'b>(g: &'b Gen<'_>) -> Scene<'b> {
         agent_dir: g.agent_dir,
         agent_room: (g.room(i, j).top, g.room_size),
     }
+}
+
+/// The goal a generated level's mission describes and its distractors, for decorrelation
+/// ([`super::confound::Confound::decorrelate_scene`]); `None` where the level has no single goal
+/// among distractors (every level but the thesis' `Custom-GoToObj*`/`Custom-GoToColor*`, whose
+/// goal is the first object added and whose other objects are the distractors, in order).
+pub fn goal_of(g: &Gen<'_>, kind: &LevelKind) -> Option<Goal> {
+    let by_type = match kind {
+        LevelKind::CustomGoToObj { .. } => true,
+        LevelKind::CustomGoToColor { .. } => false,
+        _ => return None,
+    };
+    // Both levels are one room: every object went through `add_object(0, 0, ..)`.
+    let (&goal, distractors) = g.room(0, 0).objs.split_first()?;
+    let o = g.grid.obj(goal);
+    Some(Goal {
+        kind: by_type.then_some(o.kind),
+        color: (!by_type).then_some(o.color),
+        distractors: distractors.to_vec(),
+    })
 }
 
 /// Minigrid's `gen_mission` for `kind`: fills the world and returns the instruction.

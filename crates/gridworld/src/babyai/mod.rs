@@ -14,7 +14,7 @@ use crate::rng::NpRandom;
 use bot::{Advisor, Bot, BotError, BotMode};
 use confound::Confound;
 use instr::{Instr, Scene, Status, VerifyCtx};
-use levels::{gen_mission, validate_instrs, LevelConfig, LevelKind, PersistentState};
+use levels::{gen_mission, goal_of, validate_instrs, LevelConfig, LevelKind, PersistentState};
 use roomgrid::Gen;
 
 /// Generation attempts after which `reset` gives up (Minigrid would loop forever).
@@ -151,7 +151,10 @@ impl BabyAiEnv {
             let confound = &self.options.confound;
             let mut g = Gen::new(grid, c.room_size, c.num_rows, c.num_cols, &mut self.env.rng, confound);
             let attempt = gen_mission(&mut g, &c.kind, &mut self.persistent)
-                .and_then(|i| confound.check_scene(&g.grid).map(|_| i))
+                .and_then(|i| {
+                    let goal = if confound.decorrelate { goal_of(&g, &c.kind) } else { None };
+                    confound.decorrelate_scene(&mut g.grid, goal.as_ref()).map(|_| i)
+                })
                 .and_then(|mut i| validate_instrs(&g, &mut i, unblocking).map(|_| i));
             match attempt {
                 Ok(i) => break (g.grid, g.agent_pos, g.agent_dir, i),
