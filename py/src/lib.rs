@@ -8,7 +8,7 @@ mod tabletop;
 mod tabletop_dataset;
 
 use gridworld::babyai::bot::{BotError as CoreBotError, BotMode};
-use gridworld::babyai::confound::Confound;
+use gridworld::babyai::confound::{Confound, Decorrelation};
 use gridworld::babyai::levels::level_config;
 use gridworld::babyai::vec_env::{StepBuffers, VecEnv};
 use gridworld::babyai::{BabyAiEnv, LevelOptions, Solution};
@@ -822,7 +822,7 @@ fn render_tile<'py>(
 /// Create a BabyAI level by its Minigrid id (e.g. `"BabyAI-GoToLocal-v0"`), reset with `seed`.
 #[pyfunction]
 #[pyo3(signature = (level_id, seed=None, max_steps=None, agent_view_size=7, done_actions=false,
-                    confound=None, decorrelate=false))]
+                    confound=None, decorrelate=false, decorrelation="recolour"))]
 #[allow(clippy::too_many_arguments)]
 fn make(
     py: Python<'_>,
@@ -833,9 +833,17 @@ fn make(
     done_actions: bool,
     confound: Option<Vec<(String, String)>>,
     decorrelate: bool,
+    decorrelation: &str,
 ) -> PyResult<PyGridEnv> {
-    let (config, options) =
-        level_setup(level_id, max_steps, agent_view_size, done_actions, confound, decorrelate)?;
+    let (config, options) = level_setup(
+        level_id,
+        max_steps,
+        agent_view_size,
+        done_actions,
+        confound,
+        decorrelate,
+        decorrelation,
+    )?;
     let mut level = BabyAiEnv::new(config, options).map_err(env_err)?;
     let words = seed.map(seed_words).transpose()?;
     py.detach(|| level.reset(words.as_deref(), None)).map_err(env_err)?;
@@ -856,7 +864,7 @@ type SolvedSeeds<'py> = (
 /// episode lengths (uint32), success flags, and the bot's failure kind per episode (or None).
 #[pyfunction]
 #[pyo3(signature = (level_id, seeds, bot_mode="faithful", max_steps=None, agent_view_size=7, done_actions=false,
-                    confound=None, decorrelate=false))]
+                    confound=None, decorrelate=false, decorrelation="recolour"))]
 #[allow(clippy::too_many_arguments)]
 fn solve_seeds<'py>(
     py: Python<'py>,
@@ -868,9 +876,17 @@ fn solve_seeds<'py>(
     done_actions: bool,
     confound: Option<Vec<(String, String)>>,
     decorrelate: bool,
+    decorrelation: &str,
 ) -> PyResult<SolvedSeeds<'py>> {
-    let (config, options) =
-        level_setup(level_id, max_steps, agent_view_size, done_actions, confound, decorrelate)?;
+    let (config, options) = level_setup(
+        level_id,
+        max_steps,
+        agent_view_size,
+        done_actions,
+        confound,
+        decorrelate,
+        decorrelation,
+    )?;
     let mode = parse_bot_mode(bot_mode)?;
     let seeds = seeds.iter().map(seed_u128).collect::<PyResult<Vec<_>>>()?;
     let solved = py
@@ -903,8 +919,15 @@ fn level_ids(origin: Option<&str>) -> PyResult<Vec<&'static str>> {
     Ok(all_levels().into_iter().filter(|c| want.is_none_or(|w| c.origin == w)).map(|c| c.id).collect())
 }
 
-/// Parse `confound=[(type, colour), ...]` and `decorrelate` into a [`Confound`].
-fn parse_confound(confound: Option<Vec<(String, String)>>, decorrelate: bool) -> PyResult<Confound> {
+/// Parse `confound=[(type, colour), ...]`, `decorrelate` and `decorrelation` into a [`Confound`].
+fn parse_confound(
+    confound: Option<Vec<(String, String)>>,
+    decorrelate: bool,
+    decorrelation: &str,
+) -> PyResult<Confound> {
+    let procedure = Decorrelation::from_name(decorrelation).ok_or_else(|| {
+        PyValueError::new_err(format!("decorrelation must be 'recolour' or 'reject', got {decorrelation:?}"))
+    })?;
     let mut pairs = Vec::new();
     for (k, (t, c)) in confound.unwrap_or_default().iter().enumerate() {
         let kind = gridworld::ObjectType::from_name(t)
@@ -916,7 +939,7 @@ fn parse_confound(confound: Option<Vec<(String, String)>>, decorrelate: bool) ->
     if decorrelate && pairs.is_empty() {
         return Err(PyValueError::new_err("decorrelate=True needs confound pairs to break"));
     }
-    Confound::new(pairs, decorrelate).map_err(PyValueError::new_err)
+    Ok(Confound::new(pairs, decorrelate).map_err(PyValueError::new_err)?.with_decorrelation(procedure))
 }
 
 /// The level and its options from the keyword arguments `make` and `VecEnv` share.
@@ -927,9 +950,10 @@ fn level_setup(
     done_actions: bool,
     confound: Option<Vec<(String, String)>>,
     decorrelate: bool,
+    decorrelation: &str,
 ) -> PyResult<(gridworld::babyai::levels::LevelConfig, LevelOptions)> {
     let config = level_config_named(level_id)?;
-    let confound = parse_confound(confound, decorrelate)?;
+    let confound = parse_confound(confound, decorrelate, decorrelation)?;
     Ok((config, LevelOptions { max_steps, agent_view_size, done_actions, confound }))
 }
 
@@ -971,7 +995,8 @@ struct PyVecEnv {
 impl PyVecEnv {
     #[new]
     #[pyo3(signature = (level_id, num_envs, seed=None, max_steps=None, agent_view_size=7, done_actions=false,
-                        confound=None, decorrelate=false, bot_mode="faithful", autoreset=true))]
+                        confound=None, decorrelate=false, decorrelation="recolour", bot_mode="faithful",
+                        autoreset=true))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -983,11 +1008,19 @@ impl PyVecEnv {
         done_actions: bool,
         confound: Option<Vec<(String, String)>>,
         decorrelate: bool,
+        decorrelation: &str,
         bot_mode: &str,
         autoreset: bool,
     ) -> PyResult<Self> {
-        let (config, options) =
-            level_setup(level_id, max_steps, agent_view_size, done_actions, confound, decorrelate)?;
+        let (config, options) = level_setup(
+            level_id,
+            max_steps,
+            agent_view_size,
+            done_actions,
+            confound,
+            decorrelate,
+            decorrelation,
+        )?;
         let seed = seed.map(seed_u128).transpose()?;
         let bot_mode = parse_bot_mode(bot_mode)?;
         let mut inner = py.detach(|| VecEnv::new(config, options, num_envs, seed)).map_err(env_err)?;

@@ -150,8 +150,14 @@ def make(
     done_actions: bool = False,
     confound: list[tuple[str, str]] | None = None,
     decorrelate: bool = False,
+    decorrelation: str = "recolour",
 ) -> GridEnv:
-    """A BabyAI level by id, reset with ``seed`` (identical to Minigrid's for Minigrid ids)."""
+    """A BabyAI level by id, reset with ``seed`` (identical to Minigrid's for Minigrid ids).
+
+    ``confound`` pairs ``(type, colour)``; ``decorrelate`` breaks them (the test env), each scene then
+    showing a witness obtained by ``decorrelation``: ``"recolour"`` (the thesis reference's in-place
+    recolouring of the first eligible distractor) or ``"reject"`` (regenerate until one exists).
+    """
 
 def solve_seeds(
     level_id: str,
@@ -162,6 +168,7 @@ def solve_seeds(
     done_actions: bool = False,
     confound: list[tuple[str, str]] | None = None,
     decorrelate: bool = False,
+    decorrelation: str = "recolour",
 ) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint32], npt.NDArray[np.bool_], list[str | None]]:
     """The bot's episode for every seed, in parallel: ``(actions, lengths, success, error_kinds)``."""
 
@@ -181,6 +188,7 @@ class VecEnv:
         done_actions: bool = False,
         confound: list[tuple[str, str]] | None = None,
         decorrelate: bool = False,
+        decorrelation: str = "recolour",
         bot_mode: str = "faithful",
         autoreset: bool = True,
     ) -> None: ...

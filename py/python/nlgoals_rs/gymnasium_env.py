@@ -69,6 +69,7 @@ class BabyAIEnv(gymnasium.Env):
         confound: list[tuple[str, str]] | None = None,
         decorrelate: bool = False,
         done_actions: bool = False,
+        decorrelation: str = "recolour",
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
@@ -78,6 +79,7 @@ class BabyAIEnv(gymnasium.Env):
             "agent_view_size": agent_view_size,
             "confound": confound,
             "decorrelate": decorrelate,
+            "decorrelation": decorrelation,
             "done_actions": done_actions,
         }
         self.render_mode = render_mode
