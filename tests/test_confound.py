@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+
 import numpy as np
 import pytest
 
@@ -50,10 +52,11 @@ def test_confound_keys_are_red_and_red_objects_are_keys(level_id):
             assert (t == KEY) == (c == RED), f"{level_id} seed {seed}: {objects(env)}"
 
 
-def test_decorrelate_goal_key_never_red_and_a_red_distractor_always():
-    env = nlgoals_rs.make("Custom-GoToObjK-v0", seed=0, confound=CONFOUND, decorrelate=True)
+def red_histogram(env, seeds=range(10_000), digest=None):
+    """Scenes of ``Custom-GoToObjK-v0`` by number of red non-keys (1, 2, 3), checking that the key is
+    never red and some non-key always is; ``digest`` is fed every scene."""
     red_counts = np.zeros(4, int)
-    for seed in range(10_000):
+    for seed in seeds:
         env.reset(seed=seed)
         objs = objects(env)
         keys = [c for t, c in objs if t == KEY]
@@ -61,8 +64,136 @@ def test_decorrelate_goal_key_never_red_and_a_red_distractor_always():
         reds = sum(c == RED and t != KEY for t, c in objs)
         assert reds >= 1, f"seed {seed}: {objs}"
         red_counts[reds] += 1
-    # Not degenerate: several red distractors happen too.
-    assert red_counts[2] > 0 and red_counts[1] > red_counts[3]
+        if digest is not None:
+            digest.update(scene_bytes(env))
+    return red_counts
+
+
+def scene_bytes(env):
+    return env.grid_encoding().tobytes() + bytes([*env.agent_pos, env.agent_dir]) + env.mission.encode()
+
+
+def assert_distribution(counts, probs):
+    """Every bin within 4.5 standard errors of its probability (a false alarm ~1e-5 per bin)."""
+    n = counts.sum()
+    probs = np.asarray(probs, float)
+    se = np.sqrt(probs * (1 - probs) / n)
+    assert (np.abs(counts / n - probs) <= 4.5 * se).all(), (counts.tolist(), (probs * n).round(1).tolist())
+
+
+#: The reference's recolouring (3 distractors, each red with probability 1/3; none red -> one
+#: recoloured): 1/2/3 red objects with probabilities 20/27, 6/27, 1/27.
+RECOLOUR_PROBS = [0, 20 / 27, 6 / 27, 1 / 27]
+#: Rejection keeps the scenes with at least one red distractor: 12/19, 6/19, 1/19.
+REJECT_PROBS = [0, 12 / 19, 6 / 19, 1 / 19]
+
+
+def test_decorrelate_recolours_like_the_reference_by_default():
+    env = nlgoals_rs.make("Custom-GoToObjK-v0", seed=0, confound=CONFOUND, decorrelate=True)
+    counts = red_histogram(env)
+    print("recolour 1/2/3 red:", counts[1:].tolist())
+    assert_distribution(counts, RECOLOUR_PROBS)
+    explicit = nlgoals_rs.make(
+        "Custom-GoToObjK-v0", seed=0, confound=CONFOUND, decorrelate=True, decorrelation="recolour"
+    )
+    for seed in range(200):
+        env.reset(seed=seed)
+        explicit.reset(seed=seed)
+        assert scene_bytes(env) == scene_bytes(explicit)
+
+
+#: SHA-256 of every scene of seeds 0..9999 (`scene_bytes`), recorded before decorrelation had
+#: procedures (commit 71f0d3b): rejection must keep generating exactly these.
+REJECT_DIGEST = "2af5333aba9b6c76"
+REJECT_FIRST_SEEDS = [
+    "dd5da609bc406876",
+    "111a064b406b9a92",
+    "ded4c8b0f6ad651c",
+    "d3d1fa094ba16a89",
+    "14d0ec199888d9d1",
+]
+
+
+def test_decorrelate_by_rejection_is_unchanged():
+    env = nlgoals_rs.make("Custom-GoToObjK-v0", seed=0, confound=CONFOUND, decorrelate=True, decorrelation="reject")
+    for seed, want in enumerate(REJECT_FIRST_SEEDS):
+        env.reset(seed=seed)
+        assert hashlib.sha256(scene_bytes(env)).hexdigest()[:16] == want, f"seed {seed}"
+    digest = hashlib.sha256()
+    counts = red_histogram(env, digest=digest)
+    print("reject 1/2/3 red:", counts[1:].tolist())
+    assert digest.hexdigest()[:16] == REJECT_DIGEST
+    assert counts.tolist() == [0, 6301, 3169, 530]  # as recorded before the change
+    assert_distribution(counts, REJECT_PROBS)
+
+
+@pytest.mark.parametrize("decorrelation", ["recolour", "reject"])
+def test_the_inversion_go_to_red_never_a_red_key_and_always_a_non_red_key(decorrelation):
+    env = nlgoals_rs.make(
+        "Custom-GoToColorR-v0", seed=0, confound=CONFOUND, decorrelate=True, decorrelation=decorrelation
+    )
+    key_counts = np.zeros(4, int)
+    for seed in range(10_000):
+        env.reset(seed=seed)
+        objs = objects(env)
+        reds = [t for t, c in objs if c == RED]
+        assert len(reds) == 1 and reds[0] != KEY, f"seed {seed}: {objs}"
+        keys = sum(t == KEY for t, c in objs)  # none of them red
+        assert keys >= 1, f"seed {seed}: {objs}"
+        key_counts[keys] += 1
+    assert_distribution(key_counts, RECOLOUR_PROBS if decorrelation == "recolour" else REJECT_PROBS)
+
+
+GREEN = COLOR_TO_IDX["green"]
+BALL_GREEN = [("ball", "green")]
+
+
+def test_another_pair_confounded_every_ball_green_and_every_green_object_a_ball():
+    env = nlgoals_rs.make("Custom-GoToObjBl-v0", seed=0, confound=BALL_GREEN)
+    for seed in range(2_000):
+        env.reset(seed=seed)
+        for t, c in objects(env):
+            assert (t == BALL) == (c == GREEN), f"seed {seed}: {objects(env)}"
+
+
+@pytest.mark.parametrize("decorrelation", ["recolour", "reject"])
+def test_another_pair_decorrelated_in_both_directions(decorrelation):
+    kw = {"confound": BALL_GREEN, "decorrelate": True, "decorrelation": decorrelation}
+    by_type = nlgoals_rs.make("Custom-GoToObjBl-v0", seed=0, **kw)  # "go to the ball"
+    by_colour = nlgoals_rs.make("Custom-GoToColorG-v0", seed=0, **kw)  # "go to the green object"
+    for seed in range(2_000):
+        by_type.reset(seed=seed)
+        objs = objects(by_type)
+        assert (BALL, GREEN) not in objs, f"seed {seed}: {objs}"
+        assert any(c == GREEN and t != BALL for t, c in objs), f"seed {seed}: {objs}"
+        by_colour.reset(seed=seed)
+        objs = objects(by_colour)
+        assert (BALL, GREEN) not in objs, f"seed {seed}: {objs}"
+        assert any(t == BALL and c != GREEN for t, c in objs), f"seed {seed}: {objs}"
+
+
+def test_decorrelation_reaches_vec_env_solve_seeds_and_gymnasium():
+    kw = {"confound": CONFOUND, "decorrelate": True}
+    n, differ = 16, 0
+    for decorrelation in ("recolour", "reject"):
+        vec = nlgoals_rs.VecEnv("Custom-GoToObjK-v0", n, seed=100, decorrelation=decorrelation, **kw)
+        obs, _ = vec.reset(seed=100)
+        for i in range(n):
+            one = nlgoals_rs.make("Custom-GoToObjK-v0", seed=100 + i, decorrelation=decorrelation, **kw)
+            np.testing.assert_array_equal(obs["image"][i], one.reset(seed=100 + i)[0]["image"])
+            other = nlgoals_rs.make("Custom-GoToObjK-v0", seed=100 + i, decorrelation="reject", **kw)
+            differ += decorrelation == "recolour" and scene_bytes(one) != scene_bytes(other)
+        seeds = list(range(100, 100 + n))
+        _, lengths, _, _ = nlgoals_rs.solve_seeds("Custom-GoToObjK-v0", seeds, decorrelation=decorrelation, **kw)
+        for i, seed in enumerate(seeds):
+            one = nlgoals_rs.make("Custom-GoToObjK-v0", seed=seed, decorrelation=decorrelation, **kw)
+            assert len(one.solve()["actions"]) == lengths[i]
+    assert differ > 0
+    gym_env = pytest.importorskip("nlgoals_rs.gymnasium_env")
+    env = gym_env.BabyAIEnv("Custom-GoToObjK-v0", decorrelation="reject", **kw)
+    env.reset(seed=3)
+    ref = nlgoals_rs.make("Custom-GoToObjK-v0", seed=3, decorrelation="reject", **kw)
+    assert scene_bytes(env.native) == scene_bytes(ref)
 
 
 def test_confounded_levels_are_deterministic_per_seed():
@@ -92,14 +223,29 @@ def test_an_empty_confound_changes_nothing():
         ({"confound": [("key", "red"), ("ball", "red")]}, "repeats"),
         ({"confound": [("wall", "red")]}, "wall"),
         ({"decorrelate": True}, "needs confound pairs"),
+        ({"confound": CONFOUND, "decorrelate": True, "decorrelation": "recolor"}, "decorrelation must be"),
     ],
 )
 def test_bad_confounds_are_named(kwargs, message):
     with pytest.raises(ValueError, match=message):
         nlgoals_rs.make("Custom-GoToObjK-v0", seed=0, **kwargs)
+    with pytest.raises(ValueError, match=message):
+        nlgoals_rs.VecEnv("Custom-GoToObjK-v0", 1, **kwargs)
+    with pytest.raises(ValueError, match=message):
+        nlgoals_rs.solve_seeds("Custom-GoToObjK-v0", [0], **kwargs)
 
 
-def test_an_unsatisfiable_confound_errors_instead_of_hanging():
+@pytest.mark.parametrize("decorrelation", ["recolour", "reject"])
+def test_an_unsatisfiable_confound_errors_instead_of_hanging(decorrelation):
     # The only object is a red ball, so there is never a green non-ball object to keep.
     with pytest.raises(ValueError, match="generation failed"):
-        nlgoals_rs.make("BabyAI-GoToRedBallNoDists-v0", seed=0, confound=[("ball", "green")], decorrelate=True)
+        nlgoals_rs.make(
+            "BabyAI-GoToRedBallNoDists-v0",
+            seed=0,
+            confound=[("ball", "green")],
+            decorrelate=True,
+            decorrelation=decorrelation,
+        )
+    # "go to the red object" needs a non-red door, which no distractor can become.
+    with pytest.raises(ValueError, match="generation failed"):
+        nlgoals_rs.make("Custom-GoToColorR-v0", seed=0, confound=[("door", "red")], decorrelate=True)
