@@ -18,6 +18,7 @@ from tqdm import tqdm
 
 import nlgoals_rs
 from nlgoals.backbones import Backbone
+from nlgoals.reproducibility import pinned_threads
 
 #: ``info()["split"]`` codes.
 SPLITS = {"train": 0, "val": 1}
@@ -66,7 +67,13 @@ def encode_dataset(
     batch_size: int = 512,
     progress: bool = True,
 ) -> Features:
-    """Backbone features of every episode's first frame, last frame and instruction."""
+    """Backbone features of every episode's first frame, last frame and instruction, computed on
+    ``backbone.threads`` threads."""
+    with pinned_threads(backbone.threads):
+        return _encode(backbone, data, frame_size, text, batch_size, progress)
+
+
+def _encode(backbone: Backbone, data, frame_size: int, text: str, batch_size: int, progress: bool) -> Features:
     ds = nlgoals_rs.Dataset(data)
     info = ds.info()
     n, u = len(ds), backbone.emb_dim
@@ -125,11 +132,13 @@ def cached_features(
     backbone: Backbone, data: str | os.PathLike, cache_dir: str | os.PathLike, *, frame_size: int = 64, **kw
 ) -> Features:
     """``encode_dataset``, cached in ``cache_dir`` under the dataset's and backbone's digests. A
-    tabletop language dataset gives its windows' first/last frames and instructions instead."""
+    tabletop language dataset gives its windows' first/last frames and instructions instead (both
+    on ``backbone.threads`` threads)."""
     if is_tabletop(data):
         from nlgoals.data.tabletop import window_features
 
-        return window_features(backbone, data, cache_dir, frame_size=frame_size, progress=kw.get("progress", True))
+        with pinned_threads(backbone.threads):
+            return window_features(backbone, data, cache_dir, frame_size=frame_size, progress=kw.get("progress", True))
     manifest = Path(data) / "manifest.json"
     data_key = hashlib.sha256(manifest.read_bytes()).hexdigest()[:12] if manifest.exists() else "nomanifest"
     text = kw.get("text", "mission")

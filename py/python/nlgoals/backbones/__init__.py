@@ -39,6 +39,9 @@ class Backbone(nn.Module):
     """A frozen dual encoder: images and texts into one ``emb_dim``-wide space (un-normalised)."""
 
     emb_dim: int
+    #: Intra-op threads its feature extraction is pinned to, so the features' bits do not depend
+    #: on the caller's thread count (None: the caller's count, results may then depend on it).
+    threads: int | None = None
 
     def encode_images(self, frames: torch.Tensor, *, stats: str = "clip") -> torch.Tensor:
         """uint8 frames (N, 3, H, W) -> (N, emb_dim) features. ``stats="half"`` reproduces the

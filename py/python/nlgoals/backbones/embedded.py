@@ -30,6 +30,7 @@ from torch.nn import functional
 from tqdm import tqdm
 
 from nlgoals.backbones import Backbone, normalise, stats_for
+from nlgoals.reproducibility import pinned_threads
 
 # Every word Baby Language and our paraphraser can produce; anything else maps to <unk>.
 _WORDS = """
@@ -103,6 +104,10 @@ class EmbeddedConfig:
 
 class EmbeddedBackbone(Backbone):
     """The dual encoder (see the module docstring)."""
+
+    # Small enough for one thread; with more, MKL's small GEMMs and oneDNN's convolution weight
+    # gradient give other bits for other thread counts (``nlgoals.reproducibility``).
+    threads = 1
 
     def __init__(self, config: EmbeddedConfig):
         super().__init__()
@@ -231,10 +236,16 @@ def retrieval_accuracy(model: EmbeddedBackbone, loader, max_batches: int = 8) ->
 
 
 def pretrain_backbone(config: PretrainConfig, *, progress: bool = True, train=None, val=None) -> Path:
-    """Train the embedded backbone on (final frame, mission) pairs; writes ``config.out``.
+    """Train the embedded backbone on (final frame, mission) pairs; writes ``config.out``. It runs
+    on one thread, so the weights are the same bits whatever the caller's thread count.
 
     ``train`` and ``val`` replace the BabyAI loaders of ``config.data``: re-iterable sources of
     batches ``{"frames": uint8 (B, K, 3, H, W) whose last frame is the goal, "text": [str]}``."""
+    with pinned_threads(EmbeddedBackbone.threads):
+        return _pretrain(config, progress, train, val)
+
+
+def _pretrain(config: PretrainConfig, progress: bool, train, val) -> Path:
     out = Path(config.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(config.seed)

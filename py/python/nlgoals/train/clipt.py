@@ -22,6 +22,7 @@ from tqdm import tqdm
 from nlgoals.checkpoint import read_checkpoint
 from nlgoals.features import Features
 from nlgoals.models.clipt import CLIPT, CLIPTConfig
+from nlgoals.reproducibility import pinned_threads
 
 PHASES = ("1p", "2p", "single")
 
@@ -106,7 +107,13 @@ def mean_loss(model: CLIPT, features: Features, ids: np.ndarray, batch_size: int
 
 def train_clipt(config: CLIPTTrainConfig, features: Features, backbone_ref: dict, *, progress: bool = True) -> Path:
     """Train one phase; writes ``out/clipt.pt`` (best epoch) and ``out/log.csv``. A finished run
-    with the same configuration is reused, not retrained."""
+    with the same configuration is reused, not retrained. It runs on one thread (two MLPs: little to
+    gain from more), so the weights are the same bits whatever the caller's thread count."""
+    with pinned_threads(1):
+        return _train(config, features, backbone_ref, progress)
+
+
+def _train(config: CLIPTTrainConfig, features: Features, backbone_ref: dict, progress: bool) -> Path:
     if config.phase not in PHASES:
         raise ValueError(f"phase must be one of {PHASES}, got {config.phase!r}")
     out = Path(config.out)
