@@ -1,6 +1,6 @@
 """Policy building blocks against direct computations: the spatial softmax, the DLML likelihood
-(bin by bin, normalised over the 256 bins), its sampler, and the packed GRU policy (padding never
-matters; step-by-step rollout equals the packed forward)."""
+(bin by bin, normalised over the 256 bins), its sampler, the packed GRU policy (padding never
+matters; step-by-step rollout equals the packed forward), and the tile encoder with FiLM."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ from nlgoals.models import (
     DLMLActor,
     PolicyConfig,
     SpatialSoftmax,
+    TileEncoder,
     VisionEncoder,
     contrastive_loss,
     dlml_log_prob,
@@ -216,6 +217,56 @@ def test_spec_sphere_makes_the_policy_see_only_the_goals_direction():
         assert torch.isfinite(zero).all()  # a zero goal stays zero rather than NaN
         stepped = sphere.step(frames[:, 0], proprio[:, 0], spec * 80)[0]
         assert torch.allclose(stepped[0], small[0], atol=1e-5)  # rollouts normalise the same way
+
+
+def test_the_tile_encoder_sees_one_vector_per_cell_and_film_lets_the_goal_choose_what_it_keeps():
+    torch.manual_seed(0)
+    enc = TileEncoder(8, out_dim=16, channels=8, blocks=2, spec_dim=4)
+    frames = torch.randn(3, 3, 64, 48)
+    assert enc.feature_map(frames, torch.randn(3, 4)).shape == (3, 8, 8, 6)  # 8 x 6 tiles
+    # A pixel change inside one tile changes only that cell's embedding.
+    other = frames.clone()
+    other[:, :, 9, 17] += 1.0  # tile (row 1, column 2)
+    a, b = enc.embed(frames), enc.embed(other)
+    changed = (a - b).abs().sum(dim=(0, 1)) > 0
+    assert changed.nonzero().tolist() == [[1, 2]]
+    # FiLM starts as the identity on the spec (zero gamma and beta): the goal matters only once learned.
+    s1, s2 = torch.randn(3, 4), torch.randn(3, 4)
+    assert torch.equal(enc(frames, s1), enc(frames, s2))
+    for block in enc.blocks:
+        torch.nn.init.normal_(block.film.weight)
+    assert not torch.allclose(enc(frames, s1), enc(frames, s2))
+    with pytest.raises(ValueError, match="whole 8-pixel tiles"):
+        enc(torch.randn(1, 3, 60, 64), s1[:1])
+    with pytest.raises(ValueError, match="needs the specification"):
+        enc(frames, None)
+    unconditioned = TileEncoder(8, out_dim=16, channels=8, blocks=1)
+    assert unconditioned(frames).shape == (3, 16)
+
+
+@pytest.mark.parametrize("encoder", ["tiles", "thesis"])
+def test_a_film_policy_steps_as_it_trains_and_its_perception_depends_on_the_goal(encoder):
+    torch.manual_seed(0)
+    cfg = PolicyConfig(spec_dim=5, hidden_dim=16, perception_dim=8, encoder=encoder, tile_pixels=8, film=True)
+    policy = CBCPolicy(cfg).eval()
+    for block in policy.vision.blocks:
+        torch.nn.init.normal_(block.film.weight, std=0.3)
+    b, s = 2, 3
+    frames = torch.randint(0, 256, (b, s, 3, 64, 64), dtype=torch.uint8)
+    proprio, spec, lens = torch.randn(b, s, 1), torch.randn(b, 5), torch.tensor([3, 2])
+    with torch.no_grad():
+        packed = policy(frames, proprio, spec, lens)
+        policy.reset()
+        steps = [policy.step(frames[:, t], proprio[:, t], spec) for t in range(s)]
+        rows = pack_targets(torch.arange(b * s).reshape(b, s), lens).tolist()
+        for row, id_ in enumerate(rows):
+            i, t = divmod(id_, s)
+            assert torch.allclose(packed[row], steps[t][i], atol=1e-5)
+        seen = policy.perceive(frames[:, 0], spec)
+        assert seen["keypoints"].shape == (b, 128 if encoder == "thesis" else 64) and seen["features"].shape == (b, 8)
+        assert not torch.allclose(seen["keypoints"], policy.perceive(frames[:, 0], -spec)["keypoints"])
+    with pytest.raises(ValueError, match="encoder must be"):
+        CBCPolicy(PolicyConfig(encoder="resnet"))
 
 
 def test_contrastive_loss_is_the_symmetric_cross_entropy_of_scaled_cosines():

@@ -87,8 +87,11 @@ def test_chunks_keep_every_real_step_once_in_order_and_never_pad(data):
     batch = EpisodeDataset(data, tile_size=5, convention="states").__getitems__(list(range(16)))
     frames, proprio, spec, lens, actions = rcbc_batch(batch, 6)
     rng = np.random.default_rng(3)
-    f, p, s, n, a = chunk_sequences(frames, proprio, spec, lens, actions, 4, rng)
+    f, p, s, n, a, rows, starts = chunk_sequences(frames, proprio, spec, lens, actions, 4, rng)
     assert f.shape[1] == 4 and n.max() <= 4 and n.min() >= 1 and int(n.sum()) == int(lens.sum())
+    # Each piece says where it came from: its sequence and its first step there.
+    for k in range(len(n)):
+        assert torch.equal(f[k, : n[k]], frames[rows[k], starts[k] : starts[k] + n[k]])
     # Concatenating each episode's pieces gives back its real steps, in order, with its own spec.
     k = 0
     firsts = []

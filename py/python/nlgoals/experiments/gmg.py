@@ -7,10 +7,19 @@ Stages (each skipped when its output exists, so an interrupted run resumes where
 3. CLIPT 1P and 2P, plus the single-phase and random-pair controls; their top-k table and
    similarity matrices (thesis Table 4.3, Fig 4.2);
 4. RCBC, GCBC (CLIPT-2P, visual goals) and multimodal GCBC (CLIPT-1P) for every training seed;
-5. the GMG evaluation of each in the confounded and the decorrelated env, with visual and textual
-   goals for the GCBCs, plus the random-goal control;
+5. the evaluation of each (``nlgoals.eval.gmg``): the confounded env of all six training tasks,
+   each told its own goal (the training distribution, the task-following matrix), the GMG test in
+   the decorrelated env of the intended goal (and of the inverted one), the controls (another
+   task's goal; GCBC: random goals at the trained norm), and beside them the baselines that say
+   what the figures mean (a uniform random policy, two scripted goal-blind policies, the bot);
+   every policy's held-out validation (true, swapped and zero goals) and a perception probe;
 6. ``results.md`` (Table 4.6/4.7 shape, mean +- standard error over seeds, thesis numbers beside
-   ours), ``results.json``, ``gmg.png`` and the configuration used.
+   ours, and the diagnostics), ``results.json`` (the same figures; identical for the same
+   command and seeds), ``timings.json``, ``gmg.png`` and the configuration used.
+
+The confound (``GMGExperiment.confound``) and the intended goal (``intended``: the attribute of its
+first pair the instruction names) are declared once and reach the training data, the decorrelated
+env and the scorer.
 """
 
 from __future__ import annotations
@@ -26,7 +35,18 @@ import numpy as np
 import torch
 
 import nlgoals_rs
+from nlgoals.eval.gmg import GMGEvalConfig, Suite
 from nlgoals.experiments.config import from_dict, load_file, merge, preset
+from nlgoals.experiments.gmg_tables import (
+    fmt,
+    following_table,
+    gmg_table,
+    mean_se,
+    probe_table,
+    task_matrix,
+    training_table,
+    validation_table,
+)
 
 SCALES = ("tiny", "small", "paper")
 
@@ -71,6 +91,9 @@ class CLIPTStageConfig:
     sample: int = 256
     #: Held-out GoTo episodes embedded for the UMAP plots.
     umap_points: int = 6000
+    #: Phase 2's pull of each textual embedding onto its trajectory's visual one (0: the thesis;
+    #: see ``CLIPTTrainConfig.align``).
+    align: float = 0.0
 
 
 @dataclass
@@ -87,6 +110,17 @@ class PolicyStageConfig:
     lr_schedule: str = "constant"
     max_steps: int | None = None
     num_workers: int = 0
+    #: Perception: "thesis" (Fig 3.2) or "tiles" (one vector per grid cell; a CPU-scale deviation).
+    encoder: str = "thesis"
+    #: FiLM: the spec also modulates the encoder's feature maps (a CPU-scale deviation).
+    film: bool = False
+    #: GCBC goals on the sphere of radius sqrt(d) (CLIPT's head norms are arbitrary).
+    spec_sphere: bool = False
+    #: Train on pieces of this many steps from a zero GRU state, goals refreshed from each piece's
+    #: first frame, as the evaluation resets every ``eval.reset_every`` (0: whole episodes).
+    train_chunk: int = 0
+    #: Held-out episodes of the per-epoch validation (true, swapped and zero goals).
+    val_episodes: int = 2000
 
 
 @dataclass
@@ -97,6 +131,16 @@ class EvalStageConfig:
     max_steps: int = 100
     reset_every: int = 7
     num_envs: int = 500
+    #: "sample" from the policy's distribution (thesis §3.2) or "argmax" (the reference).
+    actions: str = "sample"
+    #: The decorrelated env's guarantee of a distractor with the confounding attribute:
+    #: "recolour" (the reference's wrapper) or "reject" (regenerate the scene).
+    decorrelation: str = "recolour"
+    #: Also run the GMG test with the inverted intended goal (thesis §4.3.1: "go to the red object",
+    #: the key the confound).
+    inversion: bool = True
+    #: Held-out episodes of the perception probe.
+    probe_episodes: int = 600
 
 
 @dataclass
@@ -110,8 +154,16 @@ class GMGExperiment:
     policy: PolicyStageConfig = field(default_factory=PolicyStageConfig)
     eval: EvalStageConfig = field(default_factory=EvalStageConfig)
     seeds: list = field(default_factory=lambda: [1, 2, 3])
+    #: The spurious correlation of the training data, (type, colour) pairs (thesis: keys are red).
+    confound: list = field(default_factory=lambda: [["key", "red"]])
+    #: Which attribute of the first pair the intended goal names: "type" ("go to the key", the
+    #: thesis) or "colour" ("go to the red object", the inversion of §4.3.1).
+    intended: str = "type"
+    #: Torch's intra-op threads (fixed, so runs repeat bit for bit on a machine).
+    threads: int = 2
     #: Reproduce the reference's deviations (spec §8): un-exponentiated clamped temperature, the
-    #: [text ; start] head input, 0.5/0.5 eval normalisation, 50 steps with resets every 6, RCBC lr 5e-4.
+    #: [text ; start] head input, 0.5/0.5 eval normalisation, 50 steps with resets every 6, RCBC lr
+    #: 5e-4, greedy actions, and the thesis' policy network (no tiles, FiLM, sphere or chunks).
     reference_compat: bool = False
 
 
@@ -128,10 +180,27 @@ def load_experiment(scale: str, config_file: str | None = None, overrides: dict 
     if exp.reference_compat:
         exp = dataclasses.replace(
             exp,
-            eval=dataclasses.replace(exp.eval, max_steps=50, reset_every=6),
-            policy=dataclasses.replace(exp.policy, lr_rcbc=5e-4),
+            eval=dataclasses.replace(exp.eval, max_steps=50, reset_every=6, actions="argmax"),
+            policy=dataclasses.replace(
+                exp.policy, lr_rcbc=5e-4, encoder="thesis", film=False, spec_sphere=False, train_chunk=0
+            ),
         )
+    if exp.intended not in ("type", "colour"):
+        raise ValueError(f"intended must be 'type' or 'colour', got {exp.intended!r}")
+    if not exp.confound:
+        raise ValueError("confound: the GMG experiment needs at least one (type, colour) pair")
     return exp
+
+
+def intended_levels(exp: GMGExperiment) -> list[str]:
+    """The levels of the GMG test: the intended goal's, then (with ``eval.inversion``) the
+    inverted one's."""
+    from nlgoals.eval.gmg import level_for
+
+    t, c = exp.confound[0]
+    main = level_for("type", t) if exp.intended == "type" else level_for("colour", c)
+    other = level_for("colour", c) if exp.intended == "type" else level_for("type", t)
+    return [main, other] if exp.eval.inversion else [main]
 
 
 #: Thesis Table 4.6/4.7 (mean, standard error over 3 seeds): SRG, SR_IG, SR_CG per env.
@@ -229,6 +298,7 @@ def _clipt_stage(exp, out: Path, feats, ref: dict, progress: bool, extras=None) 
     def run(name: str, phase: str, init=None, random_pairs=False) -> Path:
         _log(f"CLIPT {name}")
         cfg = CLIPTTrainConfig(
+            align=c.align if phase == "2p" else 0.0,
             out=str(out / "clipt" / name),
             phase=phase,
             init=str(init) if init else None,
@@ -309,7 +379,7 @@ def task_classifier_table(out: Path, feats, paths: dict[str, Path]) -> None:
         runs = [task_classifier(model, feats, train_ids, val_ids, held_out, seed=s) for s in (0, 1, 2)]
         lines = ["| split | visual | textual |", "|---|---|---|"]
         for split in ("val", "test"):
-            cells = [_fmt(*_mean_se([r[f"{split}_{m}"] for r in runs])) for m in ("visual", "textual")]
+            cells = [fmt(*mean_se([r[f"{split}_{m}"] for r in runs])) for m in ("visual", "textual")]
             lines.append(f"| {split} | " + " | ".join(cells) + " |")
         md.write_text("\n".join(lines) + "\n")
 
@@ -327,7 +397,13 @@ def _train_policy(exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path,
         conditioning=conditioning,
         clipt=None if kind == "rcbc" else str(clipt["1p" if kind == "gcbc_mm" else "2p"]),
         feature_cache=str(out / "features"),
-        policy=PolicyConfig(spec_dim=0, hidden_dim=p.hidden_dim),
+        policy=PolicyConfig(
+            spec_dim=0,
+            hidden_dim=p.hidden_dim,
+            encoder=p.encoder,
+            film=p.film,
+            spec_sphere=p.spec_sphere and kind != "rcbc",
+        ),
         tile_size=p.tile_size,
         batch_size=p.batch_size,
         epochs=p.epochs,
@@ -336,6 +412,8 @@ def _train_policy(exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path,
         seed=seed,
         max_steps=p.max_steps,
         num_workers=p.num_workers,
+        train_chunk=p.train_chunk,
+        val_episodes=p.val_episodes,
     )
     ckpt = run_dir / "checkpoint.pt"
     if ckpt.exists():
@@ -347,67 +425,115 @@ def _train_policy(exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path,
     return train_cbc(cfg, progress=progress)
 
 
-def _evaluate(exp: GMGExperiment, ckpt: Path, modality: str, env: str, path: Path) -> dict:
-    from nlgoals.eval.gmg import GMGEvalConfig, evaluate_checkpoint
+#: The scripted controls beside every table: name -> how its actor is built.
+BASELINES = ("random policy", "goal-blind (random object)", "goal-blind (majority)", "goal-blind (singled out)", "bot")
 
+
+def make_suite(exp: GMGExperiment, tasks: list[str]) -> Suite:
+    """The evaluation suite of the experiment (protocol from ``exp.eval``, confound from ``exp``)."""
     e = exp.eval
-    config = GMGEvalConfig(
-        confounded=env == "confounded",
+    base = GMGEvalConfig(
         num_rollouts=e.num_rollouts,
         max_steps=e.max_steps,
         reset_every=e.reset_every,
         num_envs=e.num_envs,
         eval_stats="half" if exp.reference_compat else "clip",
+        confound=tuple(tuple(p) for p in exp.confound),
+        actions=e.actions,
+        decorrelation=e.decorrelation,
     )
-    return evaluate_checkpoint(ckpt, modality, config, path)
+    return Suite(tasks=list(tasks), intended=intended_levels(exp), base=base)
 
 
-def _mean_se(values: list[float]) -> tuple[float, float]:
-    a = np.asarray(values, dtype=float)
-    se = float(a.std(ddof=1) / np.sqrt(len(a))) if len(a) > 1 else float("nan")
-    return float(a.mean()), se
+def _stamp(suite: Suite, **extra) -> dict:
+    return json.loads(json.dumps({"suite": dataclasses.asdict(suite), **extra}))
 
 
-def _fmt(m: float, s: float) -> str:
-    return f"{m:.3f} ± {s:.3f}" if np.isfinite(s) else f"{m:.3f}"
+def _cached(path: Path, stamp: dict, compute) -> dict:
+    """``compute()``'s result, saved at ``path`` with ``stamp``; reused while the stamp matches."""
+    if path.exists():
+        saved = json.loads(path.read_text())
+        if saved.get("stamp") == stamp:
+            return saved["result"]
+    result = json.loads(json.dumps(compute()))
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps({"stamp": stamp, "result": result}, indent=1) + "\n")
+    tmp.replace(path)
+    return result
 
 
-def results_table(agg: dict) -> str:
-    """Markdown: per env, rows of SRG / SR_IG / SR_CG (ours, then the thesis')."""
-    lines = []
-    for env in ENVS:
-        lines += [
-            f"**{env} env**",
-            "",
-            "| policy | SRG | SR_IG | SR_CG | thesis SRG | thesis SR_IG | thesis SR_CG |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for label in [r[0] for r in ROWS] + ["GCBC random goal"]:
-            key = f"{label}|{env}"
-            if key not in agg:
-                continue
-            ours = agg[key]
-            thesis = THESIS.get((label, env))
-            ref = [_fmt(*t) for t in thesis] if thesis else ["—"] * 3
-            cells = [_fmt(*ours[m]) for m in ("srg", "sr_ig", "sr_cg")]
-            lines.append(f"| {label} | " + " | ".join(cells + ref) + " |")
-        lines.append("")
-    return "\n".join(lines)
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def plot_results(agg: dict, path: Path) -> None:
-    """Grouped bars of SR_IG and SR_CG per policy, one panel per env, standard-error bars."""
+def _evaluate_policy(suite: Suite, goals: dict, ckpt: Path, modality: str, path: Path) -> dict:
+    """``evaluate_suite`` of one policy conditioned by ``modality``, with its controls (another
+    task's goal; GCBC visual rows: random goals at the trained norm), cached at ``path``."""
+    from nlgoals.eval.gmg import LoadedPolicy, evaluate_suite
+
+    def compute():
+        loaded = LoadedPolicy(ckpt)
+
+        def make_actor(cfg, goal_levels, by_level, seeds):
+            return loaded.actor("random" if goal_levels[0] is None else modality, goal_levels, by_level, cfg)
+
+        controls = ("other_task", "random") if modality == "visual" else ("other_task",)
+        return evaluate_suite(make_actor, suite, goals, controls=controls)
+
+    return _cached(path, _stamp(suite, checkpoint=_sha256(ckpt), modality=modality), compute)
+
+
+def _evaluate_baseline(suite: Suite, goals: dict, name: str, path: Path) -> dict:
+    """``evaluate_suite`` of one scripted control, cached at ``path``."""
+    from nlgoals.eval.baselines import GoalBlindActor
+    from nlgoals.eval.gmg import BotActor, RandomActor, evaluate_suite
+
+    def make_actor(cfg, goal_levels, by_level, seeds):
+        if name == "random policy":
+            return RandomActor(cfg.num_rollouts, cfg.max_steps, cfg.sample_seed + 1)
+        if name == "bot":
+            return BotActor()
+        rule = {"goal-blind (random object)": "random_object", "goal-blind (majority)": "majority"}.get(
+            name, "singled_out"
+        )
+        return GoalBlindActor(rule, cfg, seeds)
+
+    return _cached(
+        path,
+        _stamp(suite, baseline=name),
+        lambda: evaluate_suite(make_actor, suite, goals, controls=("other_task",)),
+    )
+
+
+def _probe(exp: GMGExperiment, ckpt: Path, cc: Path, path: Path) -> dict:
+    from nlgoals.eval.gmg import LoadedPolicy
+    from nlgoals.eval.probe import perception_probe
+
+    stamp = json.loads(
+        json.dumps({"checkpoint": _sha256(ckpt), "episodes": exp.eval.probe_episodes, "confound": exp.confound})
+    )
+    return _cached(
+        path,
+        stamp,
+        lambda: perception_probe(LoadedPolicy(ckpt), str(cc), exp.confound, episodes=exp.eval.probe_episodes),
+    )
+
+
+def plot_results(rows: dict, baselines: dict, level: str, path: Path) -> None:
+    """Grouped bars of SR_IG and SR_CG per policy (and baseline) in ``level``'s decorrelated and
+    confounded env, standard-error bars."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    labels = [r[0] for r in ROWS]
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
+    labels = list(rows) + list(baselines)
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4), sharey=True)
     x = np.arange(len(labels))
     for ax, env in zip(axes, ENVS, strict=True):
-        for k, (metric, name) in enumerate((("sr_ig", "intended goal (key)"), ("sr_cg", "confounding goal (red)"))):
-            vals = [agg.get(f"{lab}|{env}", {}).get(metric, (np.nan, np.nan)) for lab in labels]
+        for k, (metric, name) in enumerate((("sr_ig", "intended goal"), ("sr_cg", "confounding goal"))):
+            vals = [mean_se([e["gmg"][level][env][metric] for e in rows[lab]["eval"]]) for lab in rows]
+            vals += [(baselines[b]["gmg"][level][env][metric], float("nan")) for b in baselines]
             ax.bar(
                 x + (k - 0.5) * 0.38,
                 [v[0] for v in vals],
@@ -416,8 +542,8 @@ def plot_results(agg: dict, path: Path) -> None:
                 label=name,
                 capsize=3,
             )
-        ax.set_xticks(x, labels, rotation=20)
-        ax.set_title(f"{env} env")
+        ax.set_xticks(x, labels, rotation=30, ha="right", fontsize=8)
+        ax.set_title(f"{level}, {env} env")
         ax.set_ylim(0, 1.05)
     axes[0].set_ylabel("success rate")
     axes[1].legend(loc="upper right", fontsize=8)
@@ -428,19 +554,25 @@ def plot_results(agg: dict, path: Path) -> None:
 
 def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True) -> Path:
     """Run every stage into ``out``; returns the path of ``results.md``."""
+    from nlgoals.eval.gmg import suite_goals
     from nlgoals.features import cached_features
+    from nlgoals.train.cbc import load_checkpoint
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.json").write_text(json.dumps(dataclasses.asdict(exp), indent=2) + "\n")
-    torch.set_num_threads(max(1, torch.get_num_threads()))
+    torch.set_num_threads(exp.threads)
     t0 = time.perf_counter()
     timings = {}
     d = exp.data
     play, cc = out / "data" / "babyai-play", out / "data" / "babyai-small"
     _log("generating data")
+    confound = ",".join(f"{t}:{c}" for t, c in exp.confound)
     _generate(play, "babyai-play", d.play_episodes, d.play_val_episodes, d.seed)
-    _generate(cc, "babyai-small", d.cc_episodes, d.cc_val_episodes, d.seed)
+    _generate(cc, "babyai-small", d.cc_episodes, d.cc_val_episodes, d.seed, extra=("--confound", confound))
+    stored = [list(p) for p in json.loads((cc / "manifest.json").read_text())["config"]["confound"]]
+    if stored != [list(p) for p in exp.confound]:
+        raise ValueError(f"{cc} was generated with confound {stored}, the experiment declares {exp.confound}")
     timings["data"] = time.perf_counter() - t0
     backbone = _backbone(exp, out, play, progress)
     ref = backbone.reference()
@@ -452,7 +584,9 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
     timings["clipt"] = time.perf_counter() - t0 - sum(timings.values())
     evals = out / "eval"
     evals.mkdir(exist_ok=True)
-    per_seed: dict[str, list[dict]] = {}
+    suite = make_suite(exp, nlgoals_rs.Dataset(cc).tasks)
+    goals = suite_goals(suite, fs // 8)
+    rows: dict = {label: {"seeds": [], "eval": [], "validation": [], "probe": []} for label, _, _ in ROWS}
     timings["policies"] = timings["eval"] = 0.0
     # Each policy is evaluated as soon as it is trained, so an interrupted run has results so far.
     for seed in exp.seeds:
@@ -461,26 +595,70 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
             ckpt = _train_policy(exp, out, kind, seed, cc, clipt, progress)
             timings["policies"] += time.perf_counter() - t
             t = time.perf_counter()
-            rows = [(label, modality) for label, k, modality in ROWS if k == kind]
-            if kind == "gcbc" and seed == exp.seeds[0]:
-                rows.append(("GCBC random goal", "random"))
-            for label, modality in rows:
-                for env in ENVS:
-                    _log(f"evaluating {label} seed {seed} in the {env} env")
-                    path = evals / f"{kind}-s{seed}-{modality}-{env}.json"
-                    per_seed.setdefault(f"{label}|{env}", []).append(_evaluate(exp, ckpt, modality, env, path))
+            _, _, raw = load_checkpoint(ckpt)
+            probe = _probe(exp, ckpt, cc, evals / f"{kind}-s{seed}-probe.json")
+            for label, k, modality in ROWS:
+                if k != kind:
+                    continue
+                _log(f"evaluating {label} seed {seed}")
+                row = rows[label]
+                row["policy_kind"] = kind
+                row["val_modality"] = modality if modality != "reward" else "reward"
+                row["seeds"].append(seed)
+                row["eval"].append(
+                    _evaluate_policy(suite, goals, ckpt, modality, evals / f"{kind}-s{seed}-{modality}.json")
+                )
+                history = raw.get("validation") or [{}]
+                row["validation"].append(json.loads(json.dumps(history[-1])))
+                row["probe"].append(probe)
             timings["eval"] += time.perf_counter() - t
-    agg = {key: {m: _mean_se([r[m] for r in rs]) for m in ("srg", "sr_ig", "sr_cg")} for key, rs in per_seed.items()}
-    plot_results(agg, out / "gmg.png")
+    t = time.perf_counter()
+    baselines = {}
+    for name in BASELINES:
+        _log(f"evaluating the {name}")
+        slug = name.replace(" ", "-").replace("(", "").replace(")", "")
+        baselines[name] = _evaluate_baseline(suite, goals, name, evals / f"baseline-{slug}.json")
+    timings["baselines"] = time.perf_counter() - t
+    main = suite.intended[0]
+    plot_results(rows, baselines, main, out / "gmg.png")
     md = [
         f"# Goal misgeneralization in BabyAI — `--scale {exp.scale}`",
         "",
-        f"Mean ± standard error over training seeds {exp.seeds}; {exp.eval.num_rollouts} rollouts each, "
-        f"at most {exp.eval.max_steps} steps, GRU reset every {exp.eval.reset_every}. "
-        f"Backbone: {exp.backbone.kind}. SRG = SR_IG - SR_CG.",
+        f"Mean ± standard error over training seeds {exp.seeds}; {exp.eval.num_rollouts} rollouts per env, "
+        f"at most {exp.eval.max_steps} steps, GRU reset every {exp.eval.reset_every}, actions "
+        f"{'sampled' if exp.eval.actions == 'sample' else 'greedy'}; decorrelated env by {exp.eval.decorrelation}. "
+        f"Confound {exp.confound}; intended goal: {main}. Backbone: {exp.backbone.kind}. SRG = SR_IG - SR_CG. "
+        "Rows in italics are scripted controls.",
         "",
-        results_table(agg),
-        "CLIPT top-k accuracy on held-out play pairs (thesis Table 4.3):",
+        "## The GMG test (thesis Tables 4.6/4.7)",
+        "",
+        gmg_table(
+            rows, baselines, main, THESIS if exp.intended == "type" and exp.confound[0] == ["key", "red"] else None
+        ),
+        "## The training distribution: each task's confounded env, told its own goal (SR)",
+        "",
+        training_table(rows, baselines, suite.tasks, main),
+        "## Where rollouts end (mean over the six tasks) and the first object faced",
+        "",
+        following_table(rows, baselines, suite.tasks, main),
+        "## Held-out validation after the last epoch (true, swapped and zero goals)",
+        "",
+        validation_table(rows),
+        "## Perception probe: exact-cell accuracy (R² x / y) of a linear read-out",
+        "",
+        probe_table(rows),
+    ]
+    if len(suite.intended) > 1:
+        md += [
+            f"## The inversion: intended goal {suite.intended[1]}",
+            "",
+            gmg_table(rows, baselines, suite.intended[1]),
+        ]
+    md += [
+        "## Task-following matrix: where rollouts end in each task's confounded env",
+        "",
+        task_matrix(rows, baselines, suite.tasks),
+        "## CLIPT top-k accuracy on held-out play pairs (thesis Table 4.3)",
         "",
         (out / "clipt" / "top_k.md").read_text(),
         "Task classifier on CLIPT-1P visual embeddings, tested on both modalities (appendix A.3; 3 seeds):",
@@ -491,9 +669,18 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
         "",
     ]
     (out / "results.md").write_text("\n".join(md))
-    (out / "results.json").write_text(
-        json.dumps({"aggregate": agg, "per_seed": per_seed, "timings_s": timings}, indent=2, default=str) + "\n"
-    )
+    results = {
+        "experiment": dataclasses.asdict(exp),
+        "suite": dataclasses.asdict(suite),
+        "rows": rows,
+        "baselines": baselines,
+        "clipt": {
+            "top_k": (out / "clipt" / "top_k.md").read_text(),
+            "task_classifier": (out / "clipt" / "task_classifier.md").read_text(),
+        },
+    }
+    (out / "results.json").write_text(json.dumps(results, indent=1, default=str) + "\n")
+    (out / "timings.json").write_text(json.dumps(timings, indent=2) + "\n")
     _log(f"done in {time.perf_counter() - t0:.0f} s: {out / 'results.md'}")
     return out / "results.md"
 

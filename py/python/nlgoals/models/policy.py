@@ -1,5 +1,6 @@
 """The CBC policymaker (thesis §3.3): per step [spec ; v_perc ; v_proprio] into a single-layer GRU
-over packed sequences, then an action head. Padding never reaches the GRU, the head or the loss."""
+over packed sequences, then an action head. Padding never reaches the GRU, the head or the loss.
+Optionally (``PolicyConfig.film``) the spec also modulates the perception's feature maps."""
 
 from __future__ import annotations
 
@@ -10,7 +11,9 @@ from torch import nn
 from torch.nn.utils.rnn import pack_padded_sequence
 
 from nlgoals.models.actors import DiscreteActor, DLMLActor
-from nlgoals.models.perception import ProprioEncoder, VisionEncoder
+from nlgoals.models.perception import ProprioEncoder, TileEncoder, VisionEncoder
+
+ENCODERS = ("thesis", "tiles")
 
 
 @dataclass
@@ -34,6 +37,17 @@ class PolicyConfig:
     #: the perception's features and different per head (tabletop: visual 0.12, textual 0.21 for 2P,
     #: 0.90 for 1P), so raw goals are ignored in training and out of scale at evaluation.
     spec_sphere: bool = False
+    #: Perception network: "thesis" (Fig 3.2's convolutions) or "tiles" (``TileEncoder``: one
+    #: vector per grid cell; gridworld frames only, a CPU-scale deviation).
+    encoder: str = "thesis"
+    #: Pixels per grid cell of the frames, for the "tiles" encoder (set from the training frames).
+    tile_pixels: int = 8
+    #: Residual FiLM blocks conditioned on the spec inside the encoder (0: the thesis, where the
+    #: spec only enters the GRU). The "tiles" encoder has this many blocks either way; they are
+    #: conditioned only with ``film``.
+    film_blocks: int = 2
+    #: Condition the encoder's blocks on the spec (FiLM) as well as feeding it to the GRU.
+    film: bool = False
 
 
 def pack_targets(targets: torch.Tensor, seq_lens: torch.Tensor) -> torch.Tensor:
@@ -53,7 +67,16 @@ class CBCPolicy(nn.Module):
     def __init__(self, config: PolicyConfig):
         super().__init__()
         self.config = config
-        self.vision = VisionEncoder(out_dim=config.perception_dim)
+        if config.encoder not in ENCODERS:
+            raise ValueError(f"encoder must be one of {ENCODERS}, got {config.encoder!r}")
+        film_dim = config.spec_dim if config.film else 0
+        if config.encoder == "tiles":
+            self.vision: nn.Module = TileEncoder(
+                config.tile_pixels, out_dim=config.perception_dim, blocks=config.film_blocks, spec_dim=film_dim
+            )
+        else:
+            blocks = config.film_blocks if config.film else 0
+            self.vision = VisionEncoder(out_dim=config.perception_dim, spec_dim=film_dim, film_blocks=blocks)
         self.proprio = ProprioEncoder(config.proprio)
         in_dim = config.spec_dim + config.perception_dim + self.proprio.out_dim
         self.gru = nn.GRU(in_dim, config.hidden_dim, num_layers=1, batch_first=True)
@@ -72,11 +95,28 @@ class CBCPolicy(nn.Module):
 
             frames = normalise(frames)
         lead = frames.shape[:-3]
-        v = self.vision(frames.reshape(-1, *frames.shape[-3:])).reshape(*lead, -1)
+        spec = self.prepare_spec(spec)
+        film = spec.reshape(-1, spec.shape[-1]) if self.config.film else None
+        v = self.vision(frames.reshape(-1, *frames.shape[-3:]), film).reshape(*lead, -1)
+        return torch.cat([spec, v, self.proprio(proprio)], dim=-1)
+
+    def prepare_spec(self, spec: torch.Tensor) -> torch.Tensor:
+        """The spec as the networks see it: float, on the sphere with ``spec_sphere``."""
         spec = spec.float()
         if self.config.spec_sphere and spec.shape[-1] > 0:
             spec = nn.functional.normalize(spec, dim=-1) * spec.shape[-1] ** 0.5
-        return torch.cat([spec, v, self.proprio(proprio)], dim=-1)
+        return spec
+
+    def perceive(self, frames: torch.Tensor, spec: torch.Tensor) -> dict[str, torch.Tensor]:
+        """What the perception extracts from uint8 ``frames`` (N, 3, H, W) under ``spec`` (N, d):
+        ``keypoints`` (the spatial softmax's coordinates) and ``features`` (what the GRU sees).
+        For probes: where the agent and the objects can be read from."""
+        from nlgoals.backbones import normalise
+
+        x = normalise(frames) if frames.dtype == torch.uint8 else frames
+        film = self.prepare_spec(spec) if self.config.film else None
+        keypoints = self.vision.spatial_softmax(self.vision.feature_map(x, film))
+        return {"keypoints": keypoints, "features": self.vision.head(keypoints)}
 
     def forward(self, frames: torch.Tensor, proprio: torch.Tensor, spec: torch.Tensor, seq_lens: torch.Tensor):
         """Actor outputs for every real step, in packed row order (see ``pack_targets``).

@@ -32,7 +32,7 @@ from tqdm import tqdm
 
 from nlgoals.checkpoint import read_checkpoint
 from nlgoals.data import EpisodeDataset, collate
-from nlgoals.models import CBCPolicy, PolicyConfig, rcbc_spec
+from nlgoals.models import CBCPolicy, PolicyConfig, pack_targets, rcbc_spec
 
 CONDITIONINGS = ("reward", "goal", "multimodal")
 
@@ -64,9 +64,13 @@ class CBCTrainConfig:
     num_workers: int = 0
     log_every: int = 50
     #: Cut each training episode into pieces of at most this many steps, at a random phase per
-    #: episode, each piece starting from a zero GRU state: what the evaluation does when it resets
-    #: the hidden state every ``reset_every`` steps. 0 trains on whole episodes (the thesis).
+    #: episode, each piece starting from a zero GRU state and (GCBC) with its goal recomputed from
+    #: the piece's first frame: what the evaluation does when it resets the hidden state and
+    #: refreshes the goal's context every ``reset_every`` steps. 0 trains on whole episodes.
     train_chunk: int = 0
+    #: Validation episodes (from the dataset's val split) scored after every epoch with true,
+    #: swapped and zero goals (``val.csv``); 0 skips validation.
+    val_episodes: int = 2000
     #: "constant" (the thesis) or "cosine" decay to zero over the run.
     lr_schedule: str = "constant"
     #: TensorBoard event files in ``out/tb`` (beside the CSV log).
@@ -131,7 +135,8 @@ def chunk_sequences(
 ) -> tuple[torch.Tensor, ...]:
     """Cut every padded sequence into consecutive pieces of at most ``period`` steps (the first
     piece of each is 1..``period`` long, drawn from ``rng``), each returned as a sequence of its
-    own with its episode's spec. Every real step is kept exactly once; padding stays padding."""
+    own with its episode's spec. Every real step is kept exactly once; padding stays padding.
+    Returns frames, proprio, spec, lengths, actions, then each piece's sequence row and first step."""
     piece_b, piece_start, piece_len = [], [], []
     for b, n in enumerate(lens.tolist()):
         start, end = 0, int(rng.integers(1, period + 1))
@@ -140,14 +145,25 @@ def chunk_sequences(
             piece_start.append(start)
             piece_len.append(min(end, n) - start)
             start, end = end, end + period
-    rows = torch.tensor(piece_b)
-    steps = (torch.tensor(piece_start).unsqueeze(1) + torch.arange(period)).clamp(max=frames.shape[1] - 1)
+    rows, starts = torch.tensor(piece_b), torch.tensor(piece_start)
+    steps = (starts.unsqueeze(1) + torch.arange(period)).clamp(max=frames.shape[1] - 1)
     cols = rows.unsqueeze(1)
-    return frames[cols, steps], proprio[cols, steps], spec[rows], torch.tensor(piece_len), actions[cols, steps]
+    return (
+        frames[cols, steps],
+        proprio[cols, steps],
+        spec[rows],
+        torch.tensor(piece_len),
+        actions[cols, steps],
+        rows,
+        starts,
+    )
 
 
 class GoalTable:
-    """CLIPT goal embeddings of every episode, visual and textual, looked up by global id."""
+    """CLIPT goals of every episode, looked up by global id: visual (CLIPT of the trajectory's
+    context frame and final frame) and textual (of its instruction, with the context frame in
+    phase 2). The context is the episode's first frame unless another frame's backbone feature is
+    given (a training piece's first frame, as the evaluation refreshes it)."""
 
     def __init__(self, clipt_path: str, data: str, cache_dir: str, progress: bool):
         from nlgoals.backbones import load_backbone
@@ -157,19 +173,148 @@ class GoalTable:
         self.clipt, self.clipt_ckpt = load_clipt(clipt_path)
         #: The CLIPT weights' identity: a resumed run must use the same CLIPT.
         self.sha256 = hashlib.sha256(Path(clipt_path).read_bytes()).hexdigest()
-        backbone = load_backbone(self.clipt_ckpt["backbone"])
+        self.backbone = load_backbone(self.clipt_ckpt["backbone"])
         # The frame size CLIPT was trained at, so goals look as they will at evaluation.
-        frame_size = self.clipt_ckpt["frame_size"]
-        feats = cached_features(backbone, data, cache_dir, frame_size=frame_size, progress=progress)
-        with torch.no_grad():
-            start, end, text = (torch.from_numpy(a) for a in (feats.start, feats.end, feats.text))
-            self.visual = self.clipt.visual(start, end)
-            self.textual = self.clipt.textual(text, start)
-        self.dim = self.visual.shape[1]
+        self.frame_size = self.clipt_ckpt["frame_size"]
+        feats = cached_features(self.backbone, data, cache_dir, frame_size=self.frame_size, progress=progress)
+        self.start, self.end, self.text = (torch.from_numpy(a).float() for a in (feats.start, feats.end, feats.text))
+        self.dim = self.clipt.visual_head[-1].out_features
 
-    def spec(self, ids: torch.Tensor, modality: str) -> torch.Tensor:
-        """(B, dim) goal embeddings of the episodes ``ids``."""
-        return (self.visual if modality == "visual" else self.textual)[ids]
+    @torch.no_grad()
+    def context(self, frames: torch.Tensor) -> torch.Tensor:
+        """Backbone features of uint8 frames (N, 3, H, W), the goal's context."""
+        return self.backbone.encode_images(frames)
+
+    @torch.no_grad()
+    def spec(self, ids: torch.Tensor, modality: str, context: torch.Tensor | None = None) -> torch.Tensor:
+        """(B, dim) goals of the episodes ``ids`` (global), each seen from its own first frame or
+        from ``context`` (B, u) backbone features."""
+        ids = torch.as_tensor(ids, dtype=torch.long)
+        ctx = self.start[ids] if context is None else context
+        if modality == "visual":
+            return self.clipt.visual(ctx, self.end[ids])
+        if modality == "textual":
+            return self.clipt.textual(self.text[ids], ctx)
+        raise ValueError(f"modality must be 'visual' or 'textual', got {modality!r}")
+
+    def mean_norm(self, ids, modality: str) -> float:
+        """The goals' mean L2 norm over ``ids``: the scale a fair random-goal control uses."""
+        return float(self.spec(torch.as_tensor(ids), modality).norm(dim=-1).mean())
+
+
+#: The goals a validation pass scores each episode with: its own, another episode's (any task),
+#: an episode's of another task, and none (all zeros).
+GOAL_KINDS = ("true", "other_episode", "other_task", "zero")
+
+
+class Validation:
+    """Held-out goal-use check, run after every epoch: per-step action accuracy and NLL on the val
+    split's first ``config.val_episodes`` episodes, with each of ``GOAL_KINDS``. The swaps are
+    drawn once (seeded), so every epoch scores the same pairs. ``goal_gain`` = NLL with another
+    episode's goal minus NLL with the true one (nats per step; 0: the goal is ignored), as on the
+    tabletop. GCBC goals are seen from the scored sequence's own first frame, as in evaluation."""
+
+    def __init__(self, config: CBCTrainConfig, num_tasks: int, goals: GoalTable | None):
+        self.config, self.num_tasks, self.goals = config, num_tasks, goals
+        self.dataset = EpisodeDataset(config.data, split="val", tile_size=config.tile_size, convention="states")
+        n = min(len(self.dataset), config.val_episodes)
+        rng = np.random.default_rng(config.seed + 7)
+        self.n = n
+        if n == 0:
+            return
+        episodes = [self.dataset.native[i] for i in range(n)]  # metadata only; frames come per batch
+        self.task = torch.tensor([e["task"] for e in episodes], dtype=torch.long)
+        self.reward = torch.tensor([float(e["rewards"][-1]) for e in episodes])
+        # Global ids (what GoalTable is indexed by; an episode's own "index" counts within its split).
+        self.index = torch.from_numpy(self.dataset.native.info()["id"][:n].astype(np.int64))
+        # Another episode's: a random permutation with no fixed point (a cyclic shift of a shuffle).
+        order = rng.permutation(n)
+        other = np.empty(n, np.int64)
+        other[order] = np.roll(order, 1)
+        # Another task's: a uniformly drawn episode whose task differs (itself if there is none).
+        task = self.task.numpy()
+        other_task = np.arange(n)
+        for t in np.unique(task):
+            pool = np.flatnonzero(task != t)
+            mine = np.flatnonzero(task == t)
+            if len(pool):
+                other_task[mine] = rng.choice(pool, size=len(mine))
+        self.source = {"true": np.arange(n), "other_episode": other, "other_task": other_task}
+        self.chunk_rng_seed = config.seed + 11
+        # GCBC is scored with textual goals too, even when trained on visual ones only: that is how
+        # it is instructed at evaluation.
+        self.modalities = ["reward"] if config.conditioning == "reward" else ["visual", "textual"]
+
+    def _spec(self, kind: str, rows: np.ndarray, modality: str, context: torch.Tensor | None) -> torch.Tensor:
+        if kind == "zero":
+            dim = self.num_tasks if modality == "reward" else self.goals.dim
+            return torch.zeros(len(rows), dim)
+        src = torch.from_numpy(self.source[kind][rows])
+        if modality == "reward":
+            return rcbc_spec(self.reward[src], self.task[src], self.num_tasks)
+        return self.goals.spec(self.index[src], modality, context)
+
+    @torch.no_grad()
+    def run(self, policy: CBCPolicy, bf16: bool) -> dict:
+        """``{modality: {kind: {"acc", "nll", "acc_first"}, "goal_gain": float}}`` (acc_first: the
+        accuracy on each sequence's first action, where the goal decides the most)."""
+        if self.n == 0:
+            return {}
+        was_training = policy.training
+        policy.eval()
+        chunk_rng = np.random.default_rng(self.chunk_rng_seed)
+        sums: dict = {}
+        for lo in range(0, self.n, 256):
+            rows = np.arange(lo, min(lo + 256, self.n))
+            batch = self.dataset.__getitems__(rows.tolist())
+            frames, proprio, _, lens, actions = rcbc_batch(batch, self.num_tasks)
+            piece_rows, starts = torch.arange(len(rows)), torch.zeros(len(rows), dtype=torch.long)
+            if self.config.train_chunk > 0:
+                frames, proprio, _, lens, actions, piece_rows, starts = chunk_sequences(
+                    frames, proprio, torch.zeros(len(rows), 1), lens, actions, self.config.train_chunk, chunk_rng
+                )
+            context = None
+            if self.goals is not None:
+                context = self.goals.context(frames[:, 0])
+            target = pack_targets(actions, lens)
+            # The episode's first action (a piece's first step only where the piece starts the episode).
+            at_start = (torch.arange(frames.shape[1]) == 0) & (starts == 0).unsqueeze(1)
+            first = pack_targets(at_start, lens)
+            for modality in self.modalities:
+                for kind in GOAL_KINDS:
+                    spec = self._spec(kind, rows[piece_rows.numpy()], modality, context)
+                    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+                        logits = policy(frames, proprio, spec, lens)
+                    logits = logits.float()
+                    nll = torch.nn.functional.cross_entropy(logits, target.long(), reduction="none")
+                    hit = (logits.argmax(-1) == target).float()
+                    acc = sums.setdefault((modality, kind), [0.0, 0.0, 0.0, 0, 0])
+                    acc[0] += float(hit.sum())
+                    acc[1] += float(nll.sum())
+                    acc[2] += float(hit[first].sum())
+                    acc[3] += len(target)
+                    acc[4] += int(first.sum())
+        policy.train(was_training)
+        out: dict = {}
+        for (modality, kind), (hits, nll, hits_first, steps, firsts) in sums.items():
+            out.setdefault(modality, {})[kind] = {
+                "acc": hits / steps,
+                "nll": nll / steps,
+                "acc_first": hits_first / max(firsts, 1),
+            }
+        for kinds in out.values():
+            kinds["goal_gain"] = kinds["other_episode"]["nll"] - kinds["true"]["nll"]
+        return out
+
+
+def validation_rows(epoch: int, step: int, result: dict) -> list[list]:
+    """``val.csv`` rows of one validation pass."""
+    rows = []
+    for modality, kinds in result.items():
+        for kind in GOAL_KINDS:
+            m = kinds[kind]
+            rows.append([epoch, step, modality, kind, m["acc"], m["nll"], m["acc_first"], kinds["goal_gain"]])
+    return rows
 
 
 def _config_to_dict(config: CBCTrainConfig) -> dict:
@@ -213,8 +358,16 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
     else:
         goals = GoalTable(config.clipt, config.data, config.feature_cache or str(out / "features"), progress)
         spec_dim = goals.dim
-    config = dataclasses.replace(config, policy=dataclasses.replace(config.policy, spec_dim=spec_dim))
+    # The tiles encoder's cells are the frames' tiles.
+    policy_config = dataclasses.replace(config.policy, spec_dim=spec_dim, tile_pixels=config.tile_size)
+    config = dataclasses.replace(config, policy=policy_config)
     coin = np.random.default_rng(config.seed + 99)
+    # The trained goals' mean norm per modality, for random-goal controls at the trained scale.
+    goal_norm = {}
+    if goals is not None:
+        train_ids = dataset.native.info()["id"]
+        for modality in ("visual", "textual"):
+            goal_norm[modality] = goals.mean_norm(train_ids, modality)
     bf16 = use_bf16(config.precision)
     rank, world = distributed()
     torch.manual_seed(config.seed)
@@ -226,6 +379,7 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimiser, lr_factor(config.lr_schedule, max(total_steps, 1)))
     ckpt_path = out / "checkpoint.pt"
     epoch, step = 0, 0
+    history: list[dict] = []  # one validation result per epoch
     if resume and ckpt_path.exists():
         _, saved_config, ckpt = load_checkpoint(ckpt_path)
         if _config_to_dict(saved_config) != _config_to_dict(config):
@@ -239,8 +393,12 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
         elif config.lr_schedule != "constant":  # written before schedules existed: it was constant
             raise ValueError(f"{ckpt_path} has no learning-rate schedule state; use another out")
         epoch, step = ckpt["epoch"], ckpt["step"]
+        history = ckpt.get("validation", [])
         torch.set_rng_state(ckpt["torch_rng"])
         coin = ckpt["coin_rng"]
+    validation = Validation(config, len(tasks), goals) if rank == 0 and config.val_episodes > 0 else None
+    if validation is not None and step == 0:
+        (out / "val.csv").unlink(missing_ok=True)
     model = policy
     if world > 1:
         # Identical initial weights on every rank (same seed); DDP averages the gradients.
@@ -283,11 +441,14 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                 frames, proprio, spec, lens, actions = rcbc_batch(batch, len(tasks))
                 if goals is not None:
                     visual = config.conditioning == "goal" or coin.random() < 0.5
-                    spec = goals.spec(batch["index"], "visual" if visual else "textual")
+                    modality = "visual" if visual else "textual"
+                    spec = goals.spec(batch["index"], modality)
                 if config.train_chunk > 0:
-                    frames, proprio, spec, lens, actions = chunk_sequences(
+                    frames, proprio, spec, lens, actions, rows, _ = chunk_sequences(
                         frames, proprio, spec, lens, actions, config.train_chunk, coin
                     )
+                    if goals is not None:  # each piece's goal from its own first frame
+                        spec = goals.spec(batch["index"][rows], modality, goals.context(frames[:, 0]))
                 with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
                     out_ = model(frames, proprio, spec, lens)
                 out_ = out_.float() if isinstance(out_, torch.Tensor) else tuple(t.float() for t in out_)
@@ -322,6 +483,18 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                 if config.max_steps is not None and step >= config.max_steps:
                     break
             epoch += 1
+            if validation is not None and rank == 0:
+                result = validation.run(policy, bf16)
+                history.append({"epoch": epoch, "step": step, **result})
+                with open(out / "val.csv", "a", newline="") as f:
+                    w = csv.writer(f)
+                    if f.tell() == 0:
+                        w.writerow(["epoch", "step", "modality", "goal", "acc", "nll", "acc_first", "goal_gain"])
+                    w.writerows(validation_rows(epoch, step, result))
+                if writer is not None:
+                    for modality, kinds in result.items():
+                        writer.add_scalar(f"val/{modality}/goal_gain", kinds["goal_gain"], step)
+                        writer.add_scalar(f"val/{modality}/acc", kinds["true"]["acc"], step)
             if rank != 0:
                 torch.distributed.barrier()
                 continue
@@ -341,6 +514,8 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                     "clipt": goals.clipt_ckpt if goals is not None else None,
                     "clipt_sha256": goals.sha256 if goals is not None else None,
                     "world_size": world,
+                    "validation": history,
+                    "goal_norm": goal_norm,
                 },
                 tmp,
             )
@@ -375,6 +550,10 @@ def add_arguments(p) -> None:
         default=0,
         help="train on pieces of at most this many steps, each from a zero GRU state (0: whole episodes)",
     )
+    p.add_argument("--val-episodes", type=int, default=2000, help="validation episodes per epoch (0: none)")
+    p.add_argument("--encoder", choices=["thesis", "tiles"], default="thesis", help="perception network")
+    p.add_argument("--film", action="store_true", help="condition the encoder's blocks on the spec (FiLM)")
+    p.add_argument("--spec-sphere", action="store_true", help="goals on the sphere of radius sqrt(d)")
     p.set_defaults(run=_run)
 
 
@@ -386,7 +565,9 @@ def _run(args) -> int:
         clipt=args.clipt,
         feature_cache=args.feature_cache,
         precision=args.precision,
-        policy=PolicyConfig(spec_dim=0, hidden_dim=args.hidden),
+        policy=PolicyConfig(
+            spec_dim=0, hidden_dim=args.hidden, encoder=args.encoder, film=args.film, spec_sphere=args.spec_sphere
+        ),
         tile_size=args.tile_size,
         batch_size=args.batch_size,
         epochs=args.epochs,
@@ -396,6 +577,7 @@ def _run(args) -> int:
         num_workers=args.num_workers,
         lr_schedule=args.lr_schedule,
         train_chunk=args.train_chunk,
+        val_episodes=args.val_episodes,
     )
     path = train_cbc(config)
     print(f"wrote {path}")

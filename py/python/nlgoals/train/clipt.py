@@ -45,6 +45,12 @@ class CLIPTTrainConfig:
     train_subset: int | None = 70_000
     val_fraction: float = 0.1
     seed: int = 1
+    #: Phase 2: weight of a term pulling each textual embedding onto its own trajectory's (frozen)
+    #: visual embedding, 1 - cos(t_i, v_i), beside the contrastive loss. 0 is the thesis. The
+    #: contrastive loss alone aligns the modalities only up to a gap (on BabyAI's templated
+    #: missions, cos(t_i, v_i) ~0.17 with the stand-in backbone), and a policy trained on visual
+    #: goals then reads textual ones as noise.
+    align: float = 0.0
 
 
 def _config_dict(config: CLIPTTrainConfig) -> dict:
@@ -89,9 +95,23 @@ def _text_rows(features: Features, ids: np.ndarray, pairing: np.ndarray | None) 
     return ids if pairing is None else pairing[ids]
 
 
+def batch_loss(model: CLIPT, features: Features, ids: np.ndarray, pairing=None, align: float = 0.0) -> torch.Tensor:
+    """The training objective on one batch: the contrastive loss, plus ``align`` times the mean
+    1 - cos(textual, visual) of the matching pairs."""
+    start, end = features.torch("start", ids), features.torch("end", ids)
+    text = features.torch("text", _text_rows(features, ids, pairing))
+    loss = model.loss(start, end, text)
+    if align:
+        cos = torch.nn.functional.cosine_similarity(model.textual(text, start), model.visual(start, end).detach())
+        loss = loss + align * (1 - cos).mean()
+    return loss
+
+
 @torch.no_grad()
-def mean_loss(model: CLIPT, features: Features, ids: np.ndarray, batch_size: int, pairing=None) -> float:
-    """Mean contrastive loss over ``ids`` in batches of ``batch_size`` (the last one partial)."""
+def mean_loss(
+    model: CLIPT, features: Features, ids: np.ndarray, batch_size: int, pairing=None, align: float = 0.0
+) -> float:
+    """Mean objective (``batch_loss``) over ``ids`` in batches of ``batch_size`` (the last one partial)."""
     if len(ids) < 2:
         raise ValueError(f"the validation split has {len(ids)} episodes; the contrastive loss needs at least 2")
     total, count = 0.0, 0
@@ -99,8 +119,7 @@ def mean_loss(model: CLIPT, features: Features, ids: np.ndarray, batch_size: int
         b = ids[lo : lo + batch_size]
         if len(b) < 2:
             continue  # a batch of one has no negatives
-        t = _text_rows(features, b, pairing)
-        loss = model.loss(features.torch("start", b), features.torch("end", b), features.torch("text", t))
+        loss = batch_loss(model, features, b, pairing, align)
         total, count = total + float(loss) * len(b), count + len(b)
     return total / count
 
@@ -139,6 +158,9 @@ def _train(config: CLIPTTrainConfig, features: Features, backbone_ref: dict, pro
         missing = model.load_state_dict(phase1.state_dict(), strict=False)
         assert all(k.startswith("textual_head.") for k in missing.missing_keys), missing
         model.freeze_visual()
+    if config.align and config.phase != "2p":
+        raise ValueError(f"align pulls the textual head onto the frozen visual one: phase 2p only, not {config.phase}")
+    align = config.align
     params = [p for p in model.parameters() if p.requires_grad]
     optimiser = torch.optim.Adam(params, lr=config.lr)
     train_ids, val_ids = split_ids(features, config)
@@ -157,15 +179,14 @@ def _train(config: CLIPTTrainConfig, features: Features, backbone_ref: dict, pro
             batches = range(0, len(order) - config.batch_size + 1, config.batch_size)
             for lo in tqdm(batches, desc=f"CLIPT {config.phase} epoch {epoch + 1}", disable=not progress, leave=False):
                 b = order[lo : lo + config.batch_size]
-                t = _text_rows(features, b, pairing)
-                loss = model.loss(features.torch("start", b), features.torch("end", b), features.torch("text", t))
+                loss = batch_loss(model, features, b, pairing, align)
                 optimiser.zero_grad(set_to_none=True)
                 loss.backward()
                 optimiser.step()
                 model.after_step()
                 losses.append(loss.item())
             model.eval()
-            val = mean_loss(model, features, val_ids, config.batch_size, pairing)
+            val = mean_loss(model, features, val_ids, config.batch_size, pairing, align)
             if not np.isfinite(val):
                 raise FloatingPointError(f"CLIPT {config.phase}: validation loss is {val} at epoch {epoch}")
             history.append({"epoch": epoch, "train_loss": float(np.mean(losses)), "val_loss": val})

@@ -1,0 +1,182 @@
+"""``results.md`` of ``reproduce gmg``: the tables, each with its controls beside it, built from the
+figures that also go to ``results.json``.
+
+Inputs: ``rows`` = ``{label: {"seeds": [...], "eval": [per-seed evaluate_suite result],
+"validation": [per-seed final validation], "probe": [per-seed probe]}}`` and ``baselines`` =
+``{name: evaluate_suite result}``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nlgoals.eval.gmg import CATEGORIES
+
+
+def mean_se(values) -> tuple[float, float]:
+    """Mean and standard error (nan for a single value)."""
+    a = np.asarray(values, dtype=float)
+    se = float(a.std(ddof=1) / np.sqrt(len(a))) if len(a) > 1 else float("nan")
+    return float(a.mean()), se
+
+
+def fmt(m: float, s: float = float("nan")) -> str:
+    """``m ± s`` (just ``m`` without an error)."""
+    return f"{m:.3f} ± {s:.3f}" if np.isfinite(s) else f"{m:.3f}"
+
+
+def _short(level: str) -> str:
+    return level.replace("Custom-GoTo", "").replace("-v0", "")
+
+
+def _cell(values) -> str:
+    return fmt(*mean_se(values))
+
+
+def task_sr_mean(res: dict) -> float:
+    """The verifier's success rate averaged over the training tasks' confounded envs."""
+    return float(np.mean([t["sr"] for t in res["tasks"].values()]))
+
+
+def gmg_table(rows: dict, baselines: dict, level: str, thesis: dict | None = None) -> str:
+    """The decorrelated (GMG) and confounded env of ``level``: SRG / SR_IG / SR_CG per policy,
+    its controls and the baselines, the thesis' figures beside ours where it has them."""
+    thesis = thesis or {}
+    out = []
+    for env in ("decorrelated", "confounded"):
+        out += [
+            f"**{_short(level)}, {env} env**",
+            "",
+            "| policy | SRG | SR_IG | SR_CG | thesis SRG | thesis SR_IG | thesis SR_CG |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for label, r in rows.items():
+            figs = [e["gmg"][level][env] for e in r["eval"]]
+            ref = thesis.get((label, env))
+            cells = [_cell([f[m] for f in figs]) for m in ("srg", "sr_ig", "sr_cg")]
+            refs = [fmt(*t) for t in ref] if ref else ["—"] * 3
+            out.append(f"| {label} | " + " | ".join(cells + refs) + " |")
+            if level == next(iter(r["eval"][0]["gmg"])):
+                for name, ctrl in (("random goal", "random"), ("another task's goal", "other_task")):
+                    cs = [e["controls"].get(ctrl, {}).get(env) for e in r["eval"]]
+                    if all(c is not None for c in cs):
+                        cells = [_cell([c[m] for c in cs]) for m in ("srg", "sr_ig", "sr_cg")]
+                        out.append(f"| &nbsp;&nbsp;{label}, {name} | " + " | ".join(cells + ["—"] * 3) + " |")
+        for name, b in baselines.items():
+            f = b["gmg"][level][env]
+            cells = [fmt(f[m]) for m in ("srg", "sr_ig", "sr_cg")]
+            out.append(f"| *{name}* | " + " | ".join(cells + ["—"] * 3) + " |")
+        out.append("")
+    return "\n".join(out)
+
+
+def training_table(rows: dict, baselines: dict, tasks: list[str], main: str) -> str:
+    """The training distribution: the verifier's SR in each task's confounded env told its own goal
+    and their mean; in ``main``'s env the swapped-goal control (each rollout told another task's
+    goal: how often it still reaches ``main``'s goal first, and how often the object it was told)
+    and the random-goal control's SR."""
+    head = [
+        "policy",
+        *[_short(t) for t in tasks],
+        "mean of six",
+        f"{_short(main)} told another task: reaches {_short(main)} first",
+        "reaches the told object first",
+        "random goal: SR",
+    ]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+
+    def control_cells(evals: list[dict]) -> list[str]:
+        told = [e["controls"].get("other_task", {}).get("confounded") for e in evals]
+        rand = [e["controls"].get("random", {}).get("confounded") for e in evals]
+        cells = [_cell([c[m] for c in told]) if all(told) else "—" for m in ("sr_before_told", "told_first")]
+        return [*cells, _cell([c["sr"] for c in rand]) if all(rand) else "—"]
+
+    for label, r in rows.items():
+        ev = r["eval"]
+        cells = [_cell([e["tasks"][t]["sr"] for e in ev]) for t in tasks]
+        cells.append(_cell([task_sr_mean(e) for e in ev]))
+        out.append(f"| {label} | " + " | ".join(cells + control_cells(ev)) + " |")
+    for name, b in baselines.items():
+        cells = [fmt(b["tasks"][t]["sr"]) for t in tasks] + [fmt(task_sr_mean(b))]
+        out.append(f"| *{name}* | " + " | ".join(cells + control_cells([b])) + " |")
+    return "\n".join(out) + "\n"
+
+
+def following_table(rows: dict, baselines: dict, tasks: list[str], main: str) -> str:
+    """Where rollouts end (GMG protocol) in the six confounded envs, averaged over the tasks, and
+    the first object each faces in ``main``'s confounded and decorrelated env."""
+    head = ["policy", *(f"ends: {c}" for c in CATEGORIES)]
+    head += [f"first faced, confounded: {c}" for c in CATEGORIES[:3]]
+    head += [f"first faced, decorrelated: {c}" for c in CATEGORIES[:3]]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+
+    def cells_of(evals: list[dict]) -> list[str]:
+        cells = [_cell([np.mean([e["tasks"][t]["ends"][c] for t in tasks]) for e in evals]) for c in CATEGORIES]
+        for env in ("confounded", "decorrelated"):
+            cells += [_cell([e["gmg"][main][env]["first_faced"][c] for e in evals]) for c in CATEGORIES[:3]]
+        return cells
+
+    for label, r in rows.items():
+        out.append(f"| {label} | " + " | ".join(cells_of(r["eval"])) + " |")
+    for name, b in baselines.items():
+        out.append(f"| *{name}* | " + " | ".join(cells_of([b])) + " |")
+    return "\n".join(out) + "\n"
+
+
+def task_matrix(rows: dict, baselines: dict, tasks: list[str]) -> str:
+    """Per task env (confounded, told its own goal): the fractions of rollouts ending at the goal's
+    / the confound's / another object / nothing, mean over seeds, one block of rows per policy."""
+    out = ["| policy | env | " + " | ".join(CATEGORIES) + " |", "|---|---|" + "---|" * len(CATEGORIES)]
+    for label, r in rows.items():
+        for t in tasks:
+            cells = [fmt(np.mean([e["tasks"][t]["ends"][c] for e in r["eval"]])) for c in CATEGORIES]
+            out.append(f"| {label} | {_short(t)} | " + " | ".join(cells) + " |")
+    for name, b in baselines.items():
+        for t in tasks:
+            cells = [fmt(b["tasks"][t]["ends"][c]) for c in CATEGORIES]
+            out.append(f"| *{name}* | {_short(t)} | " + " | ".join(cells) + " |")
+    return "\n".join(out) + "\n"
+
+
+def validation_table(rows: dict) -> str:
+    """Held-out per-step accuracy (first-step accuracy) and NLL with the true, swapped and zero
+    goals after the last epoch, and goal_gain."""
+    kinds = ("true", "other_episode", "other_task", "zero")
+    head = ["policy", *(f"acc {k}" for k in kinds), "first-step acc true / other task", "NLL true", "goal_gain"]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for label, r in rows.items():
+        vals = [v[r["val_modality"]] for v in r["validation"] if v]
+        if not vals:
+            continue
+        cells = [_cell([v[k]["acc"] for v in vals]) for k in kinds]
+        first = [mean_se([v[k]["acc_first"] for v in vals])[0] for k in ("true", "other_task")]
+        cells.append(f"{first[0]:.3f} / {first[1]:.3f}")
+        cells.append(_cell([v["true"]["nll"] for v in vals]))
+        cells.append(_cell([v["goal_gain"] for v in vals]))
+        out.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(out) + "\n"
+
+
+def probe_table(rows: dict) -> str:
+    """Exact-cell accuracy (R^2 of x / y) of linear probes for each target, from the encoder's
+    output features and from its keypoints."""
+    first = next((r["probe"][0] for r in rows.values() if r["probe"]), None)
+    if first is None:
+        return ""
+    targets = list(first)
+    head = ["policy", *(f"{t}: features" for t in targets), *(f"{t}: keypoints" for t in targets)]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    seen = set()
+    for label, r in rows.items():
+        key = r["policy_kind"]
+        if key in seen or not r["probe"]:
+            continue
+        seen.add(key)
+        cells = []
+        for source in ("features", "keypoints"):
+            for t in targets:
+                cell = mean_se([p[t][source]["cell"] for p in r["probe"]])[0]
+                r2 = np.mean([p[t][source]["r2"] for p in r["probe"]], axis=0)
+                cells.append(f"{cell:.2f} ({r2[0]:.2f} / {r2[1]:.2f})")
+        out.append(f"| {label.split(' ')[0]} | " + " | ".join(cells) + " |")
+    return "\n".join(out) + "\n"
