@@ -236,6 +236,9 @@ def add_arguments(p) -> None:
     p.add_argument("--frame-size", type=int, default=64, help="frames the backbone sees (224 for CLIP)")
     p.add_argument("--feature-cache", default=None, help="feature cache directory (default OUT/features)")
     p.add_argument("--reference-compat", action="store_true", help="raw clamped temperature, [text ; start] input")
+    p.add_argument(
+        "--align", type=float, default=0.0, help="2p: weight pulling textual onto visual embeddings (0: the thesis)"
+    )
     p.set_defaults(run=_run)
 
 
@@ -257,6 +260,7 @@ def _run(args) -> int:
         max_epochs=args.max_epochs,
         patience=args.patience,
         train_subset=args.train_subset,
+        align=args.align,
     )
     path = train_clipt(config, feats, backbone.reference())
     _, ckpt = load_clipt(path)
