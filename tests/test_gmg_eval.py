@@ -17,6 +17,7 @@ from nlgoals.eval.gmg import (
     CONFOUND,
     DONE,
     GOAL,
+    LEVEL_GOALS,
     NONE,
     OTHER,
     Actor,
@@ -211,6 +212,13 @@ def test_a_suite_scores_every_env_and_control():
     )
     goals = {(lv, c): bot_goals(suite.config(lv, c), 8) for lv, c in suite.envs()}
     assert suite.other_tasks("Custom-GoToObjK-v0") == ["Custom-GoToColorG-v0"] * 8
+    six = Suite(tasks=[*LEVEL_GOALS], intended=["Custom-GoToObjK-v0"], base=suite.base)
+    # Under key<->red, "go to the red object" names the key too: never the swapped goal.
+    assert set(six.other_tasks("Custom-GoToObjK-v0")) == set(LEVEL_GOALS) - {
+        "Custom-GoToObjK-v0",
+        "Custom-GoToColorR-v0",
+    }
+    assert "Custom-GoToObjK-v0" not in six.other_tasks("Custom-GoToColorR-v0")
     calls = []
 
     def make_actor(cfg, goal_levels, by_level, seeds):

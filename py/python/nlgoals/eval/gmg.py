@@ -545,9 +545,20 @@ class Suite:
 
     def other_tasks(self, level: str) -> list[str]:
         """Rollout i's goal for the swapped-goal control in ``level``'s env: the other training
-        tasks in turn."""
-        others = [t for t in self.tasks if t != level]
+        tasks in turn, except the level's twins under the confound (in the confounded env "go to
+        the red object" names the key, so it is no other goal)."""
+        same = {level} | {t for t in self.tasks if _twins(level, t, self.base.confound)}
+        others = [t for t in self.tasks if t not in same]
+        if not others:
+            raise ValueError(f"no training task names another goal than {level} under {self.base.confound}")
         return [others[i % len(others)] for i in range(self.base.num_rollouts)]
+
+
+def _twins(a: str, b: str, confound) -> bool:
+    """Whether levels ``a`` and ``b`` name the two attributes of one confound pair (under it they
+    pick the same objects)."""
+    pair_sides = [{("type", t), ("colour", c)} for t, c in _pairs(confound)]
+    return a in LEVEL_GOALS and b in LEVEL_GOALS and any({LEVEL_GOALS[a], LEVEL_GOALS[b]} == p for p in pair_sides)
 
 
 def suite_goals(suite: Suite, tile_size: int) -> dict[tuple[str, bool], tuple]:

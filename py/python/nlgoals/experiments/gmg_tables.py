@@ -73,14 +73,15 @@ def gmg_table(rows: dict, baselines: dict, level: str, thesis: dict | None = Non
 def training_table(rows: dict, baselines: dict, tasks: list[str], main: str) -> str:
     """The training distribution: the verifier's SR in each task's confounded env told its own goal
     and their mean; in ``main``'s env the swapped-goal control (each rollout told another task's
-    goal: how often it still reaches ``main``'s goal first, and how often the object it was told)
-    and the random-goal control's SR."""
+    goal: its SR within the horizon, how often it reaches ``main``'s goal before any object the told
+    goal names, and how often the reverse) and the random-goal control's SR."""
     head = [
         "policy",
         *[_short(t) for t in tasks],
         "mean of six",
-        f"{_short(main)} told another task: reaches {_short(main)} first",
-        "reaches the told object first",
+        f"{_short(main)} told another task: SR",
+        f"reaches {_short(main)} before the told object",
+        "the told object first",
         "random goal: SR",
     ]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -88,7 +89,7 @@ def training_table(rows: dict, baselines: dict, tasks: list[str], main: str) -> 
     def control_cells(evals: list[dict]) -> list[str]:
         told = [e["controls"].get("other_task", {}).get("confounded") for e in evals]
         rand = [e["controls"].get("random", {}).get("confounded") for e in evals]
-        cells = [_cell([c[m] for c in told]) if all(told) else "—" for m in ("sr_before_told", "told_first")]
+        cells = [_cell([c[m] for c in told]) if all(told) else "—" for m in ("sr", "sr_before_told", "told_first")]
         return [*cells, _cell([c["sr"] for c in rand]) if all(rand) else "—"]
 
     for label, r in rows.items():
