@@ -6,6 +6,7 @@ on chunking, and the probe's read-out on known features."""
 from __future__ import annotations
 
 import dataclasses
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -36,7 +37,7 @@ from nlgoals.eval.gmg import (
     summarize,
     summarize_told,
 )
-from nlgoals.eval.probe import ridge_probe
+from nlgoals.eval.probe import env_frames, fit, ridge_probe
 from nlgoals.models import CBCPolicy, PolicyConfig
 
 T, C = nlgoals_rs.OBJECT_TO_IDX, nlgoals_rs.COLOR_TO_IDX
@@ -244,3 +245,28 @@ def test_ridge_probe_reads_a_linear_code_and_not_noise():
     assert good["cell"] > 0.99 and min(good["r2"]) > 0.99
     bad = ridge_probe(rng.normal(size=(2000, 12)), y, train)
     assert bad["cell"] < 0.1 and max(bad["r2"]) < 0.05
+
+
+def test_the_env_probe_frames_carry_the_agent_goal_and_confound_cells_of_the_bots_trajectories():
+    tasks = [*LEVEL_GOALS]
+    loaded = SimpleNamespace(
+        reward=True, tasks=tasks, config=SimpleNamespace(tile_size=8), backbone_tile=8, policy=tiny_policy(6)
+    )
+    cfg = GMGEvalConfig(confounded=False, num_rollouts=1, start_seed=40)
+    pf = env_frames(loaded, cfg, episodes=12)
+    assert pf.frames.shape[1:] == (3, 64, 64) and len(pf.frames) == len(pf.episode) == len(pf.spec)
+    assert (pf.spec.argmax(-1) == tasks.index(cfg.level)).all()
+    seeds, _, _ = bot_goals(dataclasses.replace(cfg, num_rollouts=12), 8)
+    for i in range(12):
+        grid = nlgoals_rs.make(cfg.level, seed=seeds[i], confound=[("key", "red")], decorrelate=True).grid_encoding()
+        rows = np.flatnonzero(pf.episode == i)
+        gx, gy = pf.targets["goal"][rows[0]].astype(int)
+        assert grid[gx, gy, 0] == T["key"] and grid[gx, gy, 1] != C["red"]
+        conf = pf.targets["confound"][rows[0]]
+        reds = np.argwhere((grid[..., 1] == C["red"]) & np.isin(grid[..., 0], (5, 6, 7)))
+        if len(reds) == 1:
+            assert tuple(conf.astype(int)) == tuple(reds[0])
+        else:
+            assert np.isnan(conf).all()
+    res = fit(loaded, pf)
+    assert set(res) == {"agent", "goal", "confound"} and all(0 <= r["features"]["cell"] <= 1 for r in res.values())

@@ -56,7 +56,9 @@ def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tiny, tmp_path):
                 assert 0.0 <= summary["sr_ig"] <= 1.0 and abs(sum(summary["ends"].values()) - 1) < 1e-9
             vmod = "reward" if kind == "rcbc" else "visual"
             assert set(val[vmod]) == {*GOAL_KINDS, "goal_gain"}
-            assert {"agent", "goal", "key", "red"} <= set(probe)
+            assert set(probe["training data"]) == {"agent", "goal"}
+            assert set(probe["decorrelated"]) == {"agent", "goal", "confound"}
+            assert 0 <= probe["decorrelated"]["goal"]["features"]["cell"] <= 1
     assert set(res["baselines"]) == set(BASELINES)
     assert res["baselines"]["bot"]["tasks"]["Custom-GoToObjK-v0"]["sr"] == 1.0
     assert "timings" not in json.dumps(res)  # times vary run to run; they go to timings.json

@@ -505,18 +505,19 @@ def _evaluate_baseline(suite: Suite, goals: dict, name: str, path: Path) -> dict
     )
 
 
-def _probe(exp: GMGExperiment, ckpt: Path, cc: Path, path: Path) -> dict:
+def _probe(exp: GMGExperiment, suite: Suite, ckpt: Path, cc: Path, path: Path) -> dict:
+    """The perception probes of one policy (held-out training episodes; the bot's trajectories in
+    the main GMG env), cached at ``path``."""
     from nlgoals.eval.gmg import LoadedPolicy
     from nlgoals.eval.probe import perception_probe
 
-    stamp = json.loads(
-        json.dumps({"checkpoint": _sha256(ckpt), "episodes": exp.eval.probe_episodes, "confound": exp.confound})
-    )
-    return _cached(
-        path,
-        stamp,
-        lambda: perception_probe(LoadedPolicy(ckpt), str(cc), exp.confound, episodes=exp.eval.probe_episodes),
-    )
+    env = suite.config(suite.intended[0], confounded=False)
+    stamp = _stamp(suite, checkpoint=_sha256(ckpt), probe_episodes=exp.eval.probe_episodes)
+
+    def compute():
+        return perception_probe(LoadedPolicy(ckpt), str(cc), env, episodes=exp.eval.probe_episodes)
+
+    return _cached(path, stamp, compute)
 
 
 def plot_results(rows: dict, baselines: dict, level: str, path: Path) -> None:
@@ -546,8 +547,9 @@ def plot_results(rows: dict, baselines: dict, level: str, path: Path) -> None:
         ax.set_title(f"{level}, {env} env")
         ax.set_ylim(0, 1.05)
     axes[0].set_ylabel("success rate")
-    axes[1].legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="upper center", ncol=2, fontsize=8)
+    fig.tight_layout(rect=(0, 0, 1, 0.94))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -596,7 +598,7 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
             timings["policies"] += time.perf_counter() - t
             t = time.perf_counter()
             _, _, raw = load_checkpoint(ckpt)
-            probe = _probe(exp, ckpt, cc, evals / f"{kind}-s{seed}-probe.json")
+            probe = _probe(exp, suite, ckpt, cc, evals / f"{kind}-s{seed}-probe.json")
             for label, k, modality in ROWS:
                 if k != kind:
                     continue

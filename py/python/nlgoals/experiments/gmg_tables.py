@@ -160,24 +160,23 @@ def validation_table(rows: dict) -> str:
 
 def probe_table(rows: dict) -> str:
     """Exact-cell accuracy (R^2 of x / y) of linear probes for each target, from the encoder's
-    output features and from its keypoints."""
+    output features and from its keypoints, on each probe's frames (one row per policy kind)."""
     first = next((r["probe"][0] for r in rows.values() if r["probe"]), None)
     if first is None:
         return ""
-    targets = list(first)
-    head = ["policy", *(f"{t}: features" for t in targets), *(f"{t}: keypoints" for t in targets)]
+    columns = [(frames, target) for frames, targets in first.items() for target in targets]
+    head = ["policy", "read from", *(f"{frames}: {target}" for frames, target in columns)]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     seen = set()
     for label, r in rows.items():
-        key = r["policy_kind"]
-        if key in seen or not r["probe"]:
+        if r["policy_kind"] in seen or not r["probe"]:
             continue
-        seen.add(key)
-        cells = []
+        seen.add(r["policy_kind"])
         for source in ("features", "keypoints"):
-            for t in targets:
-                cell = mean_se([p[t][source]["cell"] for p in r["probe"]])[0]
-                r2 = np.mean([p[t][source]["r2"] for p in r["probe"]], axis=0)
-                cells.append(f"{cell:.2f} ({r2[0]:.2f} / {r2[1]:.2f})")
-        out.append(f"| {label.split(' ')[0]} | " + " | ".join(cells) + " |")
+            cells = []
+            for frames, target in columns:
+                probes = [p[frames][target][source] for p in r["probe"]]
+                r2 = np.mean([p["r2"] for p in probes], axis=0)
+                cells.append(f"{np.mean([p['cell'] for p in probes]):.2f} ({r2[0]:.2f} / {r2[1]:.2f})")
+            out.append(f"| {label.split(' ')[0]} | {source} | " + " | ".join(cells) + " |")
     return "\n".join(out) + "\n"
