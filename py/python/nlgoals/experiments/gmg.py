@@ -605,7 +605,7 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
                 _log(f"evaluating {label} seed {seed}")
                 row = rows[label]
                 row["policy_kind"] = kind
-                row["val_modality"] = modality if modality != "reward" else "reward"
+                row["val_modality"] = modality  # the validation pass scores this modality too
                 row["seeds"].append(seed)
                 row["eval"].append(
                     _evaluate_policy(suite, goals, ckpt, modality, evals / f"{kind}-s{seed}-{modality}.json")
