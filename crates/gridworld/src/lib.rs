@@ -3,7 +3,8 @@
 //! numpy-compatible random number generator.
 //!
 //! Layout: [`object`] (types, colours, index tables) → [`grid`] (cells over an object arena) →
-//! [`env`] (agent, stepping, observations, frames) with [`render`] (tiles) and [`rng`] (numpy).
+//! [`env`] (agent, stepping, observations, frames) with [`render`] (tiles) and [`rng`] (numpy);
+//! [`state`] builds an env from an explicit state (an encoding and what it cannot say).
 
 pub mod babyai;
 pub mod env;
@@ -11,6 +12,7 @@ pub mod grid;
 pub mod object;
 pub mod render;
 pub mod rng;
+pub mod state;
 pub mod view;
 pub mod visibility;
 
@@ -19,3 +21,4 @@ pub use grid::{Grid, GridError};
 pub use object::{Color, DoorState, ObjId, ObjectType, WorldObj};
 pub use render::{render_tile, Renderer, TileCache};
 pub use rng::{NpRandom, Pcg64, SeedSequence};
+pub use state::{StateError, WorldState};
