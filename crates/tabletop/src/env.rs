@@ -86,13 +86,18 @@ fn check_finite(field: &'static str, values: &[f64]) -> Result<(), TabletopError
     }
 }
 
+/// Length of CALVIN's `robot_obs`.
+pub const ROBOT_OBS: usize = 15;
+/// Length of CALVIN's `scene_obs`.
+pub const SCENE_OBS: usize = 24;
+
 /// What a step or reset leaves to look at.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Observation {
     /// CALVIN's 15-D proprioception.
-    pub robot_obs: [f64; 15],
+    pub robot_obs: [f64; ROBOT_OBS],
     /// CALVIN's 24-D scene state.
-    pub scene_obs: [f64; 24],
+    pub scene_obs: [f64; SCENE_OBS],
 }
 
 /// The tabletop environment.

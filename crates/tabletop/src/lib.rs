@@ -6,7 +6,8 @@
 //! (scene-D constants) → [`oracle`] (task checks on start/end snapshots); [`camera`] (CALVIN's
 //! pinhole cameras) → [`render`] (the CPU RGB-D rasteriser); [`world`] (the physics) → [`env`](mod@env)
 //! (actions, resets, observations) → [`expert`] (scripted experts) → [`play`] (play episodes) →
-//! [`annotate`] (labelled windows, with [`language`]'s instructions).
+//! [`annotate`] (labelled windows, with [`language`]'s instructions); [`vec_env`] (envs with their
+//! seed streams, cameras and experts, many stepped in parallel).
 
 pub mod annotate;
 pub mod camera;
@@ -19,8 +20,9 @@ pub mod panda;
 pub mod play;
 pub mod render;
 pub mod scene;
+pub mod vec_env;
 pub mod world;
 
-pub use env::{Action, Observation, TabletopEnv, TabletopError};
+pub use env::{Action, Observation, TabletopEnv, TabletopError, ROBOT_OBS, SCENE_OBS};
 pub use oracle::{tasks, ObjectInfo, SceneInfo, Task};
 pub use panda::{IkConfig, IkSolution, Joints, Panda};
