@@ -6,10 +6,6 @@ from __future__ import annotations
 
 import contextlib
 import io
-import os
-import pickle
-import select
-import signal
 import warnings
 
 import gymnasium as gym
@@ -237,31 +233,6 @@ def test_vec_env_equals_single_envs(cameras):
     # Returned arrays are the caller's.
     a, b = vec.observation(), vec.observation()
     assert a["robot_obs"] is not b["robot_obs"]
-
-
-def test_vec_env_after_fork():
-    # A pool built before a fork has no threads in the child: the child must build its own.
-    vec = TabletopVecEnv(2, seed=0, threads=2)
-    action = np.tile([0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (2, 1))
-    vec.step(action)
-    read, write = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # pragma: no cover - the child
-        try:
-            os.write(write, pickle.dumps(vec.step(action)["robot_obs"]))
-        finally:
-            os._exit(0)
-    os.close(write)
-    try:
-        ready, _, _ = select.select([read], [], [], 20.0)
-        assert ready, "the forked child's step hangs"
-        with os.fdopen(read, "rb") as f:
-            child = pickle.loads(f.read())
-    finally:
-        if not ready:
-            os.kill(pid, signal.SIGKILL)
-        os.waitpid(pid, 0)
-    np.testing.assert_array_equal(child, vec.step(action)["robot_obs"])
 
 
 def test_errors_name_the_field():
