@@ -9,7 +9,7 @@ import numpy.typing as npt
 
 __version__: str
 
-Triple = tuple[int, int, int]
+_Triple = tuple[int, int, int]
 
 class BotError(RuntimeError):
     """The BabyAI bot cannot go on where Minigrid's bot would crash or hang."""
@@ -58,9 +58,9 @@ class GridEnv:
         encoding: npt.NDArray[np.uint8],
         agent_pos: tuple[int, int],
         agent_dir: int,
-        carrying: Triple | None = None,
-        contents: dict[tuple[int, int], Triple] | None = None,
-        carrying_contents: Triple | None = None,
+        carrying: _Triple | None = None,
+        contents: dict[tuple[int, int], _Triple] | None = None,
+        carrying_contents: _Triple | None = None,
         door_flags: dict[tuple[int, int], tuple[bool, bool]] | None = None,
         max_steps: int = 100,
         agent_view_size: int = 7,
@@ -88,7 +88,7 @@ class GridEnv:
         """Agent-POV frame ``(V*ts, V*ts, 3)``."""
     def render_many(self, out: npt.NDArray[np.uint8], tile_size: int = 32, highlight: bool = True) -> None:
         """Render the current state into every frame of ``out``."""
-    def box_contents(self, x: int, y: int) -> Triple | None:
+    def box_contents(self, x: int, y: int) -> _Triple | None:
         """Contents of the box at ``(x, y)``."""
     def reset(self, seed: int | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
         """Generate a new episode (level envs only); ``seed`` restarts the stream, None continues it."""
@@ -111,7 +111,7 @@ class GridEnv:
     @property
     def agent_dir(self) -> int: ...
     @property
-    def carrying(self) -> Triple | None: ...
+    def carrying(self) -> _Triple | None: ...
     @property
     def step_count(self) -> int: ...
     @property
@@ -138,7 +138,7 @@ class GridEnv:
         ``truncated``, ``success``, ``error``, ``error_kind``."""
 
 def render_tile(
-    obj: Triple | None, agent_dir: int | None = None, highlight: bool = False, tile_size: int = 32
+    obj: _Triple | None, agent_dir: int | None = None, highlight: bool = False, tile_size: int = 32
 ) -> npt.NDArray[np.uint8]:
     """One tile as Minigrid's ``Grid.render_tile``."""
 
@@ -263,12 +263,15 @@ class Dataset:
         text: str = "mission",
         threads: int = 0,
         out: npt.NDArray[np.uint8] | None = None,
+        frame_size: int | None = None,
     ) -> dict[str, Any]:
         """A padded batch (padding repeats the last element): ``frames`` (B, S, H, W, 3), ``directions``,
         ``actions``, ``rewards`` (B, S), ``seq_lens``, ``length``, ``task``, ``index`` (B,), ``text``.
         ``frames='first_last'`` gives S = 2 and no actions/rewards. ``convention='reference'`` puts the
         bot's post-success action in the final state's slot, ``'states'`` puts -1 there. ``out``: a
-        (B, S' >= S, H, W, 3) uint8 buffer to render into (padded to S'), returned as ``frames``."""
+        (B, S' >= S, H, W, 3) uint8 buffer to render into (padded to S'), returned as ``frames``.
+        ``frame_size``: square frames of that many pixels for grids of any size (each episode at the
+        largest tile that fits, centred, black border); overrides ``tile_size``."""
     def verify(self) -> None:
         """Compare every shard's SHA-256 with the manifest."""
 
@@ -353,8 +356,8 @@ class TabletopEnv:
         """The seed of the last sampled start."""
 
 class TabletopVecEnv:
-    """``num_envs`` tabletops stepped in parallel on the object's own thread pool; env ``i`` equals a
-    ``TabletopEnv`` given the same calls, bit for bit. No auto-reset."""
+    """``num_envs`` tabletops stepped in parallel on a pool of ``threads`` threads (0: one per core);
+    env ``i`` equals a ``TabletopEnv`` given the same calls, bit for bit. No auto-reset."""
 
     def __init__(self, num_envs: int, cameras: bool = False, seed: int | None = None, threads: int = 0) -> None: ...
     @property
