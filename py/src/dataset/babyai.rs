@@ -1,6 +1,10 @@
-//! `nlgoals_rs.Dataset` (episodes in MCAP shards, read and re-rendered in Rust) and the generation
-//! entry points the Python launcher (`python -m nlgoals.gen`, Ray) calls.
+//! `nlgoals_rs.Dataset`: BabyAI episodes in MCAP shards, read and re-rendered in Rust, batches
+//! decoded and rendered in parallel on the binding's pools.
 
+use super::manifest_dict;
+use crate::error::data_err;
+use crate::grid_env::check_tile_size;
+use crate::pools::pool;
 use numpy::ndarray::{Array1, Array2, Array4, Array5, ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArray1, PyArray5, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyIndexError, PyValueError};
@@ -9,63 +13,15 @@ use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
 use rollout::render::{frame_shape, render_state};
 use rollout::shard::ChunkBuffer;
-use rollout::{DataError, Dataset, Episode, GenConfig};
+use rollout::{DataError, Dataset, Episode};
 use std::path::PathBuf;
-use std::sync::{Arc, Mutex};
-
-pyo3::create_exception!(
-    nlgoals_rs,
-    DatasetError,
-    pyo3::exceptions::PyValueError,
-    "A dataset file is missing, incomplete or damaged: `path` names the file, `offset` the byte (or None)."
-);
-
-pub(crate) fn data_err(py: Python<'_>, e: &DataError) -> PyErr {
-    let err = DatasetError::new_err(e.to_string());
-    let v = err.value(py);
-    if let Err(set) =
-        v.setattr("path", e.path.display().to_string()).and_then(|_| v.setattr("offset", e.offset))
-    {
-        return set;
-    }
-    err
-}
-
-/// A rayon pool for this process. A pool made before a `fork` has no threads in the child (the
-/// DataLoader-worker hazard), so a forked child builds its own.
-fn pool(threads: usize) -> PyResult<Arc<rayon::ThreadPool>> {
-    static POOLS: Mutex<Vec<(u32, usize, Arc<rayon::ThreadPool>)>> = Mutex::new(Vec::new());
-    let pid = std::process::id();
-    let mut pools = POOLS.lock().unwrap_or_else(|p| p.into_inner());
-    pools.retain(|(p, _, _)| *p == pid);
-    if let Some((_, _, p)) = pools.iter().find(|(_, t, _)| *t == threads) {
-        return Ok(p.clone());
-    }
-    let p = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| PyValueError::new_err(format!("threads={threads}: {e}")))?;
-    let p = Arc::new(p);
-    pools.push((pid, threads, p.clone()));
-    Ok(p)
-}
+use std::sync::Arc;
 
 thread_local! {
     /// Per-thread tile caches and zstd context: rendering a tile from scratch (3x supersampled)
     /// costs far more than copying a cached one, so caches outlive batches.
     static WORKSPACE: std::cell::RefCell<(gridworld::Renderer, ChunkBuffer)> =
         std::cell::RefCell::new((gridworld::Renderer::new(), ChunkBuffer::default()));
-}
-
-/// A dataset's `manifest.json` as a Python dict (None for a single shard).
-pub(crate) fn manifest_dict<'py>(py: Python<'py>, ds: &Dataset) -> PyResult<Option<Bound<'py, PyAny>>> {
-    match ds.manifest() {
-        None => Ok(None),
-        Some(m) => {
-            let text = serde_json::to_string(m).expect("manifest serialises");
-            Ok(Some(py.import("json")?.call_method1("loads", (text,))?))
-        }
-    }
 }
 
 /// `__reduce__`'s `(callable, (path, selection))`.
@@ -305,7 +261,7 @@ impl PyDataset {
     /// top-down render of each stored state.
     #[pyo3(signature = (i, tile_size=28))]
     fn render<'py>(&self, py: Python<'py>, i: isize, tile_size: usize) -> PyResult<Bound<'py, PyAny>> {
-        crate::check_tile_size(tile_size)?;
+        check_tile_size(tile_size)?;
         let g = self.global(i)?;
         let ep = py.detach(|| self.inner.episode(g)).map_err(|e| data_err(py, &e))?;
         let (h, w) = frame_shape(&ep, tile_size);
@@ -355,7 +311,7 @@ impl PyDataset {
                 return Err(PyValueError::new_err(format!("frame_size must be in 1..=4096, got {fs}")));
             }
         }
-        crate::check_tile_size(tile_size)?;
+        check_tile_size(tile_size)?;
         let mode = parse_frames(frames)?;
         let reference = match convention {
             "reference" => true,
@@ -380,7 +336,6 @@ impl PyDataset {
             return Err(PyValueError::new_err("indices is empty"));
         }
         let ds = self.inner.clone();
-        // The pool is looked up with the GIL held: no Python thread can fork while its lock is taken.
         let pool = pool(threads)?;
         let eps = py.detach(|| decode_all(&pool, &ds, &ids)).map_err(|e| data_err(py, &e))?;
         // Frame geometry: one tile size, or per episode the largest tile that fits `frame_size`.
@@ -544,89 +499,4 @@ fn blit(dst: &mut [u8], (h, w): (usize, usize), src: &[u8], (eh, ew): (usize, us
         let o = ((top + y) * w + left) * 3;
         dst[o..o + ew * 3].copy_from_slice(&src[y * ew * 3..(y + 1) * ew * 3]);
     }
-}
-
-/// Parse `gen-dataset` flags (without the program name) into `(config, options)` dicts; a bad
-/// flag raises ValueError with the CLI's usage message.
-#[pyfunction]
-pub fn parse_gen_args<'py>(
-    py: Python<'py>,
-    argv: Vec<String>,
-) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>)> {
-    let args = rollout::cli::parse_generate_args(std::iter::once("gen-dataset".to_string()).chain(argv))
-        .map_err(PyValueError::new_err)?;
-    let config = args.config().map_err(PyValueError::new_err)?;
-    let opts = PyDict::new(py);
-    opts.set_item("out", args.out.as_ref().map(|p| p.display().to_string()))?;
-    opts.set_item("resume", args.resume)?;
-    opts.set_item("part", args.part)?;
-    opts.set_item("num_parts", args.num_parts)?;
-    opts.set_item("workers", args.workers)?;
-    opts.set_item("quiet", args.quiet)?;
-    let json = py.import("json")?.call_method1("loads", (config.to_json(),))?;
-    Ok((json, opts))
-}
-
-fn config_from_json(config: &str) -> PyResult<GenConfig> {
-    let c: GenConfig =
-        serde_json::from_str(config).map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
-    c.validate().map_err(|e| PyValueError::new_err(format!("config: {e}")))?;
-    Ok(c)
-}
-
-/// Generate part `part` of `num_parts` of the dataset `config` (JSON, as from `parse_gen_args`)
-/// into `out`, with the GIL released; returns the run report. Identical bytes to `gen-dataset`.
-#[pyfunction]
-#[pyo3(signature = (config, out, part=0, num_parts=1, workers=0, resume=false))]
-pub fn generate_dataset<'py>(
-    py: Python<'py>,
-    config: &str,
-    out: PathBuf,
-    part: u32,
-    num_parts: u32,
-    workers: usize,
-    resume: bool,
-) -> PyResult<Bound<'py, PyDict>> {
-    let config = config_from_json(config)?;
-    let opts = rollout::RunOptions { out, resume, part, num_parts, workers };
-    let report = py
-        .detach(|| rollout::run(&config, &opts, &|_| {}))
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let d = PyDict::new(py);
-    d.set_item("written", report.written)?;
-    d.set_item("kept", report.kept)?;
-    d.set_item("episodes", report.episodes)?;
-    d.set_item("complete", report.complete)?;
-    Ok(d)
-}
-
-/// Check every shard in `out` and write its `manifest.json`; returns the manifest.
-#[pyfunction]
-pub fn finalize_dataset<'py>(py: Python<'py>, out: PathBuf) -> PyResult<Bound<'py, PyAny>> {
-    let m = py.detach(|| rollout::finalize(&out)).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let text = serde_json::to_string(&m).expect("manifest serialises");
-    py.import("json")?.call_method1("loads", (text,))
-}
-
-/// The shard files of `part` of `num_parts` for `config` (JSON), in order.
-#[pyfunction]
-pub fn part_shards(config: &str, part: u32, num_parts: u32) -> PyResult<Vec<String>> {
-    let config = config_from_json(config)?;
-    if num_parts == 0 || part >= num_parts {
-        return Err(PyValueError::new_err(format!("part {part} of {num_parts}: need 0 <= part < num_parts")));
-    }
-    Ok(rollout::dataset::part_shards(&config, part, num_parts).iter().map(|s| s.file_name()).collect())
-}
-
-/// Run `gen-dataset` with these flags (progress bar on stderr), with the GIL released; returns
-/// the run report as `(written, kept, episodes, complete)`.
-#[pyfunction]
-pub fn gen_dataset_main(
-    py: Python<'_>,
-    argv: Vec<String>,
-) -> PyResult<(Vec<String>, Vec<String>, u64, bool)> {
-    let args = rollout::cli::parse_generate_args(std::iter::once("gen-dataset".to_string()).chain(argv))
-        .map_err(PyValueError::new_err)?;
-    let r = py.detach(|| rollout::cli::generate(&args)).map_err(PyValueError::new_err)?;
-    Ok((r.written, r.kept, r.episodes, r.complete))
 }

@@ -1,7 +1,8 @@
 //! `nlgoals_rs.TabletopDataset`: tabletop shards (play episodes or language windows) read in
 //! Rust — the state/action columns as numpy arrays and any stored camera's frames.
 
-use crate::dataset::{data_err, manifest_dict, DatasetError};
+use super::manifest_dict;
+use crate::error::{data_err, DatasetError};
 use numpy::ndarray::{Array1, Array2, ArrayD, IxDyn};
 use numpy::IntoPyArray;
 use pyo3::exceptions::{PyIndexError, PyValueError};
