@@ -13,7 +13,8 @@ use gridworld::babyai::levels::level_config;
 use gridworld::babyai::vec_env::{StepBuffers, VecEnv};
 use gridworld::babyai::{BabyAiEnv, LevelOptions, Solution};
 use gridworld::grid::decode_object;
-use gridworld::{Action, EnvConfig, EnvError, Grid, GridEnv, NpRandom, ObjId, Pcg64};
+use gridworld::{Action, Color, EnvConfig, EnvError, Grid, GridEnv, ObjId};
+use nprandom::{NpRandom, Pcg64};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyArrayMethods, PyReadonlyArray1,
@@ -162,7 +163,7 @@ impl PyRng {
 
     /// Minigrid `_rand_color()`: a name from the sorted `COLOR_NAMES`.
     fn rand_color(&mut self) -> &'static str {
-        self.inner.rand_color().name()
+        Color::random(&mut self.inner).name()
     }
 
     /// Minigrid `_rand_pos(x_low, x_high, y_low, y_high)`.

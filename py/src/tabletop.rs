@@ -7,7 +7,7 @@
 //! many, stepped on its own rayon pool. Both run exactly the same code per env, so a vector env is
 //! bit for bit a row of single envs.
 
-use gridworld::NpRandom;
+use nprandom::NpRandom;
 use numpy::ndarray::{Array2, Array3, Array4};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};

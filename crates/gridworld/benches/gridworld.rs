@@ -3,7 +3,8 @@
 //! which runs both in one process and prints ratios.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
-use gridworld::{Action, Color, DoorState, EnvConfig, Grid, GridEnv, NpRandom, ObjectType, WorldObj};
+use gridworld::{Action, Color, DoorState, EnvConfig, Grid, GridEnv, ObjectType, WorldObj};
+use nprandom::NpRandom;
 use std::hint::black_box;
 
 /// A BabyAI-like room of side `n` (8 = one room, 22 = a 3x3 maze footprint) with scattered objects.
@@ -16,7 +17,7 @@ fn world(n: usize) -> GridEnv {
         let (x, y) = rng.rand_pos(1, n as i64 - 1, 1, n as i64 - 1);
         if g.get(x as usize, y as usize).is_none() && (x, y) != (1, 1) {
             let kind = kinds[rng.rand_index(3)];
-            g.place(x as usize, y as usize, WorldObj::new(kind, rng.rand_color()));
+            g.place(x as usize, y as usize, WorldObj::new(kind, Color::random(&mut rng)));
         }
     }
     if n > 8 {

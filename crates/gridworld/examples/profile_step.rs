@@ -1,6 +1,7 @@
 //! Steps a room with random actions and observes after each step; a target for profilers.
 
-use gridworld::{Action, Color, EnvConfig, Grid, GridEnv, NpRandom, ObjectType, WorldObj};
+use gridworld::{Action, Color, EnvConfig, Grid, GridEnv, ObjectType, WorldObj};
+use nprandom::NpRandom;
 
 fn main() {
     let n = 8;

@@ -4,8 +4,8 @@
 use crate::grid::{Grid, GridError};
 use crate::object::{code_encoding, ObjId, ObjectType, EMPTY_CODE};
 use crate::render::Renderer;
-use crate::rng::NpRandom;
 use crate::view::{View, ViewPose, MAX_VIEW_SIZE};
+use nprandom::NpRandom;
 use std::fmt;
 
 /// Minigrid's action set.

@@ -1,16 +1,15 @@
 //! A BabyAI/Minigrid gridworld whose behaviour is identical to Minigrid 3.x: objects and their
-//! encodings, the seven actions, the egocentric view with occlusion, the tile rasteriser and a
-//! numpy-compatible random number generator.
+//! encodings, the seven actions, the egocentric view with occlusion and the tile rasteriser, drawing
+//! from the numpy-compatible generator of the `nprandom` crate.
 //!
 //! Layout: [`object`] (types, colours, index tables) → [`grid`] (cells over an object arena) →
-//! [`env`] (agent, stepping, observations, frames) with [`render`] (tiles) and [`rng`] (numpy).
+//! [`env`] (agent, stepping, observations, frames) with [`render`] (tiles).
 
 pub mod babyai;
 pub mod env;
 pub mod grid;
 pub mod object;
 pub mod render;
-pub mod rng;
 pub mod view;
 pub mod visibility;
 
@@ -18,4 +17,3 @@ pub use env::{Action, EnvConfig, EnvError, GridEnv, StepOutcome, DIR_TO_VEC};
 pub use grid::{Grid, GridError};
 pub use object::{Color, DoorState, ObjId, ObjectType, WorldObj};
 pub use render::{render_tile, Renderer, TileCache};
-pub use rng::{NpRandom, Pcg64, SeedSequence};

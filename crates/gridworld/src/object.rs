@@ -1,5 +1,6 @@
 //! World objects, colours and Minigrid's index tables.
 
+use nprandom::NpRandom;
 use std::fmt;
 
 /// Object type, with Minigrid's `OBJECT_TO_IDX` values as discriminants.
@@ -110,6 +111,12 @@ impl Color {
     /// Minigrid's `COLOR_NAMES`: alphabetically sorted, the order every random colour draw indexes.
     pub const NAMES_SORTED: [Color; 6] =
         [Self::Blue, Self::Green, Self::Grey, Self::Purple, Self::Red, Self::Yellow];
+
+    /// Minigrid `_rand_color()`: an element of the *sorted* `COLOR_NAMES`.
+    #[inline]
+    pub fn random(rng: &mut NpRandom) -> Self {
+        rng.rand_elem(&Self::NAMES_SORTED)
+    }
 
     /// Minigrid's `COLOR_TO_IDX` value.
     pub fn index(self) -> u8 {

@@ -90,7 +90,7 @@ pub fn process_vis_rows(v: usize, transparent: &[u64], vis: &mut [u64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rng::NpRandom;
+    use nprandom::NpRandom;
 
     #[test]
     fn bitmask_sweep_equals_cell_sweep() {

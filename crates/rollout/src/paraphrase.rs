@@ -1,7 +1,7 @@
 //! Mission paraphrases: the thesis' synonym substitutions (Table 4.8, reference spec §3.1), each
 //! word replaced by a uniform choice among itself and its synonyms.
 
-use gridworld::NpRandom;
+use nprandom::NpRandom;
 
 /// Verb phrases (the first two words) and their synonyms, the phrase itself first.
 const VERBS: &[(&str, &[&str])] = &[

@@ -1,7 +1,7 @@
 //! What episode *i* of a split is: its task and the env seeds of its attempts, drawn from a
 //! random stream that depends only on (dataset seed, split, i).
 
-use gridworld::NpRandom;
+use nprandom::NpRandom;
 
 /// A dataset split.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

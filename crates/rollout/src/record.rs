@@ -7,7 +7,7 @@ use crate::episode::Episode;
 use crate::paraphrase::paraphrase;
 use crate::schema::{episode_descriptor, EPISODE_SCHEMA};
 use crate::shard::ShardWriter;
-use gridworld::NpRandom;
+use nprandom::NpRandom;
 use prost::Message;
 
 /// One camera's frames of an episode, one per state, concatenated.

@@ -4,7 +4,7 @@
 
 use crate::language::instructions;
 use crate::oracle::{tasks, SceneInfo, Task};
-use gridworld::rng::NpRandom;
+use nprandom::NpRandom;
 
 /// Annotation settings (CALVIN's defaults).
 #[derive(Clone, Copy, Debug, PartialEq)]

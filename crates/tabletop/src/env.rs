@@ -7,8 +7,8 @@ use crate::oracle::SceneInfo;
 use crate::panda::Joints;
 use crate::scene::{Block, SURFACES, SURFACE_Z};
 use crate::world::World;
-use gridworld::rng::NpRandom;
 use nalgebra::{Isometry3, Translation3, Vector3};
+use nprandom::NpRandom;
 use std::f64::consts::PI;
 use std::fmt;
 

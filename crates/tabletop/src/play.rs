@@ -6,7 +6,7 @@
 use crate::env::{Action, Observation, TabletopEnv, TabletopError};
 use crate::expert::{prepare_start, Expert};
 use crate::oracle::{SceneInfo, Task};
-use gridworld::rng::NpRandom;
+use nprandom::NpRandom;
 
 /// How a play episode is generated.
 #[derive(Clone, Copy, Debug, PartialEq)]

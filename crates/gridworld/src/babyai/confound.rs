@@ -26,7 +26,7 @@
 use super::roomgrid::{GenError, GenResult};
 use crate::grid::Grid;
 use crate::object::{Color, ObjId, ObjectType, WorldObj};
-use crate::rng::NpRandom;
+use nprandom::NpRandom;
 
 /// How a decorrelated scene gets its witness.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]

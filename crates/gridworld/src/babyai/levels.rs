@@ -753,7 +753,7 @@ pub fn gen_mission(g: &mut Gen<'_>, kind: &LevelKind, st: &mut PersistentState) 
         K::KeyInBox => {
             let (door, _) = g.add_door(1, 1, None, None, Some(true));
             let key = g.grid.add_object(WorldObj::new(ObjectType::Key, g.grid.obj(door).color));
-            let mut bx = WorldObj::new(ObjectType::Box, g.rng.rand_color());
+            let mut bx = WorldObj::new(ObjectType::Box, Color::random(g.rng));
             bx.contains = Some(key);
             g.place_in_room(1, 1, bx)?;
             g.place_agent(Some(1), Some(1))?;
@@ -772,7 +772,7 @@ pub fn gen_mission(g: &mut Gen<'_>, kind: &LevelKind, st: &mut PersistentState) 
         K::BlockedUnlockPickup => {
             let (obj, _) = g.add_object(1, 0, Some(ObjectType::Box), None)?;
             let (door, pos) = g.add_door(0, 0, Some(0), None, Some(true));
-            let color = g.rng.rand_color();
+            let color = Color::random(g.rng);
             // Written straight into the grid: no positions, not in the room's objects.
             g.grid.put((pos.0 - 1) as usize, pos.1 as usize, WorldObj::new(ObjectType::Ball, color));
             g.add_object(0, 0, Some(ObjectType::Key), Some(g.grid.obj(door).color))?;

@@ -10,11 +10,11 @@ pub mod vec_env;
 
 use crate::env::{Action, EnvConfig, EnvError, GridEnv, StepOutcome};
 use crate::grid::Grid;
-use crate::rng::NpRandom;
 use bot::{Advisor, Bot, BotError, BotMode};
 use confound::Confound;
 use instr::{Instr, Scene, Status, VerifyCtx};
 use levels::{gen_mission, goal_of, validate_instrs, LevelConfig, LevelKind, PersistentState};
+use nprandom::NpRandom;
 use roomgrid::Gen;
 
 /// Generation attempts after which `reset` gives up (Minigrid would loop forever).

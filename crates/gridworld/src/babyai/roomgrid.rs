@@ -4,7 +4,7 @@
 use super::confound::Confound;
 use crate::grid::{CodeMap, Grid};
 use crate::object::{Color, ObjId, ObjectType, WorldObj};
-use crate::rng::NpRandom;
+use nprandom::NpRandom;
 use std::fmt;
 
 /// Why one generation attempt was abandoned; the level loop retries (without reseeding).
@@ -265,7 +265,7 @@ impl<'a> Gen<'a> {
     ) -> GenResult<(ObjId, (i64, i64))> {
         let (kind_drawn, color_drawn) = (kind.is_none(), color.is_none());
         let mut kind = kind.unwrap_or_else(|| self.rng.rand_elem(&DISTRACTOR_KINDS));
-        let mut color = color.unwrap_or_else(|| self.rng.rand_color());
+        let mut color = color.unwrap_or_else(|| Color::random(self.rng));
         if color_drawn {
             color = self.confound.fix_color(kind, color, &Color::NAMES_SORTED, self.rng);
         } else if kind_drawn {
@@ -293,7 +293,7 @@ impl<'a> Gen<'a> {
             }
         });
         let color = color.unwrap_or_else(|| {
-            let c = self.rng.rand_color();
+            let c = Color::random(self.rng);
             self.confound.fix_color(ObjectType::Door, c, &Color::NAMES_SORTED, self.rng)
         });
         let locked = locked.unwrap_or_else(|| self.rng.rand_bool());

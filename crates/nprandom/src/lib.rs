@@ -1,7 +1,8 @@
 //! numpy-compatible randomness: `SeedSequence` → `PCG64` → `Generator.integers` / `uniform`, bit for
-//! bit, plus Minigrid's `_rand_*` helpers. Seed-for-seed identity with Minigrid rests on this module.
+//! bit, plus Minigrid's `_rand_*` helpers. Seed-for-seed identity with Minigrid (the gridworld) and
+//! the tabletop's reproducible seeds rest on this crate; it depends on nothing, so both worlds can.
 
-use crate::object::Color;
+#![warn(missing_docs)]
 
 const INIT_A: u32 = 0x43b0_d7e5;
 const MULT_A: u32 = 0x931e_8875;
@@ -291,12 +292,6 @@ impl NpRandom {
             out.push(e);
         }
         out
-    }
-
-    /// Minigrid `_rand_color()`: an element of the *sorted* `COLOR_NAMES`.
-    #[inline]
-    pub fn rand_color(&mut self) -> Color {
-        self.rand_elem(&Color::NAMES_SORTED)
     }
 
     /// Minigrid `_rand_pos(x_low, x_high, y_low, y_high)`: x drawn first.
