@@ -5,6 +5,8 @@
 //! Layout: [`object`] (types, colours, index tables) → [`grid`] (cells over an object arena) →
 //! [`env`] (agent, stepping, observations, frames) with [`render`] (tiles).
 
+#![warn(missing_docs)]
+
 pub mod babyai;
 pub mod env;
 pub mod grid;

@@ -10,6 +10,8 @@
 //! `manifest.json`, reading) with [`config`] (what determines the bytes) and [`render`] (frames
 //! from stored states).
 
+#![warn(missing_docs)]
+
 pub mod cli;
 pub mod config;
 pub mod dataset;

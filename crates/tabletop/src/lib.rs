@@ -8,6 +8,8 @@
 //! (actions, resets, observations) → [`expert`] (scripted experts) → [`play`] (play episodes) →
 //! [`annotate`] (labelled windows, with [`language`]'s instructions).
 
+#![warn(missing_docs)]
+
 pub mod annotate;
 pub mod camera;
 pub mod env;
