@@ -7,7 +7,7 @@ use pyo3::exceptions::{PyIndexError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
-use rollout::render::{frame_shape, render_state};
+use rollout::babyai::render::{frame_shape, render_state};
 use rollout::shard::ChunkBuffer;
 use rollout::{DataError, Dataset, Episode, GenConfig};
 use std::path::PathBuf;

@@ -1,9 +1,9 @@
 //! The generator configuration: everything that determines a dataset's bytes (and nothing that
 //! does not, such as the number of workers or the output directory).
 
+use crate::babyai::BabyAiSource;
 use crate::plan::{DatasetPlan, Split};
 use crate::presets::Preset;
-use crate::source::BabyAiSource;
 use crate::tabletop::{TabletopGen, TabletopSource};
 use gridworld::babyai::confound::Confound;
 use gridworld::babyai::levels::level_config;
@@ -186,7 +186,9 @@ impl GenConfig {
         let confound = Confound::new(self.confound_pairs()?, false)?;
         let options = LevelOptions { confound, ..LevelOptions::default() };
         let levels: Vec<&str> = self.levels.iter().map(String::as_str).collect();
-        BabyAiSource::new(&levels, &options).map_err(|e| e.to_string())
+        Ok(BabyAiSource::new(&levels, &options)
+            .map_err(|e| e.to_string())?
+            .with_frames(self.frames_tile_size))
     }
 
     /// The tabletop episode source (validates first).

@@ -2,16 +2,16 @@
 //! `manifest.json` (written last, once every shard exists). Generation ([`run`]) is resumable and
 //! can be split into parts for several machines; reading ([`Dataset`]) maps the shards.
 
+use crate::atomic::{remove_temp_files, write_atomic};
+use crate::babyai::Episode;
 use crate::config::{GenConfig, ShardSpec};
-use crate::episode::Episode;
 use crate::generate::episode_into;
 use crate::plan::DatasetPlan;
 use crate::record::Record;
-use crate::shard::{
-    remove_temp_files, write_atomic, ChunkBuffer, DataError, IndexEntry, Shard, ShardMeta, ShardWriter,
-};
+use crate::shard::{ChunkBuffer, DataError, IndexEntry, Shard, ShardMeta, ShardWriter};
 use crate::source::{EpisodeSource, SourceError};
-use crate::tabletop::{statistics, TabletopStatistics};
+use crate::tabletop::statistics::statistics;
+use crate::tabletop::TabletopStatistics;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -133,7 +133,7 @@ pub fn run(
             // --resume (checked above): a shard is complete iff it exists, thanks to atomic writes;
             // still make sure it opens and was made by this configuration.
             let shard = Shard::open(&path)?;
-            shard.check_is(&spec, &config.to_json()).map_err(|e| GenError::Conflict(e.to_string()))?;
+            shard.check_is(&shard_meta(config, &spec)).map_err(|e| GenError::Conflict(e.to_string()))?;
             progress(shard.len() as u64);
             report.kept.push(spec.file_name());
         } else {
@@ -220,6 +220,23 @@ fn config_difference(a: &GenConfig, b: &GenConfig) -> String {
     format!("fields differing: {}", fields.join(", "))
 }
 
+/// What shard `spec` of `config` says about itself, written by this build.
+fn shard_meta(config: &GenConfig, spec: &ShardSpec) -> ShardMeta {
+    ShardMeta {
+        split: spec.split.name().to_string(),
+        shard: spec.shard,
+        num_shards: spec.num_shards,
+        first_episode: spec.episodes.start,
+        episodes: spec.episodes.end - spec.episodes.start,
+        tasks: config.levels.clone(),
+        config: config.to_json(),
+        crate_version: env!("CARGO_PKG_VERSION").to_string(),
+        git_revision: GIT_REVISION.to_string(),
+        frames_tile_size: config.frames_tile_size,
+        image_topics: config.image_topics(),
+    }
+}
+
 /// The bytes of one shard: episodes generated in parallel batches, written in order.
 pub fn shard_bytes<S: EpisodeSource + Sync>(
     config: &GenConfig,
@@ -228,20 +245,10 @@ pub fn shard_bytes<S: EpisodeSource + Sync>(
     spec: &ShardSpec,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Vec<u8>, GenError> {
-    let meta = ShardMeta {
-        split: spec.split.name().to_string(),
-        shard: spec.shard,
-        num_shards: spec.num_shards,
-        first_episode: spec.episodes.start,
-        episodes: spec.episodes.end - spec.episodes.start,
-        tasks: source.tasks().to_vec(),
-        config: config.to_json(),
-        crate_version: env!("CARGO_PKG_VERSION").to_string(),
-        git_revision: GIT_REVISION.to_string(),
-        frames_tile_size: config.frames_tile_size,
-        image_topics: config.image_topics(),
-    };
+    let meta = shard_meta(config, spec);
     let mut writer = ShardWriter::new::<S::Record>(&meta).map_err(GenError::Config)?;
+    // Renders (BabyAI frames) or hands over (the tabletop's cameras) each record's image streams.
+    let mut imager = source.clone();
     let mut batch: Vec<S::Record> = Vec::new();
     let batch_size = if meta.image_topics.is_empty() { BATCH } else { rayon::current_num_threads() as u64 };
     let mut start = spec.episodes.start;
@@ -257,7 +264,7 @@ pub fn shard_bytes<S: EpisodeSource + Sync>(
             )
             .map_err(GenError::Source)?;
         for ep in &batch {
-            ep.write_to(&mut writer).map_err(GenError::Config)?;
+            writer.write(ep, imager.image_streams(ep)).map_err(GenError::Config)?;
         }
         progress(end - start);
         start = end;
@@ -390,7 +397,7 @@ pub fn finalize(out: &Path) -> Result<Manifest, GenError> {
                 )));
             }
             let shard = Shard::open(&file)?;
-            shard.check_is(&spec, &config.to_json()).map_err(|e| GenError::Conflict(e.to_string()))?;
+            shard.check_is(&shard_meta(&config, &spec)).map_err(|e| GenError::Conflict(e.to_string()))?;
             if shard.meta().tasks != config.levels {
                 return Err(GenError::Conflict(format!(
                     "{}: task list differs from the configuration's",

@@ -1,7 +1,8 @@
 //! The thesis' datasets as presets (reference spec §3.1): task lists in task-id order and the
 //! confound they are generated under.
 
-use crate::source::{BabyAiSource, SourceError};
+use crate::babyai::BabyAiSource;
+use crate::source::SourceError;
 use crate::tabletop::{TabletopMode, PLAY_TASK};
 use gridworld::babyai::confound::Confound;
 use gridworld::babyai::LevelOptions;

@@ -3,12 +3,7 @@
 //! tabletop's [`TabletopRecord`](crate::tabletop::TabletopRecord) both implement [`Record`], so
 //! generation, shards and datasets are written once for both.
 
-use crate::episode::Episode;
-use crate::paraphrase::paraphrase;
-use crate::schema::{episode_descriptor, EPISODE_SCHEMA};
-use crate::shard::ShardWriter;
 use nprandom::NpRandom;
-use prost::Message;
 
 /// One camera's frames of an episode, one per state, concatenated.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -41,10 +36,21 @@ impl ImageStream {
     }
 }
 
+/// Where a record's image streams go in a shard.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FrameChunks {
+    /// In the chunk of the record's message (short episodes of small frames: BabyAI).
+    WithMessage,
+    /// In chunks of their own, this many states each (long episodes of camera frames).
+    Groups(usize),
+}
+
 /// An episode as a shard stores it.
 pub trait Record: Default + Clone + Send + Sync {
     /// Schema name of the `/episodes` messages.
     const SCHEMA: &'static str;
+    /// Where its image streams go in a shard.
+    const FRAME_CHUNKS: FrameChunks;
     /// The schema as a binary protobuf `FileDescriptorSet`.
     fn descriptor() -> Vec<u8>;
     /// Append the `/episodes` message to `buf`.
@@ -67,67 +73,4 @@ pub trait Record: Default + Clone + Send + Sync {
     fn paraphrase(&mut self, _rng: &mut NpRandom) {}
     /// Check the message's internal consistency; the message names the field at fault.
     fn validate(&self) -> Result<(), String>;
-    /// The image streams stored beside the message.
-    fn images(&self) -> &[ImageStream] {
-        &[]
-    }
-    /// Append the record to a shard (BabyAI episodes render their frames at the shard's tile
-    /// size instead of carrying streams).
-    fn write_to(&self, writer: &mut ShardWriter) -> Result<(), String> {
-        writer.write_record(self)
-    }
-}
-
-impl Record for Episode {
-    const SCHEMA: &'static str = EPISODE_SCHEMA;
-
-    fn descriptor() -> Vec<u8> {
-        episode_descriptor()
-    }
-
-    fn encode_message(&self, buf: &mut Vec<u8>) -> Result<(), String> {
-        self.encode(buf).map_err(|e| format!("episode {} does not encode: {e}", self.index))
-    }
-
-    fn decode_message(bytes: &[u8]) -> Result<Self, String> {
-        Episode::decode(bytes).map_err(|e| e.to_string())
-    }
-
-    fn index(&self) -> u64 {
-        self.index
-    }
-
-    fn split(&self) -> &str {
-        &self.split
-    }
-
-    fn task(&self) -> u32 {
-        self.task
-    }
-
-    fn length(&self) -> u32 {
-        self.length
-    }
-
-    fn success(&self) -> bool {
-        self.success
-    }
-
-    fn set_identity(&mut self, index: u64, split: &str, retries: u32) {
-        self.index = index;
-        split.clone_into(&mut self.split);
-        self.retries = retries;
-    }
-
-    fn paraphrase(&mut self, rng: &mut NpRandom) {
-        self.paraphrase = paraphrase(&self.mission, rng);
-    }
-
-    fn validate(&self) -> Result<(), String> {
-        Episode::validate(self)
-    }
-
-    fn write_to(&self, writer: &mut ShardWriter) -> Result<(), String> {
-        writer.write(self)
-    }
 }

@@ -1,15 +1,13 @@
-//! Protobuf schemas embedded in shards: `nlgoals.Episode` (the episodes) and Foxglove's
-//! `foxglove.RawImage` (optional rendered frames), as binary `FileDescriptorSet`s built here so
-//! that any protobuf reader (the official `mcap` Python reader with `mcap-protobuf-support`,
+//! Protobuf schemas embedded in shards, as binary `FileDescriptorSet`s built here: Foxglove's
+//! `foxglove.RawImage` (image streams) and the helpers the worlds' episode messages
+//! (`babyai::episode`, `tabletop::episode`) describe themselves with, so that any protobuf reader (the official `mcap` Python reader with `mcap-protobuf-support`,
 //! Foxglove) decodes the messages without our code.
 
 use prost::Message;
 use prost_types::field_descriptor_proto::{Label, Type};
+use prost_types::Timestamp;
 use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
-use prost_types::{OneofDescriptorProto, Timestamp};
 
-/// Schema name of the episode messages.
-pub const EPISODE_SCHEMA: &str = "nlgoals.Episode";
 /// Schema name of the frame messages.
 pub const RAW_IMAGE_SCHEMA: &str = "foxglove.RawImage";
 
@@ -77,7 +75,7 @@ pub(crate) fn repeated(name: &str, number: i32, ty: Type) -> FieldDescriptorProt
 }
 
 /// A proto3 `optional` field: a synthetic one-field oneof.
-fn optional(name: &str, number: i32, ty: Type, oneof_index: i32) -> FieldDescriptorProto {
+pub(crate) fn optional(name: &str, number: i32, ty: Type, oneof_index: i32) -> FieldDescriptorProto {
     FieldDescriptorProto {
         oneof_index: Some(oneof_index),
         proto3_optional: Some(true),
@@ -115,37 +113,6 @@ pub(crate) fn identity_fields() -> Vec<FieldDescriptorProto> {
     ]
 }
 
-/// The `FileDescriptorSet` of `nlgoals.Episode` (mirrors [`crate::episode::Episode`]).
-pub fn episode_descriptor() -> Vec<u8> {
-    use Type::*;
-    let mut fields = identity_fields();
-    fields.extend([
-        scalar("mission", 7, String),
-        scalar("paraphrase", 8, String),
-        scalar("width", 9, Uint32),
-        scalar("height", 10, Uint32),
-        scalar("max_steps", 11, Uint32),
-        scalar("length", 12, Uint32),
-        scalar("grids", 13, Bytes),
-        scalar("poses", 14, Bytes),
-        scalar("carrying", 15, Bytes),
-        scalar("actions", 16, Bytes),
-        repeated("rewards", 17, Float),
-        scalar("success", 18, Bool),
-        optional("post_action", 19, Uint32, 0),
-        optional("post_reward", 20, Float, 1),
-    ]);
-    let oneofs = ["_post_action", "_post_reward"]
-        .map(|n| OneofDescriptorProto { name: Some(n.into()), ..Default::default() });
-    let message = DescriptorProto {
-        name: Some("Episode".into()),
-        field: fields,
-        oneof_decl: oneofs.to_vec(),
-        ..Default::default()
-    };
-    FileDescriptorSet { file: vec![file("nlgoals/Episode.proto", "nlgoals", &[], message)] }.encode_to_vec()
-}
-
 /// The `FileDescriptorSet` of `foxglove.RawImage`, with `google.protobuf.Timestamp`.
 pub fn raw_image_descriptor() -> Vec<u8> {
     use Type::*;
@@ -181,11 +148,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn descriptors_decode_and_name_their_messages() {
-        let set = FileDescriptorSet::decode(&episode_descriptor()[..]).unwrap();
-        let ep = &set.file[0].message_type[0];
-        assert_eq!(ep.field.len(), 20);
-        assert_eq!(ep.field[10].json_name(), "maxSteps");
+    fn raw_image_descriptor_decodes_and_names_its_message() {
         let set = FileDescriptorSet::decode(&raw_image_descriptor()[..]).unwrap();
         assert_eq!(set.file[1].dependency, ["google/protobuf/timestamp.proto"]);
         assert_eq!(set.file[1].message_type[0].name(), "RawImage");

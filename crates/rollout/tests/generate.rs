@@ -143,7 +143,7 @@ fn frames_re_rendered_from_stored_states_equal_the_env_render() {
         env.reset(Some(&words[..if ep.seed >> 32 == 0 { 1 } else { 2 }]), None).unwrap();
         for t in 0..=ep.len() {
             for tile in [4, 9] {
-                let ours = rollout::render::render_state(&mut renderer, &ep, t, tile).to_vec();
+                let ours = rollout::babyai::render::render_state(&mut renderer, &ep, t, tile).to_vec();
                 assert_eq!(ours, env.env.render(tile, false), "{} seed {} state {t}", ep.level, ep.seed);
             }
             if t < ep.len() {

@@ -5,9 +5,9 @@
 //! `cargo run --release --bin gen-dataset -- --preset tabletop-play --episodes 8 --out data/play`
 
 use clap::{Args, Parser, Subcommand};
+use rollout::babyai::render::{frame_shape, render_state};
 use rollout::cli::{generate, GenerateArgs};
 use rollout::dataset::finalize;
-use rollout::render::{frame_shape, render_state};
 use rollout::shard::ChunkBuffer;
 use rollout::tabletop::TABLETOP_SCHEMA;
 use rollout::{Dataset, Episode, TabletopRecord, PRESETS};

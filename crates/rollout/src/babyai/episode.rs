@@ -11,7 +11,17 @@
 //! `k + 1` encodings of the carried object (`(0, 0, 0)` for none) — everything needed to re-render
 //! a frame exactly.
 
+use super::paraphrase::paraphrase;
+use crate::record::{FrameChunks, Record};
+use crate::schema::{file, identity_fields, optional, repeated, scalar};
 use gridworld::grid::decode_object;
+use nprandom::NpRandom;
+use prost::Message;
+use prost_types::field_descriptor_proto::Type;
+use prost_types::{DescriptorProto, FileDescriptorSet, OneofDescriptorProto};
+
+/// Schema name of the episode messages.
+pub const EPISODE_SCHEMA: &str = "nlgoals.Episode";
 
 /// Minigrid's encoding of an empty cell.
 const EMPTY_CELL: [u8; 3] = [1, 0, 0];
@@ -175,5 +185,100 @@ impl Episode {
             return Err(format!("field split is {:?}, expected \"train\" or \"val\"", self.split));
         }
         Ok(())
+    }
+}
+
+/// The `FileDescriptorSet` of `nlgoals.Episode` (mirrors [`Episode`]).
+pub fn episode_descriptor() -> Vec<u8> {
+    use Type::*;
+    let mut fields = identity_fields();
+    fields.extend([
+        scalar("mission", 7, String),
+        scalar("paraphrase", 8, String),
+        scalar("width", 9, Uint32),
+        scalar("height", 10, Uint32),
+        scalar("max_steps", 11, Uint32),
+        scalar("length", 12, Uint32),
+        scalar("grids", 13, Bytes),
+        scalar("poses", 14, Bytes),
+        scalar("carrying", 15, Bytes),
+        scalar("actions", 16, Bytes),
+        repeated("rewards", 17, Float),
+        scalar("success", 18, Bool),
+        optional("post_action", 19, Uint32, 0),
+        optional("post_reward", 20, Float, 1),
+    ]);
+    let oneofs = ["_post_action", "_post_reward"]
+        .map(|n| OneofDescriptorProto { name: Some(n.into()), ..Default::default() });
+    let message = DescriptorProto {
+        name: Some("Episode".into()),
+        field: fields,
+        oneof_decl: oneofs.to_vec(),
+        ..Default::default()
+    };
+    FileDescriptorSet { file: vec![file("nlgoals/Episode.proto", "nlgoals", &[], message)] }.encode_to_vec()
+}
+
+impl Record for Episode {
+    const SCHEMA: &'static str = EPISODE_SCHEMA;
+    const FRAME_CHUNKS: FrameChunks = FrameChunks::WithMessage;
+
+    fn descriptor() -> Vec<u8> {
+        episode_descriptor()
+    }
+
+    fn encode_message(&self, buf: &mut Vec<u8>) -> Result<(), String> {
+        self.encode(buf).map_err(|e| format!("episode {} does not encode: {e}", self.index))
+    }
+
+    fn decode_message(bytes: &[u8]) -> Result<Self, String> {
+        Episode::decode(bytes).map_err(|e| e.to_string())
+    }
+
+    fn index(&self) -> u64 {
+        self.index
+    }
+
+    fn split(&self) -> &str {
+        &self.split
+    }
+
+    fn task(&self) -> u32 {
+        self.task
+    }
+
+    fn length(&self) -> u32 {
+        self.length
+    }
+
+    fn success(&self) -> bool {
+        self.success
+    }
+
+    fn set_identity(&mut self, index: u64, split: &str, retries: u32) {
+        self.index = index;
+        split.clone_into(&mut self.split);
+        self.retries = retries;
+    }
+
+    fn paraphrase(&mut self, rng: &mut NpRandom) {
+        self.paraphrase = paraphrase(&self.mission, rng);
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        Episode::validate(self)
+    }
+}
+
+#[cfg(test)]
+mod descriptor_tests {
+    use super::*;
+
+    #[test]
+    fn descriptor_decodes_and_names_its_fields() {
+        let set = FileDescriptorSet::decode(&episode_descriptor()[..]).unwrap();
+        let ep = &set.file[0].message_type[0];
+        assert_eq!(ep.field.len(), 20);
+        assert_eq!(ep.field[10].json_name(), "maxSteps");
     }
 }

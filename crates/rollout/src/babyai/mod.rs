@@ -1,0 +1,114 @@
+//! The BabyAI world: Minigrid's levels played by the bot ([`BabyAiSource`]), their episode message
+//! ([`episode`]), frames rendered from stored states ([`render`]) and mission paraphrases
+//! ([`paraphrase`]).
+
+pub mod episode;
+pub mod paraphrase;
+pub mod render;
+
+pub use episode::Episode;
+
+use crate::record::ImageStream;
+use crate::source::{EpisodeSource, SourceError};
+use gridworld::babyai::levels::level_config;
+use gridworld::babyai::{BabyAiEnv, LevelOptions};
+use render::FrameRenderer;
+
+/// BabyAI levels played by the bot (faithful mode: Minigrid's demonstrations).
+#[derive(Clone, Debug)]
+pub struct BabyAiSource {
+    names: Vec<String>,
+    envs: Vec<BabyAiEnv>,
+    /// Renders the `/frames` stream, if the dataset stores frames.
+    frames: Option<FrameRenderer>,
+}
+
+impl BabyAiSource {
+    /// One task per level id, all with `options` (e.g. a confound).
+    pub fn new(levels: &[&str], options: &LevelOptions) -> Result<Self, SourceError> {
+        let mut envs = Vec::with_capacity(levels.len());
+        for &id in levels {
+            let config = level_config(id).ok_or_else(|| SourceError::UnknownTask(id.to_string()))?;
+            let env = BabyAiEnv::new(config, options.clone()).map_err(|error| SourceError::Env {
+                task: id.to_string(),
+                seed: 0,
+                error,
+            })?;
+            envs.push(env);
+        }
+        Ok(Self { names: levels.iter().map(|s| s.to_string()).collect(), envs, frames: None })
+    }
+
+    /// The same source, also giving each episode's frames rendered at `tile_size` (none: no
+    /// frames).
+    pub fn with_frames(self, tile_size: Option<u32>) -> Self {
+        Self { frames: tile_size.map(|t| FrameRenderer::new(t as usize)), ..self }
+    }
+}
+
+/// Append the env's current state to the episode's state columns.
+fn push_state(env: &BabyAiEnv, ep: &mut Episode) {
+    let e = &env.env;
+    let at = ep.grids.len();
+    ep.grids.resize(at + ep.grid_bytes(), 0);
+    e.grid.encode_into(&mut ep.grids[at..]);
+    let (x, y) = e.agent_pos();
+    ep.poses.extend_from_slice(&[x as u8, y as u8, e.agent_dir()]);
+    ep.carrying.extend_from_slice(&e.carrying().map_or([0; 3], |id| e.grid.obj(id).encode()));
+}
+
+impl EpisodeSource for BabyAiSource {
+    type Record = Episode;
+
+    fn tasks(&self) -> &[String] {
+        &self.names
+    }
+
+    fn attempt(&mut self, task: usize, seed: u64, ep: &mut Episode) -> Result<(), SourceError> {
+        let name = &self.names[task];
+        let env = &mut self.envs[task];
+        let err = |error| SourceError::Env { task: name.clone(), seed, error };
+        // As a fresh env: LevelGen's remembered locked room must not leak between episodes.
+        env.set_memory(None);
+        let words = [seed as u32, (seed >> 32) as u32];
+        let words = if seed >> 32 == 0 { &words[..1] } else { &words[..] };
+        env.reset(Some(words), None).map_err(err)?;
+        ep.clear();
+        ep.task = task as u32;
+        ep.level.clone_from(name);
+        ep.seed = seed;
+        ep.mission.clone_from(&env.env.mission);
+        ep.width = env.env.grid.width() as u32;
+        ep.height = env.env.grid.height() as u32;
+        ep.max_steps = env.env.config().max_steps;
+        ep.success = false;
+        push_state(env, ep);
+        while let Ok(action) = env.bot_action() {
+            let out = env.step(action).map_err(err)?;
+            ep.actions.push(action as u8);
+            ep.rewards.push(out.reward as f32);
+            ep.length += 1;
+            push_state(env, ep);
+            if out.terminated || out.truncated {
+                ep.success = out.terminated && out.reward > 0.0;
+                break;
+            }
+        }
+        if ep.success {
+            // The reference's extra step: the bot's action once the mission is done.
+            if let Ok(action) = env.bot_action() {
+                let out = env.step(action).map_err(err)?;
+                ep.post_action = Some(action as u32);
+                ep.post_reward = Some(out.reward as f32);
+            }
+        }
+        Ok(())
+    }
+
+    fn image_streams<'a>(&'a mut self, ep: &'a Episode) -> &'a [ImageStream] {
+        match &mut self.frames {
+            Some(frames) => std::slice::from_ref(frames.render(ep)),
+            None => &[],
+        }
+    }
+}
