@@ -225,7 +225,7 @@ def test_filters_info_and_pickling(small):
     again = pickle.loads(pickle.dumps(both))
     assert len(again) == len(both) and again[3]["seed"] == both[3]["seed"]
     m = ds.manifest
-    assert m["splits"]["train"]["episodes"] == 300 and m["config"]["paraphrase"] is True
+    assert m["splits"]["train"]["episodes"] == 300 and m["config"]["world"]["babyai"]["paraphrase"] is True
     assert m["splits"]["train"]["task_histogram"] == np.bincount(info["task"][info["split"] == 0], minlength=6).tolist()
     ds.verify()
 

@@ -180,9 +180,8 @@ def test_another_confound_reaches_the_data_the_decorrelated_env_and_the_scores(t
     reproduce_gmg(exp, out, progress=False)
     # The data: every ball green and every green object a ball.
     ds = nlgoals_rs.Dataset(out / "data" / "babyai-small")
-    assert json.loads((out / "data" / "babyai-small" / "manifest.json").read_text())["config"]["confound"] == [
-        ["ball", "green"]
-    ]
+    manifest = json.loads((out / "data" / "babyai-small" / "manifest.json").read_text())
+    assert manifest["config"]["world"]["babyai"]["confound"] == [["ball", "green"]]
     seen_ball = False
     for i in range(0, len(ds), 7):
         grid = ds[i]["grids"][0]

@@ -11,13 +11,14 @@ fn main() {
     let steps: u32 = args.next().map_or(160, |a| a.parse().expect("steps"));
     let levels: Vec<String> = tabletop::oracle::TASK_NAMES.iter().map(|s| s.to_string()).collect();
     let config = TabletopGen {
+        tasks: levels.clone(),
         mode: TabletopMode::Lang,
         steps,
         action_noise: 0.05,
         max_task_steps: 240,
         cameras: vec![],
     };
-    let source = TabletopSource::new(&levels, &config).expect("valid");
+    let source = TabletopSource::new(&config).expect("valid");
     let rates: Vec<f64> = (0..levels.len())
         .into_par_iter()
         .map(|task| {

@@ -1,7 +1,7 @@
 //! The generation flags shared by the `gen-dataset` binary and the Python launcher
 //! (`python -m nlgoals.gen`, which hands its arguments to the same parser).
 
-use crate::config::GenConfig;
+use crate::config::{GenConfig, World};
 use crate::dataset::RunOptions;
 use crate::dataset::{part_shards, run, RunReport};
 use crate::presets::{Preset, PRESETS};
@@ -115,22 +115,59 @@ impl GenerateArgs {
                 })?;
                 GenConfig::from_preset(&p)
             }
-            None if self.levels.is_some() => GenConfig {
-                preset: None,
-                levels: Vec::new(),
-                weights: Vec::new(),
-                confound: Vec::new(),
-                ..GenConfig::from_preset(&PRESETS[0])
-            },
+            // BABYAI_SMALL's settings with the given levels.
+            None if self.levels.is_some() => {
+                GenConfig { preset: None, ..GenConfig::from_preset(&PRESETS[0]) }
+            }
             None => return Err("give --preset or --levels (see `gen-dataset levels`)".into()),
         };
         if let Some(spec) = &self.levels {
-            (config.levels, config.weights) = parse_levels(spec)?;
+            let (levels, weights) = parse_levels(spec)?;
+            config.weights = weights;
+            match &mut config.world {
+                World::BabyAi(b) => b.levels = levels,
+                World::Tabletop(t) => t.tasks = levels,
+            }
         }
-        if let Some(spec) = &self.confound {
-            config.confound = parse_confound(spec)?;
+        let babyai_flags = [
+            ("confound", self.confound.is_some()),
+            ("paraphrase", self.paraphrase),
+            ("frames_tile_size", self.frames.is_some()),
+        ];
+        let tabletop_flags = [
+            ("--steps", self.steps.is_some()),
+            ("--cameras", self.cameras.is_some()),
+            ("--action-noise", self.action_noise.is_some()),
+        ];
+        match &mut config.world {
+            World::BabyAi(b) => {
+                if let Some(spec) = &self.confound {
+                    b.confound = parse_confound(spec)?;
+                } else if self.preset.is_none() {
+                    b.confound = Vec::new();
+                }
+                b.paraphrase = self.paraphrase;
+                b.frames_tile_size = self.frames;
+                if let Some((flag, _)) = tabletop_flags.iter().find(|(_, given)| *given) {
+                    return Err(format!("{flag}: applies to the tabletop presets only"));
+                }
+            }
+            World::Tabletop(t) => {
+                if let Some((field, _)) = babyai_flags.iter().find(|(_, given)| *given) {
+                    return Err(format!("{field}: applies to BabyAI datasets, not the tabletop"));
+                }
+                t.steps = self.steps.unwrap_or(t.steps);
+                t.action_noise = self.action_noise.unwrap_or(t.action_noise);
+                if let Some(spec) = &self.cameras {
+                    t.cameras = match spec.as_str() {
+                        "none" => Vec::new(),
+                        _ => {
+                            spec.split(',').map(|c| c.trim().to_string()).filter(|c| !c.is_empty()).collect()
+                        }
+                    };
+                }
+            }
         }
-        config.paraphrase = self.paraphrase;
         config.seed = self.seed;
         config.train_episodes = self.episodes.unwrap_or(config.train_episodes);
         config.val_episodes = self.val_episodes.unwrap_or(config.val_episodes);
@@ -148,32 +185,7 @@ impl GenerateArgs {
                 (v * config.train_shards as u64).div_ceil(t).clamp(1, v) as u32
             }
         });
-        config.frames_tile_size = self.frames;
         config.max_attempts = self.max_attempts.unwrap_or(config.max_attempts);
-        let tabletop_flags = [
-            ("--steps", self.steps.is_some()),
-            ("--cameras", self.cameras.is_some()),
-            ("--action-noise", self.action_noise.is_some()),
-        ];
-        match &mut config.tabletop {
-            Some(t) => {
-                t.steps = self.steps.unwrap_or(t.steps);
-                t.action_noise = self.action_noise.unwrap_or(t.action_noise);
-                if let Some(spec) = &self.cameras {
-                    t.cameras = match spec.as_str() {
-                        "none" => Vec::new(),
-                        _ => {
-                            spec.split(',').map(|c| c.trim().to_string()).filter(|c| !c.is_empty()).collect()
-                        }
-                    };
-                }
-            }
-            None => {
-                if let Some((flag, _)) = tabletop_flags.iter().find(|(_, given)| *given) {
-                    return Err(format!("{flag}: applies to the tabletop presets only"));
-                }
-            }
-        }
         config.validate()?;
         Ok(config)
     }

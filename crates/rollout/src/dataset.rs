@@ -4,14 +4,14 @@
 
 use crate::atomic::{remove_temp_files, write_atomic};
 use crate::babyai::Episode;
-use crate::config::{GenConfig, ShardSpec};
+use crate::config::{GenConfig, ShardSpec, World};
 use crate::generate::episode_into;
 use crate::plan::DatasetPlan;
 use crate::record::Record;
 use crate::shard::{ChunkBuffer, DataError, IndexEntry, Shard, ShardMeta, ShardWriter};
 use crate::source::{EpisodeSource, SourceError};
 use crate::tabletop::statistics::statistics;
-use crate::tabletop::TabletopStatistics;
+use crate::tabletop::{TabletopSource, TabletopStatistics};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -116,9 +116,7 @@ pub fn run(
             opts.part, opts.num_parts
         )));
     }
-    let mut plan = config.plan().map_err(GenError::Config)?;
-    plan.max_attempts = config.max_attempts;
-    plan.paraphrase = config.paraphrase;
+    let plan = config.plan().map_err(GenError::Config)?;
     std::fs::create_dir_all(&opts.out).map_err(io(&opts.out))?;
     let specs = part_shards(config, opts.part, opts.num_parts);
     check_config_file(config, opts, &specs)?;
@@ -144,12 +142,13 @@ pub fn run(
         .num_threads(opts.workers)
         .build()
         .map_err(|e| GenError::Config(format!("workers: {e}")))?;
-    match config.tabletop {
-        None => {
-            write_shards(config, &config.source().map_err(GenError::Config)?, &plan, &todo, &pool, progress)?
+    match &config.world {
+        World::BabyAi(b) => {
+            let source = b.source().map_err(GenError::Config)?;
+            write_shards(config, &source, &plan, &todo, &pool, progress)?
         }
-        Some(_) => {
-            let source = config.tabletop_source().map_err(GenError::Config)?;
+        World::Tabletop(t) => {
+            let source = TabletopSource::new(t).map_err(|e| GenError::Config(e.to_string()))?;
             write_shards(config, &source, &plan, &todo, &pool, progress)?
         }
     }
@@ -209,15 +208,30 @@ fn check_config_file(config: &GenConfig, opts: &RunOptions, specs: &[ShardSpec])
 fn read_config(path: &Path) -> Result<GenConfig, GenError> {
     let text = std::fs::read_to_string(path).map_err(io(path))?;
     serde_json::from_str(&text)
+        .and_then(GenConfig::from_stored)
         .map_err(|e| GenError::Conflict(format!("{}: not a generator configuration ({e})", path.display())))
 }
 
+/// The fields two configurations differ in, the world's settings named by their own names.
 fn config_difference(a: &GenConfig, b: &GenConfig) -> String {
-    let (a, b) = (serde_json::to_value(a).expect("json"), serde_json::to_value(b).expect("json"));
-    let (a, b) = (a.as_object().expect("object"), b.as_object().expect("object"));
-    let fields: Vec<String> =
-        a.iter().filter(|(k, v)| b.get(*k) != Some(v)).map(|(k, _)| k.clone()).collect();
-    format!("fields differing: {}", fields.join(", "))
+    fn fields(c: &GenConfig) -> serde_json::Map<String, serde_json::Value> {
+        let serde_json::Value::Object(mut m) = serde_json::to_value(c).expect("json") else {
+            unreachable!("a configuration is an object")
+        };
+        if let Some(serde_json::Value::Object(world)) = m.remove("world") {
+            for (kind, settings) in world {
+                m.insert("world".into(), kind.into());
+                if let serde_json::Value::Object(settings) = settings {
+                    m.extend(settings);
+                }
+            }
+        }
+        m
+    }
+    let (a, b) = (fields(a), fields(b));
+    let differing: Vec<&str> =
+        a.iter().filter(|(k, v)| b.get(*k) != Some(v)).map(|(k, _)| k.as_str()).collect();
+    format!("fields differing: {}", differing.join(", "))
 }
 
 /// What shard `spec` of `config` says about itself, written by this build.
@@ -228,11 +242,11 @@ fn shard_meta(config: &GenConfig, spec: &ShardSpec) -> ShardMeta {
         num_shards: spec.num_shards,
         first_episode: spec.episodes.start,
         episodes: spec.episodes.end - spec.episodes.start,
-        tasks: config.levels.clone(),
+        tasks: config.tasks().to_vec(),
         config: config.to_json(),
         crate_version: env!("CARGO_PKG_VERSION").to_string(),
         git_revision: GIT_REVISION.to_string(),
-        frames_tile_size: config.frames_tile_size,
+        frames_tile_size: config.frames_tile_size(),
         image_topics: config.image_topics(),
     }
 }
@@ -332,7 +346,8 @@ pub struct Manifest {
     pub git_revision: String,
     /// Task names, task id = index.
     pub tasks: Vec<String>,
-    /// The generator configuration.
+    /// The generator configuration (either stored layout is read).
+    #[serde(deserialize_with = "crate::config::deserialize_stored")]
     pub config: GenConfig,
     /// `train` and `val`.
     pub splits: BTreeMap<String, SplitSummary>,
@@ -398,7 +413,7 @@ pub fn finalize(out: &Path) -> Result<Manifest, GenError> {
             }
             let shard = Shard::open(&file)?;
             shard.check_is(&shard_meta(&config, &spec)).map_err(|e| GenError::Conflict(e.to_string()))?;
-            if shard.meta().tasks != config.levels {
+            if shard.meta().tasks != config.tasks() {
                 return Err(GenError::Conflict(format!(
                     "{}: task list differs from the configuration's",
                     file.display()
@@ -416,13 +431,13 @@ pub fn finalize(out: &Path) -> Result<Manifest, GenError> {
             shards.push((shard, entry));
         }
         if !shards.is_empty() {
-            splits.insert(split.to_string(), split_summary(&shards, config.levels.len()));
+            splits.insert(split.to_string(), split_summary(&shards, config.tasks().len()));
         }
     }
     let (crate_version, git_revision) = generator.unwrap_or_default();
-    let statistics = match &config.tabletop {
-        None => None,
-        Some(_) => {
+    let statistics = match &config.world {
+        World::BabyAi(_) => None,
+        World::Tabletop(_) => {
             let files: Vec<PathBuf> = splits
                 .get("train")
                 .map_or_else(Vec::new, |s| s.shards.iter().map(|e| out.join(&e.file)).collect());
@@ -435,7 +450,7 @@ pub fn finalize(out: &Path) -> Result<Manifest, GenError> {
         format_version: crate::shard::FORMAT_VERSION,
         crate_version,
         git_revision,
-        tasks: config.levels.clone(),
+        tasks: config.tasks().to_vec(),
         config,
         splits,
         statistics,

@@ -2,6 +2,7 @@
 //! to the same bytes, conflicting runs are refused, and damaged shards give errors naming the file
 //! and offset (never a panic, never wrong data).
 
+use rollout::config::World;
 use rollout::dataset::{run, RunOptions, CONFIG_FILE, MANIFEST_FILE};
 use rollout::{Dataset, GenConfig, GenError, Shard, BABYAI_SMALL};
 use std::collections::BTreeMap;
@@ -123,7 +124,12 @@ fn resume_keeps_finished_shards_and_redoes_the_rest_to_the_same_bytes() {
     std::fs::copy(whole.join("train-00002-of-00004.mcap"), out.join("train-00002-of-00004.mcap")).unwrap();
     // A different configuration never mixes into an existing directory.
     let e = run(
-        &GenConfig { paraphrase: true, ..c.clone() },
+        &{
+            let mut p = c.clone();
+            let World::BabyAi(b) = &mut p.world else { unreachable!("a BabyAI preset") };
+            b.paraphrase = true;
+            p
+        },
         &RunOptions { resume: true, ..opts(&out, 1) },
         &|_| {},
     )

@@ -3,6 +3,7 @@
 //! windows hold their task; statistics match the episodes; bad settings name their field.
 
 use rollout::cli::parse_generate_args;
+use rollout::config::World;
 use rollout::shard::ChunkBuffer;
 use rollout::{run, Dataset, GenConfig, RunOptions, TabletopRecord, TABLETOP_LANG, TABLETOP_PLAY};
 use tabletop::camera::Camera;
@@ -33,7 +34,7 @@ fn files(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
 }
 
 fn play_config(c: &GenConfig) -> PlayConfig {
-    let t = c.tabletop.as_ref().unwrap();
+    let World::Tabletop(t) = &c.world else { panic!("a tabletop configuration") };
     PlayConfig {
         steps: t.steps as usize,
         action_noise: t.action_noise,

@@ -104,9 +104,13 @@ def _encode(backbone: Backbone, data, frame_size: int, text: str, batch_size: in
 
 
 def is_tabletop(data: str | os.PathLike) -> bool:
-    """Whether ``data`` is a tabletop dataset (its manifest's config has a ``tabletop`` part)."""
+    """Whether ``data`` is a tabletop dataset (its manifest's config has a ``tabletop`` world)."""
     manifest = Path(data) / "manifest.json"
-    return manifest.exists() and json.loads(manifest.read_text())["config"].get("tabletop") is not None
+    if not manifest.exists():
+        return False
+    config = json.loads(manifest.read_text())["config"]
+    # Format 1 had no ``world``: a tabletop part at the top level, absent for BabyAI.
+    return "tabletop" in config.get("world", config)
 
 
 def cached(path: str | os.PathLike, compute) -> Features:

@@ -10,9 +10,69 @@ pub use episode::Episode;
 
 use crate::record::ImageStream;
 use crate::source::{EpisodeSource, SourceError};
+use gridworld::babyai::confound::Confound;
 use gridworld::babyai::levels::level_config;
 use gridworld::babyai::{BabyAiEnv, LevelOptions};
+use gridworld::{Color, ObjectType};
 use render::FrameRenderer;
+use serde::{Deserialize, Serialize};
+
+/// BabyAI's settings in a generator configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BabyAiGen {
+    /// Level ids; task id = index.
+    pub levels: Vec<String>,
+    /// Confounded `[type, colour]` pairs (e.g. `["key", "red"]`: keys are red, red objects keys).
+    pub confound: Vec<[String; 2]>,
+    /// Whether missions get a paraphrase (thesis Table 4.8 substitutions).
+    pub paraphrase: bool,
+    /// Tile size of rendered frames on the `/frames` channel (none: no frames stored).
+    pub frames_tile_size: Option<u32>,
+}
+
+impl BabyAiGen {
+    /// Parse the confound pairs.
+    pub fn confound_pairs(&self) -> Result<Vec<(ObjectType, Color)>, String> {
+        self.confound
+            .iter()
+            .map(|[t, c]| {
+                let ty =
+                    ObjectType::from_name(t).ok_or_else(|| format!("confound: unknown object type {t:?}"))?;
+                let color = Color::from_name(c).ok_or_else(|| format!("confound: unknown colour {c:?}"))?;
+                Ok((ty, color))
+            })
+            .collect()
+    }
+
+    /// Check every field; the message names the field at fault.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.levels.is_empty() {
+            return Err("levels: no levels given".into());
+        }
+        if let Some(l) = self.levels.iter().find(|l| level_config(l).is_none()) {
+            return Err(format!("levels: unknown level {l:?} (see `gen-dataset levels`)"));
+        }
+        Confound::new(self.confound_pairs()?, false).map_err(|e| format!("confound: {e}"))?;
+        if let Some(t) = self.frames_tile_size {
+            if !(1..=64).contains(&t) {
+                return Err(format!("frames_tile_size: {t} is not in 1..=64"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The episode source (validates first).
+    pub fn source(&self) -> Result<BabyAiSource, String> {
+        self.validate()?;
+        let confound = Confound::new(self.confound_pairs()?, false)?;
+        let options = LevelOptions { confound, ..LevelOptions::default() };
+        let levels: Vec<&str> = self.levels.iter().map(String::as_str).collect();
+        Ok(BabyAiSource::new(&levels, &options)
+            .map_err(|e| e.to_string())?
+            .with_frames(self.frames_tile_size))
+    }
+}
 
 /// BabyAI levels played by the bot (faithful mode: Minigrid's demonstrations).
 #[derive(Clone, Debug)]

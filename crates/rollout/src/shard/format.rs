@@ -16,8 +16,12 @@ pub const INDEX_ATTACHMENT: &str = "episode_index";
 pub const INDEX_MEDIA_TYPE: &str = "application/vnd.nlgoals.episode-index.v1";
 /// Name of the shard's metadata record.
 pub const METADATA_NAME: &str = "nlgoals";
-/// Version of the shard layout; readers refuse others.
-pub const FORMAT_VERSION: u32 = 1;
+/// Version of the stored format (shards and manifest) this build writes: 2 stores the
+/// configuration's world settings under `world`; 1 stored BabyAI's at the top level, the
+/// tabletop's in an optional `tabletop` part (see `config::v1`).
+pub const FORMAT_VERSION: u32 = 2;
+/// Versions readers accept: the layout of the records is the same in both.
+pub const READABLE_VERSIONS: [u32; 2] = [1, 2];
 /// Log-time span of one episode, nanoseconds.
 pub const EPISODE_SPAN_NS: u64 = 10_000_000_000;
 pub(super) const FRAME_PERIOD_NS: u64 = 100_000_000;
@@ -151,11 +155,11 @@ impl ShardMeta {
                 .map_err(|e| DataError::new(path, None, format!("metadata key {k:?} is not a number ({e})")))
         };
         let version = num("format_version")?;
-        if version != FORMAT_VERSION as u64 {
+        if !READABLE_VERSIONS.iter().any(|&v| u64::from(v) == version) {
             return Err(DataError::new(
                 path,
                 None,
-                format!("shard format version {version}; this reader understands {FORMAT_VERSION}"),
+                format!("shard format version {version}; this reader understands {READABLE_VERSIONS:?}"),
             ));
         }
         let tasks = serde_json::from_str(get("tasks")?).map_err(|e| {

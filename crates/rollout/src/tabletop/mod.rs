@@ -49,10 +49,14 @@ pub enum TabletopMode {
     Lang,
 }
 
-/// The tabletop part of a generator configuration.
+/// The tabletop's settings in a generator configuration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TabletopGen {
+    /// Task names, task id = index: `["play"]`, or the tabletop tasks of language windows
+    /// (absent in a format-1 tabletop part, whose tasks were the configuration's `levels`).
+    #[serde(default)]
+    pub tasks: Vec<String>,
     /// Play episodes or language windows.
     pub mode: TabletopMode,
     /// Actions per play episode (lang: per play attempt the window is cut from).
@@ -66,8 +70,12 @@ pub struct TabletopGen {
 }
 
 impl TabletopGen {
-    /// Check every field and the task list `levels`; the message names the field at fault.
-    pub fn validate(&self, levels: &[String]) -> Result<(), String> {
+    /// Check every field; the message names the field at fault.
+    pub fn validate(&self) -> Result<(), String> {
+        let levels: &[String] = &self.tasks;
+        if levels.is_empty() {
+            return Err("levels: no levels given".into());
+        }
         match self.mode {
             TabletopMode::Play if levels != [PLAY_TASK] => {
                 return Err(format!(
@@ -193,9 +201,10 @@ pub struct TabletopSource {
 }
 
 impl TabletopSource {
-    /// A source for the task list `levels` (`["play"]`, or tabletop task names) with `config`.
-    pub fn new(levels: &[String], config: &TabletopGen) -> Result<Self, SourceError> {
-        config.validate(levels).map_err(|_| SourceError::UnknownTask(levels.join(",")))?;
+    /// A source for `config`'s tasks (`["play"]`, or tabletop task names).
+    pub fn new(config: &TabletopGen) -> Result<Self, SourceError> {
+        let levels = &config.tasks;
+        config.validate().map_err(|_| SourceError::UnknownTask(levels.join(",")))?;
         Ok(Self {
             names: levels.to_vec(),
             tasks: levels.iter().map(|l| Task::from_name(l)).collect(),

@@ -572,7 +572,7 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
     confound = ",".join(f"{t}:{c}" for t, c in exp.confound)
     _generate(play, "babyai-play", d.play_episodes, d.play_val_episodes, d.seed)
     _generate(cc, "babyai-small", d.cc_episodes, d.cc_val_episodes, d.seed, extra=("--confound", confound))
-    stored = [list(p) for p in json.loads((cc / "manifest.json").read_text())["config"]["confound"]]
+    stored = [list(p) for p in json.loads((cc / "manifest.json").read_text())["config"]["world"]["babyai"]["confound"]]
     if stored != [list(p) for p in exp.confound]:
         raise ValueError(f"{cc} was generated with confound {stored}, the experiment declares {exp.confound}")
     timings["data"] = time.perf_counter() - t0

@@ -1,31 +1,27 @@
 //! The generator configuration: everything that determines a dataset's bytes (and nothing that
-//! does not, such as the number of workers or the output directory).
+//! does not, such as the number of workers or the output directory). The world's own settings,
+//! its task list among them, are one [`World`]; what the stored layout was before that is read by
+//! [`v1`].
 
-use crate::babyai::BabyAiSource;
+pub mod v1;
+
+use crate::babyai::BabyAiGen;
 use crate::plan::{DatasetPlan, Split};
 use crate::presets::Preset;
-use crate::tabletop::{TabletopGen, TabletopSource};
-use gridworld::babyai::confound::Confound;
-use gridworld::babyai::levels::level_config;
-use gridworld::babyai::LevelOptions;
-use gridworld::{Color, ObjectType};
+use crate::tabletop::TabletopGen;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
 
-/// How a dataset is generated. Serialised into every shard and the manifest.
+/// How a dataset is generated. Serialised into every shard, `config.json` and the manifest.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GenConfig {
     /// The preset it started from, if any (informational).
     pub preset: Option<String>,
-    /// Level ids; task id = index.
-    pub levels: Vec<String>,
-    /// Relative weight of each level.
+    /// The world the episodes are played in, with its settings and task list.
+    pub world: World,
+    /// Relative weight of each task.
     pub weights: Vec<f64>,
-    /// Confounded `[type, colour]` pairs (e.g. `["key", "red"]`: keys are red, red objects keys).
-    pub confound: Vec<[String; 2]>,
-    /// Whether missions get a paraphrase (thesis Table 4.8 substitutions).
-    pub paraphrase: bool,
     /// Dataset seed.
     pub seed: u64,
     /// Training episodes.
@@ -36,13 +32,19 @@ pub struct GenConfig {
     pub train_shards: u32,
     /// Validation shards.
     pub val_shards: u32,
-    /// Tile size of rendered frames on the `/frames` channel (none: no frames stored).
-    pub frames_tile_size: Option<u32>,
     /// Attempts per episode before generation fails (each from a fresh seed).
     pub max_attempts: u32,
-    /// The tabletop's settings; absent for BabyAI datasets (whose `levels` are level ids).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub tabletop: Option<TabletopGen>,
+}
+
+/// The world a dataset's episodes are played in, with its own settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum World {
+    /// BabyAI levels played by the bot.
+    #[serde(rename = "babyai")]
+    BabyAi(BabyAiGen),
+    /// Play on the tabletop.
+    #[serde(rename = "tabletop")]
+    Tabletop(TabletopGen),
 }
 
 /// One shard to produce: its split, number and episode range.
@@ -69,24 +71,26 @@ impl GenConfig {
     /// The dataset of `preset`, seed 0: for BabyAI the thesis' 700,000 + 40,000 episodes in
     /// 16 + 1 shards; for the tabletop CALVIN scene D's size (see [`Preset`]).
     pub fn from_preset(preset: &Preset) -> Self {
+        let levels: Vec<String> = preset.levels.iter().map(|s| s.to_string()).collect();
         let base = Self {
             preset: Some(preset.name.to_string()),
-            levels: preset.levels.iter().map(|s| s.to_string()).collect(),
-            weights: vec![1.0; preset.levels.len()],
-            confound: preset
-                .confound
-                .iter()
-                .map(|(t, c)| [t.name().to_string(), c.name().to_string()])
-                .collect(),
-            paraphrase: false,
+            weights: vec![1.0; levels.len()],
+            world: World::BabyAi(BabyAiGen {
+                levels: levels.clone(),
+                confound: preset
+                    .confound
+                    .iter()
+                    .map(|(t, c)| [t.name().to_string(), c.name().to_string()])
+                    .collect(),
+                paraphrase: false,
+                frames_tile_size: None,
+            }),
             seed: 0,
             train_episodes: 700_000,
             val_episodes: 40_000,
             train_shards: 16,
             val_shards: 1,
-            frames_tile_size: None,
             max_attempts: 100,
-            tabletop: None,
         };
         match &preset.tabletop {
             None => base,
@@ -97,7 +101,8 @@ impl GenConfig {
                 val_shards: t.val_shards,
                 // Some tasks have few valid starts (a block on the sliding door's plank).
                 max_attempts: 1000,
-                tabletop: Some(TabletopGen {
+                world: World::Tabletop(TabletopGen {
+                    tasks: levels,
                     mode: t.mode,
                     steps: t.steps,
                     action_noise: 0.05,
@@ -109,50 +114,28 @@ impl GenConfig {
         }
     }
 
-    /// Parse the confound pairs.
-    pub fn confound_pairs(&self) -> Result<Vec<(ObjectType, Color)>, String> {
-        self.confound
-            .iter()
-            .map(|[t, c]| {
-                let ty =
-                    ObjectType::from_name(t).ok_or_else(|| format!("confound: unknown object type {t:?}"))?;
-                let color = Color::from_name(c).ok_or_else(|| format!("confound: unknown colour {c:?}"))?;
-                Ok((ty, color))
-            })
-            .collect()
+    /// Task names, task id = index: BabyAI level ids or tabletop task names.
+    pub fn tasks(&self) -> &[String] {
+        match &self.world {
+            World::BabyAi(b) => &b.levels,
+            World::Tabletop(t) => &t.tasks,
+        }
     }
 
     /// Check every field; the message names the one at fault.
     pub fn validate(&self) -> Result<(), String> {
-        if self.levels.is_empty() {
-            return Err("levels: no levels given".into());
+        match &self.world {
+            World::BabyAi(b) => b.validate()?,
+            World::Tabletop(t) => t.validate()?,
         }
-        match &self.tabletop {
-            None => {
-                if let Some(l) = self.levels.iter().find(|l| level_config(l).is_none()) {
-                    return Err(format!("levels: unknown level {l:?} (see `gen-dataset levels`)"));
-                }
-            }
-            Some(t) => {
-                t.validate(&self.levels)?;
-                let babyai_only = [
-                    ("confound", !self.confound.is_empty()),
-                    ("paraphrase", self.paraphrase),
-                    ("frames_tile_size", self.frames_tile_size.is_some()),
-                ];
-                if let Some((field, _)) = babyai_only.iter().find(|(_, set)| *set) {
-                    return Err(format!("{field}: applies to BabyAI datasets, not the tabletop"));
-                }
-            }
-        }
-        if self.levels.len() > u16::MAX as usize {
+        let tasks = self.tasks().len();
+        if tasks > u16::MAX as usize {
             return Err("levels: more than 65535 tasks".into());
         }
-        if self.weights.len() != self.levels.len() {
-            return Err(format!("weights: {} weights for {} levels", self.weights.len(), self.levels.len()));
+        if self.weights.len() != tasks {
+            return Err(format!("weights: {} weights for {tasks} levels", self.weights.len()));
         }
         DatasetPlan::new(self.seed, self.weights.clone()).map_err(|e| format!("weights: {e}"))?;
-        Confound::new(self.confound_pairs()?, false).map_err(|e| format!("confound: {e}"))?;
         for (split, n, shards) in
             [("train", self.train_episodes, self.train_shards), ("val", self.val_episodes, self.val_shards)]
         {
@@ -169,43 +152,31 @@ impl GenConfig {
         if self.max_attempts == 0 {
             return Err("max_attempts: must be at least 1".into());
         }
-        if let Some(t) = self.frames_tile_size {
-            if !(1..=64).contains(&t) {
-                return Err(format!("frames_tile_size: {t} is not in 1..=64"));
-            }
-        }
         Ok(())
     }
 
-    /// The BabyAI episode source (validates first).
-    pub fn source(&self) -> Result<BabyAiSource, String> {
-        self.validate()?;
-        if self.tabletop.is_some() {
-            return Err("levels: this is a tabletop dataset, not BabyAI".into());
+    /// Tile size of the rendered frames on the `/frames` channel (BabyAI datasets that store them).
+    pub fn frames_tile_size(&self) -> Option<u32> {
+        match &self.world {
+            World::BabyAi(b) => b.frames_tile_size,
+            World::Tabletop(_) => None,
         }
-        let confound = Confound::new(self.confound_pairs()?, false)?;
-        let options = LevelOptions { confound, ..LevelOptions::default() };
-        let levels: Vec<&str> = self.levels.iter().map(String::as_str).collect();
-        Ok(BabyAiSource::new(&levels, &options)
-            .map_err(|e| e.to_string())?
-            .with_frames(self.frames_tile_size))
     }
 
-    /// The tabletop episode source (validates first).
-    pub fn tabletop_source(&self) -> Result<TabletopSource, String> {
-        self.validate()?;
-        let t = self.tabletop.as_ref().ok_or("tabletop: this is a BabyAI dataset")?;
-        TabletopSource::new(&self.levels, t).map_err(|e| e.to_string())
-    }
-
-    /// Topics of the per-record image channels (the tabletop's cameras; none for BabyAI).
+    /// Topics of the per-record image channels besides `/frames` (the tabletop's cameras).
     pub fn image_topics(&self) -> Vec<String> {
-        self.tabletop.as_ref().map_or_else(Vec::new, |t| t.image_topics())
+        match &self.world {
+            World::BabyAi(_) => Vec::new(),
+            World::Tabletop(t) => t.image_topics(),
+        }
     }
 
-    /// The per-episode plan.
+    /// The per-episode plan: task weights, attempts, and (BabyAI) paraphrases.
     pub fn plan(&self) -> Result<DatasetPlan, String> {
-        DatasetPlan::new(self.seed, self.weights.clone())
+        let mut plan = DatasetPlan::new(self.seed, self.weights.clone())?;
+        plan.max_attempts = self.max_attempts;
+        plan.paraphrase = matches!(&self.world, World::BabyAi(b) if b.paraphrase);
+        Ok(plan)
     }
 
     /// Every shard of the dataset: training shards, then validation shards. Episodes are split
@@ -236,4 +207,18 @@ impl GenConfig {
     pub fn to_json(&self) -> String {
         serde_json::to_string(self).expect("config serialises")
     }
+
+    /// A stored configuration in either layout: this one, or [`v1`]'s (no `world`).
+    pub fn from_stored(value: serde_json::Value) -> Result<Self, serde_json::Error> {
+        if value.get("world").is_some() {
+            serde_json::from_value(value)
+        } else {
+            serde_json::from_value::<v1::GenConfigV1>(value).map(Self::from)
+        }
+    }
+}
+
+/// Deserialise a stored configuration in either layout (for fields of stored documents).
+pub fn deserialize_stored<'de, D: serde::Deserializer<'de>>(d: D) -> Result<GenConfig, D::Error> {
+    GenConfig::from_stored(serde_json::Value::deserialize(d)?).map_err(serde::de::Error::custom)
 }
