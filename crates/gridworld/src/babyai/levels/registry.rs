@@ -4,88 +4,146 @@
 use super::levelgen::{ActionKind, InstrKind, LevelGenParams};
 use crate::object::{Color, ObjectType};
 
-/// Which generator a level runs, with its parameters.
+/// Which generator a level runs, with its parameters (Minigrid's class of the same name and its
+/// constructor arguments, unless said otherwise).
 #[derive(Clone, Debug, PartialEq)]
-#[allow(missing_docs)]
 pub enum LevelKind {
+    /// Go to the red ball; the distractors are grey.
     GoToRedBallGrey {
+        /// Distractors.
         num_dists: usize,
     },
+    /// Go to the red ball among distractors.
     GoToRedBall {
+        /// Distractors.
         num_dists: usize,
     },
+    /// Go to the one object in the room.
     GoToObj,
+    /// Go to an object among distractors in one room.
     GoToLocal {
+        /// Distractors.
         num_dists: usize,
     },
+    /// Go to an object anywhere in a maze of rooms.
     GoTo {
+        /// Distractors.
         num_dists: usize,
+        /// Whether every door starts open.
         doors_open: bool,
     },
+    /// Go to an object behind a locked door whose key lies elsewhere.
     GoToImpUnlock,
+    /// Go to the red or the blue ball among distractors.
     GoToRedBlueBall {
+        /// Distractors.
         num_dists: usize,
     },
+    /// Go to one of four doors.
     GoToDoor,
+    /// Go to an object or one of four doors.
     GoToObjDoor,
+    /// Open a door anywhere in a maze of rooms.
     Open,
+    /// Open the red door.
     OpenRedDoor,
+    /// Open one of four doors, named by colour or location.
     OpenDoor {
+        /// Minigrid's `debug`: fail on opening a wrong door.
         debug: bool,
+        /// How the door is described (none: drawn).
         select_by: Option<SelectBy>,
     },
+    /// Open two doors in order.
     OpenTwoDoors {
+        /// Colour of the first door (none: drawn).
         first: Option<Color>,
+        /// Colour of the second door (none: drawn).
         second: Option<Color>,
+        /// Fail on opening the second door first.
         strict: bool,
     },
+    /// Open one or two of several doors, in the order the mission says.
     OpenDoorsOrder {
+        /// Doors in the room.
         num_doors: usize,
+        /// Minigrid's `debug`: fail on a wrong door.
         debug: bool,
     },
+    /// Pick up an object anywhere in a maze of rooms.
     Pickup,
+    /// Pick up an object where some object blocks the way.
     UnblockPickup,
+    /// Pick up an object described by type, colour or both.
     PickupDist {
+        /// Minigrid's `debug`: fail on picking up a wrong object.
         debug: bool,
     },
+    /// Pick up an object in the room above.
     PickupAbove,
+    /// Put an object next to another in one room.
     PutNextLocal {
+        /// Objects in the room.
         num_objs: usize,
     },
+    /// Put an object of one room next to an object of the other.
     PutNext {
+        /// Objects in each room.
         objs_per_room: usize,
+        /// Whether the agent starts carrying the object to move.
         start_carrying: bool,
     },
+    /// Open a locked door whose key lies in another room.
     Unlock,
+    /// Open a locked door whose key lies in the same room.
     UnlockLocal {
+        /// Whether there are distractors.
         distractors: bool,
     },
+    /// Open a locked door whose key is inside a box.
     KeyInBox,
+    /// Pick up a box behind a locked door.
     UnlockPickup {
+        /// Whether there are distractors.
         distractors: bool,
     },
+    /// Pick up a box behind a locked door that a ball blocks.
     BlockedUnlockPickup,
+    /// Unlock a door with a key found behind another locked door, then pick up a ball.
     UnlockToUnlock,
+    /// Go to, open or pick up an object or a door.
     ActionObjDoor,
+    /// Pick up an object in a random room.
     FindObj,
+    /// Pick up a ball behind a locked door off a corridor.
     KeyCorridor,
+    /// Pick up the ball in one room.
     OneRoom,
+    /// Two put-next instructions across two rooms, in order.
     MoveTwoAcross {
+        /// Objects in each room.
         objs_per_room: usize,
     },
+    /// LevelGen: random instructions over random rooms.
     LevelGen(LevelGenParams),
     /// babyai's ICLR-19 `PutNext` (3x3 maze), which Minigrid never ported.
     PutNextMaze,
     /// Thesis: "go to the {type}" among `num_dists` distractors (red/green/blue palette).
     CustomGoToObj {
+        /// The goal's type (none: drawn).
         obj_type: Option<ObjectType>,
+        /// Whether the goal's type is the only one of its kind.
         only_one: bool,
+        /// Distractors (none: drawn from 0..8).
         num_dists: Option<usize>,
     },
     /// Thesis: "go to the {colour} object" among `num_dists` distractors.
     CustomGoToColor {
+        /// The goal's colour (none: drawn).
         obj_color: Option<Color>,
+        /// Whether the goal's colour is the only one of its kind.
         only_one: bool,
+        /// Distractors (none: drawn from 0..8).
         num_dists: Option<usize>,
     },
 }
