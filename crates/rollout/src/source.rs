@@ -3,7 +3,6 @@
 //! ([`crate::babyai`], [`crate::tabletop`]).
 
 use crate::record::{ImageStream, Record};
-use gridworld::EnvError;
 use std::fmt;
 
 /// Why a source could not produce an attempt at all (an unsuccessful attempt is not an error).
@@ -11,23 +10,15 @@ use std::fmt;
 pub enum SourceError {
     /// A task name the source does not know.
     UnknownTask(String),
-    /// The env failed (e.g. generation kept rejecting under a contradictory confound).
+    /// The world's env failed (BabyAI: generation kept rejecting under a contradictory
+    /// confound; the tabletop: no valid start state).
     Env {
         /// Task name.
         task: String,
         /// Env seed.
         seed: u64,
-        /// What went wrong.
-        error: EnvError,
-    },
-    /// The tabletop failed (e.g. no valid start state).
-    Tabletop {
-        /// Task name.
-        task: String,
-        /// Env seed.
-        seed: u64,
-        /// What went wrong.
-        error: tabletop::TabletopError,
+        /// What went wrong, in the world's words.
+        error: String,
     },
     /// No attempt succeeded within the retry budget.
     NoSuccess {
@@ -45,7 +36,6 @@ impl fmt::Display for SourceError {
         match self {
             Self::UnknownTask(t) => write!(f, "unknown task {t:?}"),
             Self::Env { task, seed, error } => write!(f, "{task} seed {seed}: {error}"),
-            Self::Tabletop { task, seed, error } => write!(f, "{task} seed {seed}: {error}"),
             Self::NoSuccess { task, episode, attempts } => {
                 write!(f, "episode {episode} ({task}): no successful attempt in {attempts}")
             }

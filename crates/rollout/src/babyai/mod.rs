@@ -92,7 +92,7 @@ impl BabyAiSource {
             let env = BabyAiEnv::new(config, options.clone()).map_err(|error| SourceError::Env {
                 task: id.to_string(),
                 seed: 0,
-                error,
+                error: error.to_string(),
             })?;
             envs.push(env);
         }
@@ -127,7 +127,11 @@ impl EpisodeSource for BabyAiSource {
     fn attempt(&mut self, task: usize, seed: u64, ep: &mut Episode) -> Result<(), SourceError> {
         let name = &self.names[task];
         let env = &mut self.envs[task];
-        let err = |error| SourceError::Env { task: name.clone(), seed, error };
+        let err = |error: gridworld::EnvError| SourceError::Env {
+            task: name.clone(),
+            seed,
+            error: error.to_string(),
+        };
         // As a fresh env: LevelGen's remembered locked room must not leak between episodes.
         env.set_memory(None);
         let words = [seed as u32, (seed >> 32) as u32];

@@ -243,7 +243,11 @@ impl EpisodeSource for TabletopSource {
         ep.task = task as u32;
         ep.level.clone_from(&self.names[task]);
         ep.seed = seed;
-        let err = |error| SourceError::Tabletop { task: self.names[task].clone(), seed, error };
+        let err = |error: TabletopError| SourceError::Env {
+            task: self.names[task].clone(),
+            seed,
+            error: error.to_string(),
+        };
         let recorder = &mut self.cameras;
         recorder.start(&mut out.images);
         let annotation = AnnotateConfig::default();
