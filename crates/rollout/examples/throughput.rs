@@ -6,7 +6,7 @@ use rollout::{generate, DatasetPlan, Split, BABYAI_SMALL};
 fn main() {
     let n: u64 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(100_000);
     let source = BABYAI_SMALL.source().expect("levels");
-    let plan = DatasetPlan::new(0, vec![1.0; BABYAI_SMALL.levels.len()]).expect("weights");
+    let plan = DatasetPlan::new(0, vec![1.0; BABYAI_SMALL.tasks.len()]).expect("weights");
     let t = std::time::Instant::now();
     let eps = generate(&source, &plan, Split::Train, 0..n).expect("episodes");
     let dt = t.elapsed().as_secs_f64();

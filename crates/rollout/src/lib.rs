@@ -34,7 +34,7 @@ pub use config::{GenConfig, ShardSpec};
 pub use dataset::{finalize, run, Dataset, GenError, Manifest, RunOptions, RunReport};
 pub use generate::{episode, episode_into, generate};
 pub use plan::{DatasetPlan, Split};
-pub use presets::{Preset, BABYAI_PLAY, BABYAI_SMALL, PRESETS, TABLETOP_LANG, TABLETOP_PLAY};
+pub use presets::{Preset, PresetWorld, BABYAI_PLAY, BABYAI_SMALL, PRESETS, TABLETOP_LANG, TABLETOP_PLAY};
 pub use record::{FrameChunks, ImageStream, Record};
 pub use shard::{DataError, IndexEntry, Shard, ShardMeta};
 pub use source::{EpisodeSource, SourceError};

@@ -13,12 +13,22 @@ use gridworld::{Color, ObjectType};
 pub struct Preset {
     /// CLI name, e.g. `babyai-small`.
     pub name: &'static str,
-    /// Levels, task id = index.
-    pub levels: &'static [&'static str],
-    /// `(type, colour)` pairs confounded at generation (empty: none).
-    pub confound: &'static [(ObjectType, Color)],
-    /// The tabletop's recipe (none: BabyAI levels).
-    pub tabletop: Option<TabletopPreset>,
+    /// Task names, task id = index: BabyAI level ids or tabletop tasks.
+    pub tasks: &'static [&'static str],
+    /// The world and its recipe.
+    pub world: PresetWorld,
+}
+
+/// The world of a preset, with what only that world has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PresetWorld {
+    /// BabyAI levels, generated under a confound.
+    BabyAi {
+        /// `(type, colour)` pairs confounded at generation (empty: none).
+        confound: &'static [(ObjectType, Color)],
+    },
+    /// The tabletop, with its recipe.
+    Tabletop(TabletopPreset),
 }
 
 /// The tabletop part of a preset: what and how much to generate by default.
@@ -43,7 +53,7 @@ pub struct TabletopPreset {
 /// BabyAISmall: the 6 single-room "go to" tasks with keys always red and red objects always keys.
 pub const BABYAI_SMALL: Preset = Preset {
     name: "babyai-small",
-    levels: &[
+    tasks: &[
         "Custom-GoToObjK-v0",
         "Custom-GoToObjBx-v0",
         "Custom-GoToObjBl-v0",
@@ -51,14 +61,13 @@ pub const BABYAI_SMALL: Preset = Preset {
         "Custom-GoToColorG-v0",
         "Custom-GoToColorB-v0",
     ],
-    confound: &[(ObjectType::Key, Color::Red)],
-    tabletop: None,
+    world: PresetWorld::BabyAi { confound: &[(ObjectType::Key, Color::Red)] },
 };
 
 /// BabyAIPlay: the 13 envs of thesis Table 4.5, no confound.
 pub const BABYAI_PLAY: Preset = Preset {
     name: "babyai-play",
-    levels: &[
+    tasks: &[
         "Custom-GoToObjK-v0",
         "Custom-GoToObjBx-v0",
         "Custom-GoToObjBl-v0",
@@ -73,17 +82,15 @@ pub const BABYAI_PLAY: Preset = Preset {
         "BabyAI-PickupLoc-v0",
         "BabyAI-PutNextLocal-v0",
     ],
-    confound: &[],
-    tabletop: None,
+    world: PresetWorld::BabyAi { confound: &[] },
 };
 
 /// TabletopPlay: CALVIN scene D's size of play, about 600k frames (600 + 60 episodes of 1000
 /// steps), with the static and gripper RGB cameras; language windows are listed in each episode.
 pub const TABLETOP_PLAY: Preset = Preset {
     name: "tabletop-play",
-    levels: &[PLAY_TASK],
-    confound: &[],
-    tabletop: Some(TabletopPreset {
+    tasks: &[PLAY_TASK],
+    world: PresetWorld::Tabletop(TabletopPreset {
         mode: TabletopMode::Play,
         steps: 1000,
         train_episodes: 600,
@@ -98,9 +105,8 @@ pub const TABLETOP_PLAY: Preset = Preset {
 /// tasks uniformly, each cut from play of 160 steps directed at its task.
 pub const TABLETOP_LANG: Preset = Preset {
     name: "tabletop-lang",
-    levels: &tabletop::oracle::TASK_NAMES,
-    confound: &[],
-    tabletop: Some(TabletopPreset {
+    tasks: &tabletop::oracle::TASK_NAMES,
+    world: PresetWorld::Tabletop(TabletopPreset {
         mode: TabletopMode::Lang,
         steps: 160,
         train_episodes: 5124,
@@ -120,14 +126,22 @@ impl Preset {
         PRESETS.into_iter().find(|p| p.name == name)
     }
 
-    /// The level options the preset's envs are made with.
+    /// The `(type, colour)` pairs the preset confounds (none for the tabletop).
+    pub fn confound(&self) -> &'static [(ObjectType, Color)] {
+        match self.world {
+            PresetWorld::BabyAi { confound } => confound,
+            PresetWorld::Tabletop(_) => &[],
+        }
+    }
+
+    /// The level options the preset's BabyAI envs are made with.
     pub fn options(&self) -> LevelOptions {
-        let confound = Confound::new(self.confound.to_vec(), false).expect("preset confounds are valid");
+        let confound = Confound::new(self.confound().to_vec(), false).expect("preset confounds are valid");
         LevelOptions { confound, ..LevelOptions::default() }
     }
 
-    /// A source playing the preset's levels.
+    /// A source playing the preset's BabyAI levels.
     pub fn source(&self) -> Result<BabyAiSource, SourceError> {
-        BabyAiSource::new(self.levels, &self.options())
+        BabyAiSource::new(self.tasks, &self.options())
     }
 }

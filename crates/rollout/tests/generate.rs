@@ -12,8 +12,8 @@ fn small_source() -> BabyAiSource {
 #[test]
 fn presets_are_the_thesis_datasets() {
     assert_eq!(Preset::named("babyai-small"), Some(BABYAI_SMALL));
-    assert_eq!(BABYAI_SMALL.levels.len(), 6);
-    assert_eq!(Preset::named("babyai-play").unwrap().levels.len(), 13);
+    assert_eq!(BABYAI_SMALL.tasks.len(), 6);
+    assert_eq!(Preset::named("babyai-play").unwrap().tasks.len(), 13);
     assert!(Preset::named("babyai-large").is_none());
     let play = Preset::named("babyai-play").unwrap().source().unwrap();
     assert_eq!(play.tasks().len(), 13);
@@ -52,7 +52,7 @@ fn episodes_succeed_follow_the_step_convention_and_round_trip() {
         // The reference's post-success step: `done`, still rewarded for GoTo.
         assert_eq!(ep.post_action, Some(6));
         assert!(ep.post_reward.unwrap() > 0.0);
-        assert_eq!(ep.level, BABYAI_SMALL.levels[ep.task as usize]);
+        assert_eq!(ep.level, BABYAI_SMALL.tasks[ep.task as usize]);
         assert_eq!(ep.mission.split(' ').take(3).collect::<Vec<_>>(), ["go", "to", "the"]);
         per_task[ep.task as usize] += 1;
         ep.validate().unwrap();

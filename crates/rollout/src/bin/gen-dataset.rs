@@ -229,7 +229,7 @@ fn main() -> ExitCode {
         Some(Command::Finalize { dir }) => finalize(dir).map(|_| ()).map_err(|e| e.to_string()),
         Some(Command::Levels) => {
             for p in PRESETS {
-                println!("preset {}: {}", p.name, p.levels.join(", "));
+                println!("preset {}: {}", p.name, p.tasks.join(", "));
             }
             for id in gridworld::babyai::levels::level_ids() {
                 println!("{id}");

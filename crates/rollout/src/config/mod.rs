@@ -7,7 +7,7 @@ pub mod v1;
 
 use crate::babyai::BabyAiGen;
 use crate::plan::{DatasetPlan, Split};
-use crate::presets::Preset;
+use crate::presets::{Preset, PresetWorld};
 use crate::tabletop::TabletopGen;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
@@ -71,14 +71,14 @@ impl GenConfig {
     /// The dataset of `preset`, seed 0: for BabyAI the thesis' 700,000 + 40,000 episodes in
     /// 16 + 1 shards; for the tabletop CALVIN scene D's size (see [`Preset`]).
     pub fn from_preset(preset: &Preset) -> Self {
-        let levels: Vec<String> = preset.levels.iter().map(|s| s.to_string()).collect();
+        let levels: Vec<String> = preset.tasks.iter().map(|s| s.to_string()).collect();
         let base = Self {
             preset: Some(preset.name.to_string()),
             weights: vec![1.0; levels.len()],
             world: World::BabyAi(BabyAiGen {
                 levels: levels.clone(),
                 confound: preset
-                    .confound
+                    .confound()
                     .iter()
                     .map(|(t, c)| [t.name().to_string(), c.name().to_string()])
                     .collect(),
@@ -92,9 +92,9 @@ impl GenConfig {
             val_shards: 1,
             max_attempts: 100,
         };
-        match &preset.tabletop {
-            None => base,
-            Some(t) => Self {
+        match &preset.world {
+            PresetWorld::BabyAi { .. } => base,
+            PresetWorld::Tabletop(t) => Self {
                 train_episodes: t.train_episodes,
                 val_episodes: t.val_episodes,
                 train_shards: t.train_shards,
