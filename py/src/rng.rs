@@ -1,7 +1,8 @@
 //! `nlgoals_rs.Rng` (numpy's generator with Minigrid's helpers) and the conversion of Python
 //! seeds, which every seeded class shares.
 
-use gridworld::{NpRandom, Pcg64};
+use gridworld::Color;
+use nprandom::{NpRandom, Pcg64};
 use numpy::ndarray::Array1;
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -176,7 +177,7 @@ impl PyRng {
 
     /// Minigrid `_rand_color()`: a name from the sorted `COLOR_NAMES`.
     fn rand_color(&mut self) -> &'static str {
-        self.inner.rand_color().name()
+        Color::random(&mut self.inner).name()
     }
 
     /// Minigrid `_rand_pos(x_low, x_high, y_low, y_high)`.

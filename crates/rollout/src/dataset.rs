@@ -2,16 +2,16 @@
 //! `manifest.json` (written last, once every shard exists). Generation ([`run`]) is resumable and
 //! can be split into parts for several machines; reading ([`Dataset`]) maps the shards.
 
-use crate::config::{GenConfig, ShardSpec};
-use crate::episode::Episode;
+use crate::atomic::{remove_temp_files, write_atomic};
+use crate::babyai::Episode;
+use crate::config::{GenConfig, ShardSpec, World};
 use crate::generate::episode_into;
 use crate::plan::DatasetPlan;
 use crate::record::Record;
-use crate::shard::{
-    remove_temp_files, write_atomic, ChunkBuffer, DataError, IndexEntry, Shard, ShardMeta, ShardWriter,
-};
+use crate::shard::{ChunkBuffer, DataError, IndexEntry, Shard, ShardMeta, ShardWriter};
 use crate::source::{EpisodeSource, SourceError};
-use crate::tabletop::{statistics, TabletopStatistics};
+use crate::tabletop::statistics::statistics;
+use crate::tabletop::{TabletopSource, TabletopStatistics};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -116,9 +116,7 @@ pub fn run(
             opts.part, opts.num_parts
         )));
     }
-    let mut plan = config.plan().map_err(GenError::Config)?;
-    plan.max_attempts = config.max_attempts;
-    plan.paraphrase = config.paraphrase;
+    let plan = config.plan().map_err(GenError::Config)?;
     std::fs::create_dir_all(&opts.out).map_err(io(&opts.out))?;
     let specs = part_shards(config, opts.part, opts.num_parts);
     check_config_file(config, opts, &specs)?;
@@ -133,7 +131,7 @@ pub fn run(
             // --resume (checked above): a shard is complete iff it exists, thanks to atomic writes;
             // still make sure it opens and was made by this configuration.
             let shard = Shard::open(&path)?;
-            shard.check_is(&spec, &config.to_json()).map_err(|e| GenError::Conflict(e.to_string()))?;
+            shard.check_is(&shard_meta(config, &spec)).map_err(|e| GenError::Conflict(e.to_string()))?;
             progress(shard.len() as u64);
             report.kept.push(spec.file_name());
         } else {
@@ -144,12 +142,13 @@ pub fn run(
         .num_threads(opts.workers)
         .build()
         .map_err(|e| GenError::Config(format!("workers: {e}")))?;
-    match config.tabletop {
-        None => {
-            write_shards(config, &config.source().map_err(GenError::Config)?, &plan, &todo, &pool, progress)?
+    match &config.world {
+        World::BabyAi(b) => {
+            let source = b.source().map_err(GenError::Config)?;
+            write_shards(config, &source, &plan, &todo, &pool, progress)?
         }
-        Some(_) => {
-            let source = config.tabletop_source().map_err(GenError::Config)?;
+        World::Tabletop(t) => {
+            let source = TabletopSource::new(t).map_err(|e| GenError::Config(e.to_string()))?;
             write_shards(config, &source, &plan, &todo, &pool, progress)?
         }
     }
@@ -209,15 +208,47 @@ fn check_config_file(config: &GenConfig, opts: &RunOptions, specs: &[ShardSpec])
 fn read_config(path: &Path) -> Result<GenConfig, GenError> {
     let text = std::fs::read_to_string(path).map_err(io(path))?;
     serde_json::from_str(&text)
+        .and_then(GenConfig::from_stored)
         .map_err(|e| GenError::Conflict(format!("{}: not a generator configuration ({e})", path.display())))
 }
 
+/// The fields two configurations differ in, the world's settings named by their own names.
 fn config_difference(a: &GenConfig, b: &GenConfig) -> String {
-    let (a, b) = (serde_json::to_value(a).expect("json"), serde_json::to_value(b).expect("json"));
-    let (a, b) = (a.as_object().expect("object"), b.as_object().expect("object"));
-    let fields: Vec<String> =
-        a.iter().filter(|(k, v)| b.get(*k) != Some(v)).map(|(k, _)| k.clone()).collect();
-    format!("fields differing: {}", fields.join(", "))
+    fn fields(c: &GenConfig) -> serde_json::Map<String, serde_json::Value> {
+        let serde_json::Value::Object(mut m) = serde_json::to_value(c).expect("json") else {
+            unreachable!("a configuration is an object")
+        };
+        if let Some(serde_json::Value::Object(world)) = m.remove("world") {
+            for (kind, settings) in world {
+                m.insert("world".into(), kind.into());
+                if let serde_json::Value::Object(settings) = settings {
+                    m.extend(settings);
+                }
+            }
+        }
+        m
+    }
+    let (a, b) = (fields(a), fields(b));
+    let differing: Vec<&str> =
+        a.iter().filter(|(k, v)| b.get(*k) != Some(v)).map(|(k, _)| k.as_str()).collect();
+    format!("fields differing: {}", differing.join(", "))
+}
+
+/// What shard `spec` of `config` says about itself, written by this build.
+fn shard_meta(config: &GenConfig, spec: &ShardSpec) -> ShardMeta {
+    ShardMeta {
+        split: spec.split.name().to_string(),
+        shard: spec.shard,
+        num_shards: spec.num_shards,
+        first_episode: spec.episodes.start,
+        episodes: spec.episodes.end - spec.episodes.start,
+        tasks: config.tasks().to_vec(),
+        config: config.to_json(),
+        crate_version: env!("CARGO_PKG_VERSION").to_string(),
+        git_revision: GIT_REVISION.to_string(),
+        frames_tile_size: config.frames_tile_size(),
+        image_topics: config.image_topics(),
+    }
 }
 
 /// The bytes of one shard: episodes generated in parallel batches, written in order.
@@ -228,20 +259,10 @@ pub fn shard_bytes<S: EpisodeSource + Sync>(
     spec: &ShardSpec,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Vec<u8>, GenError> {
-    let meta = ShardMeta {
-        split: spec.split.name().to_string(),
-        shard: spec.shard,
-        num_shards: spec.num_shards,
-        first_episode: spec.episodes.start,
-        episodes: spec.episodes.end - spec.episodes.start,
-        tasks: source.tasks().to_vec(),
-        config: config.to_json(),
-        crate_version: env!("CARGO_PKG_VERSION").to_string(),
-        git_revision: GIT_REVISION.to_string(),
-        frames_tile_size: config.frames_tile_size,
-        image_topics: config.image_topics(),
-    };
+    let meta = shard_meta(config, spec);
     let mut writer = ShardWriter::new::<S::Record>(&meta).map_err(GenError::Config)?;
+    // Renders (BabyAI frames) or hands over (the tabletop's cameras) each record's image streams.
+    let mut imager = source.clone();
     let mut batch: Vec<S::Record> = Vec::new();
     let batch_size = if meta.image_topics.is_empty() { BATCH } else { rayon::current_num_threads() as u64 };
     let mut start = spec.episodes.start;
@@ -257,7 +278,7 @@ pub fn shard_bytes<S: EpisodeSource + Sync>(
             )
             .map_err(GenError::Source)?;
         for ep in &batch {
-            ep.write_to(&mut writer).map_err(GenError::Config)?;
+            writer.write(ep, imager.image_streams(ep)).map_err(GenError::Config)?;
         }
         progress(end - start);
         start = end;
@@ -325,7 +346,8 @@ pub struct Manifest {
     pub git_revision: String,
     /// Task names, task id = index.
     pub tasks: Vec<String>,
-    /// The generator configuration.
+    /// The generator configuration (either stored layout is read).
+    #[serde(deserialize_with = "crate::config::deserialize_stored")]
     pub config: GenConfig,
     /// `train` and `val`.
     pub splits: BTreeMap<String, SplitSummary>,
@@ -390,8 +412,8 @@ pub fn finalize(out: &Path) -> Result<Manifest, GenError> {
                 )));
             }
             let shard = Shard::open(&file)?;
-            shard.check_is(&spec, &config.to_json()).map_err(|e| GenError::Conflict(e.to_string()))?;
-            if shard.meta().tasks != config.levels {
+            shard.check_is(&shard_meta(&config, &spec)).map_err(|e| GenError::Conflict(e.to_string()))?;
+            if shard.meta().tasks != config.tasks() {
                 return Err(GenError::Conflict(format!(
                     "{}: task list differs from the configuration's",
                     file.display()
@@ -409,13 +431,13 @@ pub fn finalize(out: &Path) -> Result<Manifest, GenError> {
             shards.push((shard, entry));
         }
         if !shards.is_empty() {
-            splits.insert(split.to_string(), split_summary(&shards, config.levels.len()));
+            splits.insert(split.to_string(), split_summary(&shards, config.tasks().len()));
         }
     }
     let (crate_version, git_revision) = generator.unwrap_or_default();
-    let statistics = match &config.tabletop {
-        None => None,
-        Some(_) => {
+    let statistics = match &config.world {
+        World::BabyAi(_) => None,
+        World::Tabletop(_) => {
             let files: Vec<PathBuf> = splits
                 .get("train")
                 .map_or_else(Vec::new, |s| s.shards.iter().map(|e| out.join(&e.file)).collect());
@@ -428,7 +450,7 @@ pub fn finalize(out: &Path) -> Result<Manifest, GenError> {
         format_version: crate::shard::FORMAT_VERSION,
         crate_version,
         git_revision,
-        tasks: config.levels.clone(),
+        tasks: config.tasks().to_vec(),
         config,
         splits,
         statistics,

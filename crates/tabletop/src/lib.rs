@@ -9,6 +9,8 @@
 //! [`annotate`] (labelled windows, with [`language`]'s instructions); [`vec_env`] (envs with their
 //! seed streams, cameras and experts, many stepped in parallel).
 
+#![warn(missing_docs)]
+
 pub mod annotate;
 pub mod camera;
 pub mod env;

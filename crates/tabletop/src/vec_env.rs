@@ -6,7 +6,7 @@
 use crate::expert::{prepare_start, Expert, ExpertError};
 use crate::render::{RgbdImage, Triangle};
 use crate::{Action, SceneInfo, TabletopEnv, TabletopError, Task, ROBOT_OBS, SCENE_OBS};
-use gridworld::NpRandom;
+use nprandom::NpRandom;
 use rayon::prelude::*;
 use std::fmt;
 

@@ -5,9 +5,9 @@
 //! `cargo run --release --bin gen-dataset -- --preset tabletop-play --episodes 8 --out data/play`
 
 use clap::{Args, Parser, Subcommand};
+use rollout::babyai::render::{frame_shape, render_state};
 use rollout::cli::{generate, GenerateArgs};
 use rollout::dataset::finalize;
-use rollout::render::{frame_shape, render_state};
 use rollout::shard::ChunkBuffer;
 use rollout::tabletop::TABLETOP_SCHEMA;
 use rollout::{Dataset, Episode, TabletopRecord, PRESETS};
@@ -229,7 +229,7 @@ fn main() -> ExitCode {
         Some(Command::Finalize { dir }) => finalize(dir).map(|_| ()).map_err(|e| e.to_string()),
         Some(Command::Levels) => {
             for p in PRESETS {
-                println!("preset {}: {}", p.name, p.levels.join(", "));
+                println!("preset {}: {}", p.name, p.tasks.join(", "));
             }
             for id in gridworld::babyai::levels::level_ids() {
                 println!("{id}");
