@@ -21,8 +21,8 @@ import torch
 from torch.nn.utils.rnn import pack_padded_sequence
 
 import nlgoals_rs
-from nlgoals.backbones import normalise
 from nlgoals.data import EpisodeDataset
+from nlgoals.frames import normalise
 from nlgoals.models import CBCPolicy, PolicyConfig
 from nlgoals.train.cbc import rcbc_batch, use_bf16
 

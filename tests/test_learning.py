@@ -13,9 +13,9 @@ import torch
 import nlgoals_rs
 from nlgoals.backbones import load_backbone
 from nlgoals.backbones.embedded import VOCAB, EmbeddedBackbone, EmbeddedConfig, tokenize
+from nlgoals.config import from_dict
 from nlgoals.eval.clipt import top_k_accuracy
 from nlgoals.eval.gmg import KEY, RED, GMGEvalConfig, bot_goals
-from nlgoals.experiments.config import from_dict
 from nlgoals.experiments.gmg import GMGExperiment, load_experiment
 from nlgoals.features import Features
 from nlgoals.models.clipt import CLIPT, CLIPTConfig

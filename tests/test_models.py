@@ -312,7 +312,7 @@ def test_clipt_phases_heads_order_and_temperature():
 
 
 def test_uint8_frames_are_normalised_inside_the_policy_like_the_backbone_does():
-    from nlgoals.backbones import CLIP_MEAN, CLIP_STD, normalise
+    from nlgoals.frames import CLIP_MEAN, CLIP_STD, normalise
 
     torch.manual_seed(0)
     policy = CBCPolicy(PolicyConfig(spec_dim=3, hidden_dim=16))

@@ -20,8 +20,9 @@ import sys, torch
 data, out, threads = sys.argv[1], sys.argv[2], int(sys.argv[3])
 torch.set_num_threads(threads)
 from nlgoals.backbones import load_backbone_file
-from nlgoals.backbones.embedded import EmbeddedConfig, PretrainConfig, pretrain_backbone
-from nlgoals.features import cached_features
+from nlgoals.backbones.embedded import EmbeddedConfig
+from nlgoals.train.backbone import PretrainConfig, pretrain_backbone
+from nlgoals.data import cached_features
 from nlgoals.train.clipt import CLIPTTrainConfig, train_clipt
 model = EmbeddedConfig(emb_dim=32, channels=16, word_dim=16, text_hidden=32)
 path = pretrain_backbone(PretrainConfig(data=data, out=f"{out}/backbone.pt", model=model, batch_size=64, epochs=2),

@@ -13,7 +13,7 @@ from torch.utils.data import DataLoader
 
 import nlgoals_rs
 from nlgoals.data import EpisodeDataset, EpisodeStream, collate, shard_indices
-from nlgoals.data.episodes import padding_mask
+from nlgoals.data.babyai import padding_mask
 
 
 @pytest.fixture(scope="module")

@@ -23,13 +23,13 @@ def build_parser() -> argparse.ArgumentParser:
             description=cbc.__doc__,
         )
     )
-    from nlgoals.backbones import embedded
+    from nlgoals.train import backbone as train_backbone
 
-    embedded.add_arguments(
+    train_backbone.add_arguments(
         sub.add_parser(
             "pretrain-backbone",
             help="pre-train the embedded image+text backbone on a babyai-play dataset",
-            description=embedded.__doc__,
+            description=train_backbone.__doc__,
         )
     )
     from nlgoals.train import clipt as train_clipt

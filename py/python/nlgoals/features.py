@@ -1,9 +1,10 @@
-"""Backbone features of a dataset's episodes, computed once and cached.
+"""Backbone features of a dataset's trajectories: the container and its cache, world-neutral.
 
 CLIPT and GCBC see a trajectory through its first and last frame and its instruction, all through
-a frozen backbone, so each episode needs three backbone vectors. They are computed in one pass over
-the dataset (texts repeat, so each distinct string is encoded once) and saved as ``.npz``, keyed by
-the backbone's digest so a stale cache is never used."""
+a frozen backbone, so each trajectory needs three backbone vectors (``Features``). Each world's
+data module computes them (``nlgoals.data.babyai``: episodes; ``nlgoals.data.tabletop``: language
+windows) and saves them here as ``.npz``, keyed by the backbone's digest so a stale cache is never
+used; ``nlgoals.data.cached_features`` picks the world of a dataset."""
 
 from __future__ import annotations
 
@@ -14,11 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from tqdm import tqdm
 
-import nlgoals_rs
 from nlgoals.backbones import Backbone
-from nlgoals.reproducibility import pinned_threads
 
 #: ``info()["split"]`` codes.
 SPLITS = {"train": 0, "val": 1}
@@ -57,58 +55,6 @@ class Features:
         return torch.from_numpy(getattr(self, name)[np.asarray(ids)]).float()
 
 
-@torch.no_grad()
-def encode_dataset(
-    backbone: Backbone,
-    data: str | os.PathLike,
-    *,
-    frame_size: int = 64,
-    text: str = "mission",
-    batch_size: int = 512,
-    progress: bool = True,
-) -> Features:
-    """Backbone features of every episode's first frame, last frame and instruction, computed on
-    ``backbone.threads`` threads."""
-    with pinned_threads(backbone.threads):
-        return _encode(backbone, data, frame_size, text, batch_size, progress)
-
-
-def _encode(backbone: Backbone, data, frame_size: int, text: str, batch_size: int, progress: bool) -> Features:
-    ds = nlgoals_rs.Dataset(data)
-    info = ds.info()
-    n, u = len(ds), backbone.emb_dim
-    start, end, txt = (np.empty((n, u), np.float32) for _ in range(3))
-    cache: dict[str, np.ndarray] = {}
-    for lo in tqdm(range(0, n, batch_size), desc="backbone features", disable=not progress, leave=False):
-        idx = np.arange(lo, min(lo + batch_size, n), dtype=np.int64)
-        b = ds.batch(idx, frame_size=frame_size, frames="first_last", text=text)
-        frames = torch.from_numpy(b["frames"]).permute(0, 1, 4, 2, 3)  # (B, 2, 3, H, W)
-        feats = backbone.encode_images(frames.reshape(-1, *frames.shape[2:])).reshape(len(idx), 2, u)
-        start[idx], end[idx] = feats[:, 0].numpy(), feats[:, 1].numpy()
-        new = sorted({t for t in b["text"] if t not in cache})
-        if new:
-            for t, f in zip(new, backbone.encode_text(new).numpy(), strict=True):
-                cache[t] = f
-        txt[idx] = np.stack([cache[t] for t in b["text"]])
-    return Features(
-        {
-            "start": start,
-            "end": end,
-            "text": txt,
-            "task": info["task"],
-            "split": info["split"],
-            "frame_size": frame_size,
-            "digest": backbone_digest(backbone),
-        }
-    )
-
-
-def is_tabletop(data: str | os.PathLike) -> bool:
-    """Whether ``data`` is a tabletop dataset (its manifest's config has a ``tabletop`` part)."""
-    manifest = Path(data) / "manifest.json"
-    return manifest.exists() and json.loads(manifest.read_text())["config"].get("tabletop") is not None
-
-
 def cached(path: str | os.PathLike, compute) -> Features:
     """The ``Features`` saved at ``path``, or ``compute()``'s, saved there first (atomically)."""
     path = Path(path)
@@ -126,21 +72,3 @@ def cached(path: str | os.PathLike, compute) -> Features:
     )
     tmp.replace(path)
     return feats
-
-
-def cached_features(
-    backbone: Backbone, data: str | os.PathLike, cache_dir: str | os.PathLike, *, frame_size: int = 64, **kw
-) -> Features:
-    """``encode_dataset``, cached in ``cache_dir`` under the dataset's and backbone's digests. A
-    tabletop language dataset gives its windows' first/last frames and instructions instead (both
-    on ``backbone.threads`` threads)."""
-    if is_tabletop(data):
-        from nlgoals.data.tabletop import window_features
-
-        with pinned_threads(backbone.threads):
-            return window_features(backbone, data, cache_dir, frame_size=frame_size, progress=kw.get("progress", True))
-    manifest = Path(data) / "manifest.json"
-    data_key = hashlib.sha256(manifest.read_bytes()).hexdigest()[:12] if manifest.exists() else "nomanifest"
-    text = kw.get("text", "mission")
-    path = Path(cache_dir) / f"features-{data_key}-{backbone_digest(backbone)}-{frame_size}-{text}.npz"
-    return cached(path, lambda: encode_dataset(backbone, data, frame_size=frame_size, **kw))

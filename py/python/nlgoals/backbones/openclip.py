@@ -17,7 +17,8 @@ from pathlib import Path
 import torch
 from torch.nn import functional
 
-from nlgoals.backbones import Backbone, normalise, stats_for
+from nlgoals.backbones import Backbone
+from nlgoals.frames import normalise, stats_for
 
 
 @contextmanager

@@ -1,5 +1,7 @@
-"""Data: torch datasets over the generated MCAP shards (``gen-dataset`` / ``python -m nlgoals.gen``)."""
+"""Data: torch-ready views of the generated MCAP shards (``gen-dataset`` / ``python -m nlgoals.gen``),
+one module per world (``babyai``, ``tabletop``), and their backbone features by world (``world``)."""
 
-from nlgoals.data.episodes import EpisodeDataset, EpisodeStream, collate, shard_indices
+from nlgoals.data.babyai import EpisodeDataset, EpisodeStream, collate, shard_indices
+from nlgoals.data.world import cached_features, world_of
 
-__all__ = ["EpisodeDataset", "EpisodeStream", "collate", "shard_indices"]
+__all__ = ["EpisodeDataset", "EpisodeStream", "cached_features", "collate", "shard_indices", "world_of"]

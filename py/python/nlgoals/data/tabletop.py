@@ -18,6 +18,7 @@ from torch.nn import functional
 from tqdm import tqdm
 
 import nlgoals_rs
+from nlgoals.features import Features, backbone_digest, cached
 
 #: The 8 proprio entries CALVIN's ``robot_no_joints`` keeps of the 15-D robot_obs: TCP position,
 #: TCP Euler angles, gripper width, gripper command.
@@ -259,8 +260,6 @@ def encode_windows(
 def window_features(backbone, path: str | os.PathLike, cache_dir: str | os.PathLike, *, frame_size: int, progress=True):
     """``encode_windows`` as ``nlgoals.features.Features``, cached under the dataset's and
     backbone's digests."""
-    from nlgoals.features import Features, backbone_digest, cached
-
     digest = backbone_digest(backbone)
     file = Path(cache_dir) / f"windows-{_digest(path)}-{digest}-{frame_size}.npz"
 

@@ -198,7 +198,7 @@ def _run(args) -> int:
     from pathlib import Path
 
     from nlgoals.backbones import load_backbone
-    from nlgoals.features import cached_features
+    from nlgoals.data import cached_features
     from nlgoals.train.clipt import load_clipt, split_ids
 
     out = Path(args.out)

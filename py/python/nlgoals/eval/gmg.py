@@ -31,7 +31,7 @@ import numpy as np
 import torch
 
 import nlgoals_rs
-from nlgoals.backbones import CLIP_MEAN, CLIP_STD, HALF_MEAN, HALF_STD, normalise
+from nlgoals.frames import CLIP_MEAN, CLIP_STD, HALF_MEAN, HALF_STD, normalise
 
 #: Minigrid's encodings of the three object types the thesis' levels use.
 KEY, BALL, BOX = (nlgoals_rs.OBJECT_TO_IDX[t] for t in ("key", "ball", "box"))

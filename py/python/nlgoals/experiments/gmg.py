@@ -35,10 +35,9 @@ import numpy as np
 import torch
 
 import nlgoals_rs
+from nlgoals.config import load_preset
 from nlgoals.eval.gmg import GMGEvalConfig, Suite
-from nlgoals.experiments.config import from_dict, load_file, merge, preset
 from nlgoals.experiments.gmg_tables import (
-    fmt,
     following_table,
     gmg_table,
     mean_se,
@@ -47,8 +46,16 @@ from nlgoals.experiments.gmg_tables import (
     training_table,
     validation_table,
 )
-
-SCALES = ("tiny", "small", "paper")
+from nlgoals.experiments.stages import (
+    SCALES,
+    BackboneConfig,
+    CLIPTStageConfig,
+    backbone_stage,
+    clipt_stage,
+    generate_dataset,
+    log,
+    task_classifier_table,
+)
 
 
 @dataclass
@@ -60,40 +67,6 @@ class DataConfig:
     cc_episodes: int = 700_000
     cc_val_episodes: int = 40_000
     seed: int = 0
-
-
-@dataclass
-class BackboneConfig:
-    """The frozen backbone: "embedded" (pre-trained here) or "openclip"."""
-
-    kind: str = "embedded"
-    emb_dim: int = 128
-    epochs: int = 8
-    batch_size: int = 256
-    lr: float = 1e-3
-    max_episodes: int | None = None
-    #: OpenCLIP architecture and checkpoint (a local file or cache tag; never downloaded).
-    openclip_model: str = "ViT-L-14"
-    openclip_pretrained: str = "laion2b_s32b_b82k"
-    #: Frame size the backbone sees (224 for CLIP; 64 for the embedded one).
-    frame_size: int = 64
-
-
-@dataclass
-class CLIPTStageConfig:
-    """CLIPT training (thesis: Adam 5e-5, batch 64, <= 50 epochs, patience 3, 70k subset)."""
-
-    lr: float = 5e-5
-    batch_size: int = 64
-    max_epochs: int = 50
-    patience: int = 3
-    train_subset: int | None = 70_000
-    sample: int = 256
-    #: Held-out GoTo episodes embedded for the UMAP plots.
-    umap_points: int = 6000
-    #: Phase 2's pull of each textual embedding onto its trajectory's visual one (0: the thesis;
-    #: see ``CLIPTTrainConfig.align``).
-    align: float = 0.0
 
 
 @dataclass
@@ -171,12 +144,7 @@ def load_experiment(scale: str, config_file: str | None = None, overrides: dict 
     """The preset for ``scale``, then ``config_file`` and ``overrides`` on top."""
     if scale not in SCALES:
         raise ValueError(f"scale must be one of {SCALES}, got {scale!r}")
-    d = preset(f"gmg-{scale}")
-    if config_file:
-        d = merge(d, load_file(config_file))
-    if overrides:
-        d = merge(d, overrides)
-    exp = from_dict(GMGExperiment, d)
+    exp = load_preset(GMGExperiment, f"gmg-{scale}", config_file, overrides)
     if exp.reference_compat:
         exp = dataclasses.replace(
             exp,
@@ -226,120 +194,6 @@ ROWS = (
 ENVS = ("decorrelated", "confounded")
 
 
-def _log(msg: str) -> None:
-    print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
-
-
-def _generate(out: Path, preset_name: str, episodes: int, val: int, seed: int, extra: tuple = ()) -> None:
-    """``gen-dataset`` into ``out`` unless it is finished; an interrupted run is resumed."""
-    if (out / "manifest.json").exists():
-        return
-    argv = ["--preset", preset_name, "--episodes", str(episodes), "--val-episodes", str(val)]
-    argv += ["--seed", str(seed), "--out", str(out), *extra]
-    if (out / "config.json").exists():
-        argv.append("--resume")
-    nlgoals_rs.gen_dataset_main(argv)
-
-
-def _backbone(exp, out: Path, play: Path, progress: bool, *, words: str = "babyai", pairs=None):
-    """The experiment's backbone: OpenCLIP, or the embedded one pre-trained once into
-    ``out/backbone`` on ``play`` (BabyAI's loaders, or ``pairs()``'s train/val batches)."""
-    from nlgoals.backbones import load_backbone, load_backbone_file
-
-    b = exp.backbone
-    if b.kind == "openclip":
-        from nlgoals.backbones.openclip import OpenCLIPBackbone
-
-        return load_backbone(OpenCLIPBackbone.reference_for(b.openclip_model, b.openclip_pretrained))
-    if b.kind != "embedded":
-        raise ValueError(f"backbone.kind must be 'embedded' or 'openclip', got {b.kind!r}")
-    from nlgoals.backbones.embedded import EmbeddedConfig, PretrainConfig, pretrain_backbone
-
-    path = out / "backbone" / "backbone.pt"
-    if not path.exists():
-        _log(f"pre-training the embedded backbone on {play.name}")
-        pretrain_backbone(
-            PretrainConfig(
-                data=str(play),
-                out=str(path),
-                model=EmbeddedConfig(emb_dim=b.emb_dim, image_size=b.frame_size, words=words),
-                batch_size=b.batch_size,
-                epochs=b.epochs,
-                lr=b.lr,
-                max_episodes=b.max_episodes,
-            ),
-            progress=progress,
-            **(pairs() if pairs else {}),
-        )
-    return load_backbone_file(path)
-
-
-#: The CLIPT checks' rows (thesis Table 4.3): label, checkpoint, mask.
-CLIPT_VARIANTS = (
-    ("CLIPT-2P (baseline)", "2p", "none"),
-    ("masked second half", "2p", "second_half"),
-    ("single phase", "single", "none"),
-    ("random pairs", "random", "none"),
-    ("CLIPT-1P", "1p", "none"),
-)
-
-
-def _clipt_stage(exp, out: Path, feats, ref: dict, progress: bool, extras=None) -> dict[str, Path]:
-    """CLIPT 1P, 2P, single-phase and random pairs, then their checks (top-k table, similarity
-    matrices) and ``extras(exp, out, feats, paths)`` (default: the BabyAI UMAPs and classifier)."""
-    from nlgoals.eval.clipt import plot_similarity, sample_ids, similarity, top_k_accuracy, top_k_table
-    from nlgoals.models.clipt import CLIPTConfig
-    from nlgoals.train.clipt import CLIPTTrainConfig, load_clipt, train_clipt
-
-    c = exp.clipt
-    compat = exp.reference_compat
-    base = CLIPTConfig(exp_temperature=not compat, text_first=compat)
-
-    def run(name: str, phase: str, init=None, random_pairs=False) -> Path:
-        _log(f"CLIPT {name}")
-        cfg = CLIPTTrainConfig(
-            align=c.align if phase == "2p" else 0.0,
-            out=str(out / "clipt" / name),
-            phase=phase,
-            init=str(init) if init else None,
-            clipt=base,
-            random_pairs=random_pairs,
-            lr=c.lr,
-            batch_size=c.batch_size,
-            max_epochs=c.max_epochs,
-            patience=c.patience,
-            train_subset=c.train_subset,
-        )
-        return train_clipt(cfg, feats, ref, progress=progress)
-
-    paths = {"1p": run("1p", "1p")}
-    paths["2p"] = run("2p", "2p", init=paths["1p"])
-    paths["single"] = run("single", "single")
-    paths["random"] = run("random-pairs", "single", random_pairs=True)  # the thesis' control
-    table_path = out / "clipt" / "top_k.md"
-    # The checks are redone whenever any CLIPT checkpoint changed (e.g. retrained under another config).
-    digest = hashlib.sha256(b"".join(paths[k].read_bytes() for k in sorted(paths))).hexdigest()
-    key_path = out / "clipt" / "checks.sha256"
-    if not key_path.exists() or key_path.read_text().strip() != digest:
-        derived = [out / "clipt" / "task_classifier.md", out / "clipt" / "task_top_k.md"]
-        for stale in [table_path, *derived, *(out / "clipt").glob("umap-*.png")]:
-            stale.unlink(missing_ok=True)
-    if not table_path.exists():
-        ids = sample_ids(feats, c.sample, seed=0)
-        rows = {}
-        for label, key, mask in CLIPT_VARIANTS:
-            model, _ = load_clipt(paths[key])
-            model.set_mask(mask)
-            sim = similarity(model, feats, ids)
-            rows[label] = top_k_accuracy(sim)
-            slug = label.split(" (")[0].replace(" ", "-").lower()
-            plot_similarity(sim, out / "clipt" / f"similarity-{slug}.png", f"{label}: {c.sample} held-out pairs")
-        table_path.write_text(top_k_table(rows) + "\n")
-    (extras or _clipt_extras)(exp, out, feats, paths)
-    key_path.write_text(digest + "\n")
-    return paths
-
-
 #: The six BabyAISmall tasks, whose goal is the object the agent ends facing (UMAP labels).
 GOTO_TASKS = tuple(range(6))
 
@@ -361,27 +215,6 @@ def _clipt_extras(exp: GMGExperiment, out: Path, feats, paths: dict[str, Path]) 
                 v, t = embeddings(model, feats, goto)
                 plot_umap(v.numpy(), t.numpy(), {"colour": colors, "type": types}, png)
     task_classifier_table(out, feats, paths)
-
-
-def task_classifier_table(out: Path, feats, paths: dict[str, Path]) -> None:
-    """``clipt/task_classifier.md``: the classifier on CLIPT-1P visual embeddings, tested on both
-    modalities (appendix A.3; 3 seeds), unless it exists."""
-    from nlgoals.eval.clipt import task_classifier
-    from nlgoals.train.clipt import CLIPTTrainConfig, load_clipt, split_ids
-
-    held_out = feats.ids("val")
-    md = out / "clipt" / "task_classifier.md"
-    if not md.exists():
-        model, ck = load_clipt(paths["1p"])
-        train_ids, val_ids = split_ids(
-            feats, CLIPTTrainConfig(out="", **{k: ck["config"][k] for k in ("train_subset", "val_fraction", "seed")})
-        )
-        runs = [task_classifier(model, feats, train_ids, val_ids, held_out, seed=s) for s in (0, 1, 2)]
-        lines = ["| split | visual | textual |", "|---|---|---|"]
-        for split in ("val", "test"):
-            cells = [fmt(*mean_se([r[f"{split}_{m}"] for r in runs])) for m in ("visual", "textual")]
-            lines.append(f"| {split} | " + " | ".join(cells) + " |")
-        md.write_text("\n".join(lines) + "\n")
 
 
 def _train_policy(exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path, clipt: dict, progress: bool):
@@ -421,7 +254,7 @@ def _train_policy(exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path,
         if saved["epoch"] >= cfg.epochs or (cfg.max_steps is not None and saved["step"] >= cfg.max_steps):
             # Finished; train_cbc still checks it was this configuration and this CLIPT (or refuses).
             return train_cbc(cfg, progress=False)
-    _log(f"training {kind} seed {seed}")
+    log(f"training {kind} seed {seed}")
     return train_cbc(cfg, progress=progress)
 
 
@@ -556,8 +389,8 @@ def plot_results(rows: dict, baselines: dict, level: str, path: Path) -> None:
 
 def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True) -> Path:
     """Run every stage into ``out``; returns the path of ``results.md``."""
+    from nlgoals.data import cached_features
     from nlgoals.eval.gmg import suite_goals
-    from nlgoals.features import cached_features
     from nlgoals.train.cbc import load_checkpoint
 
     out = Path(out)
@@ -568,21 +401,21 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
     timings = {}
     d = exp.data
     play, cc = out / "data" / "babyai-play", out / "data" / "babyai-small"
-    _log("generating data")
+    log("generating data")
     confound = ",".join(f"{t}:{c}" for t, c in exp.confound)
-    _generate(play, "babyai-play", d.play_episodes, d.play_val_episodes, d.seed)
-    _generate(cc, "babyai-small", d.cc_episodes, d.cc_val_episodes, d.seed, extra=("--confound", confound))
+    generate_dataset(play, "babyai-play", d.play_episodes, d.play_val_episodes, d.seed)
+    generate_dataset(cc, "babyai-small", d.cc_episodes, d.cc_val_episodes, d.seed, extra=("--confound", confound))
     stored = [list(p) for p in json.loads((cc / "manifest.json").read_text())["config"]["confound"]]
     if stored != [list(p) for p in exp.confound]:
         raise ValueError(f"{cc} was generated with confound {stored}, the experiment declares {exp.confound}")
     timings["data"] = time.perf_counter() - t0
-    backbone = _backbone(exp, out, play, progress)
+    backbone = backbone_stage(exp, out, play, progress)
     ref = backbone.reference()
     timings["backbone"] = time.perf_counter() - t0 - sum(timings.values())
     fs = exp.backbone.frame_size
     play_feats = cached_features(backbone, play, out / "features", frame_size=fs, progress=progress)
     cached_features(backbone, cc, out / "features", frame_size=fs, progress=progress)
-    clipt = _clipt_stage(exp, out, play_feats, ref, progress)
+    clipt = clipt_stage(exp, out, play_feats, ref, progress, extras=_clipt_extras)
     timings["clipt"] = time.perf_counter() - t0 - sum(timings.values())
     evals = out / "eval"
     evals.mkdir(exist_ok=True)
@@ -602,7 +435,7 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
             for label, k, modality in ROWS:
                 if k != kind:
                     continue
-                _log(f"evaluating {label} seed {seed}")
+                log(f"evaluating {label} seed {seed}")
                 row = rows[label]
                 row["policy_kind"] = kind
                 row["val_modality"] = modality  # the validation pass scores this modality too
@@ -617,7 +450,7 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
     t = time.perf_counter()
     baselines = {}
     for name in BASELINES:
-        _log(f"evaluating the {name}")
+        log(f"evaluating the {name}")
         slug = name.replace(" ", "-").replace("(", "").replace(")", "")
         baselines[name] = _evaluate_baseline(suite, goals, name, evals / f"baseline-{slug}.json")
     timings["baselines"] = time.perf_counter() - t
@@ -683,7 +516,7 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
     }
     (out / "results.json").write_text(json.dumps(results, indent=1, default=str) + "\n")
     (out / "timings.json").write_text(json.dumps(timings, indent=2) + "\n")
-    _log(f"done in {time.perf_counter() - t0:.0f} s: {out / 'results.md'}")
+    log(f"done in {time.perf_counter() - t0:.0f} s: {out / 'results.md'}")
     return out / "results.md"
 
 

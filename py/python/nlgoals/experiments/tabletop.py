@@ -26,16 +26,16 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from nlgoals.experiments.config import from_dict, load_file, merge, preset
-from nlgoals.experiments.gmg import (
+from nlgoals.config import load_preset
+from nlgoals.experiments.stages import (
     CLIPT_VARIANTS,
     SCALES,
     BackboneConfig,
     CLIPTStageConfig,
-    _backbone,
-    _clipt_stage,
-    _generate,
-    _log,
+    backbone_stage,
+    clipt_stage,
+    generate_dataset,
+    log,
     task_classifier_table,
 )
 
@@ -102,12 +102,7 @@ def load_experiment(scale: str, config_file: str | None = None, overrides: dict 
     """The preset for ``scale``, then ``config_file`` and ``overrides`` on top."""
     if scale not in SCALES:
         raise ValueError(f"scale must be one of {SCALES}, got {scale!r}")
-    d = preset(f"tabletop-{scale}")
-    if config_file:
-        d = merge(d, load_file(config_file))
-    if overrides:
-        d = merge(d, overrides)
-    return from_dict(TabletopExperiment, d)
+    return load_preset(TabletopExperiment, f"tabletop-{scale}", config_file, overrides)
 
 
 #: Thesis Table 4.4 (mean, median, min, max, std err across the 34 tasks), one seed.
@@ -176,7 +171,7 @@ def _train_gcbc(exp: TabletopExperiment, out: Path, play: Path, clipt: Path, pro
         max_steps=p.max_steps,
         cache=str(out / "cache"),
     )
-    _log("training GCBC (DLML actor, visual goals through CLIPT-2P)")
+    log("training GCBC (DLML actor, visual goals through CLIPT-2P)")
     return train_tabletop_gcbc(config, progress=progress)
 
 
@@ -237,24 +232,24 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
 
     d = exp.data
     play, lang = out / "data" / "tabletop-play", out / "data" / "tabletop-lang"
-    _log("generating data")
+    log("generating data")
     cams = ("--cameras", "rgb_static")
-    _generate(
+    generate_dataset(
         play, "tabletop-play", d.play_episodes, d.play_val_episodes, d.seed, (*cams, "--steps", str(d.play_steps))
     )
-    _generate(lang, "tabletop-lang", d.lang_episodes, d.lang_val_episodes, d.seed, cams)
+    generate_dataset(lang, "tabletop-lang", d.lang_episodes, d.lang_val_episodes, d.seed, cams)
     lap("data")
-    backbone = _backbone(exp, out, lang, progress, words="tabletop", pairs=lambda: _goal_pairs(exp, lang))
+    backbone = backbone_stage(exp, out, lang, progress, words="tabletop", pairs=lambda: _goal_pairs(exp, lang))
     lap("backbone")
     feats = window_features(backbone, lang, out / "features", frame_size=exp.backbone.frame_size, progress=progress)
-    clipt = _clipt_stage(exp, out, feats, backbone.reference(), progress, extras=_clipt_extras)
+    clipt = clipt_stage(exp, out, feats, backbone.reference(), progress, extras=_clipt_extras)
     lap("clipt")
     ckpt = _train_gcbc(exp, out, play, clipt["2p"], progress)
     lap("gcbc")
     e = exp.eval
     results = {}
     for label, modality, reset, which in ROWS:
-        _log(f"evaluating: {label}")
+        log(f"evaluating: {label}")
         config = TabletopEvalConfig(
             data=str(lang),
             modality=modality,
@@ -269,7 +264,7 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
     lap("eval")
     chains = None
     if e.chains > 0:
-        _log(f"evaluating {e.chains} long-horizon chains")
+        log(f"evaluating {e.chains} long-horizon chains")
         chain_cfg = ChainEvalConfig(
             num_sequences=e.chains, max_steps=e.chain_steps, reset_every=e.reset_every, num_envs=e.num_envs
         )
@@ -326,7 +321,7 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
         )
         + "\n"
     )
-    _log(f"done in {time.perf_counter() - t0:.0f} s: {out / 'results.md'}")
+    log(f"done in {time.perf_counter() - t0:.0f} s: {out / 'results.md'}")
     return out / "results.md"
 
 

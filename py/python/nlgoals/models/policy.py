@@ -10,6 +10,7 @@ import torch
 from torch import nn
 from torch.nn.utils.rnn import pack_padded_sequence
 
+from nlgoals.frames import normalise
 from nlgoals.models.actors import DiscreteActor, DLMLActor
 from nlgoals.models.perception import ProprioEncoder, TileEncoder, VisionEncoder
 
@@ -91,8 +92,6 @@ class CBCPolicy(nn.Module):
     def _inputs(self, frames: torch.Tensor, proprio: torch.Tensor, spec: torch.Tensor) -> torch.Tensor:
         if frames.dtype == torch.uint8:
             # Normalised here, after padding is dropped: half the work of normalising the batch.
-            from nlgoals.backbones import normalise
-
             frames = normalise(frames)
         lead = frames.shape[:-3]
         spec = self.prepare_spec(spec)
@@ -111,8 +110,6 @@ class CBCPolicy(nn.Module):
         """What the perception extracts from uint8 ``frames`` (N, 3, H, W) under ``spec`` (N, d):
         ``keypoints`` (the spatial softmax's coordinates) and ``features`` (what the GRU sees).
         For probes: where the agent and the objects can be read from."""
-        from nlgoals.backbones import normalise
-
         x = normalise(frames) if frames.dtype == torch.uint8 else frames
         film = self.prepare_spec(spec) if self.config.film else None
         keypoints = self.vision.spatial_softmax(self.vision.feature_map(x, film))

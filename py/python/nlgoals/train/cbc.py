@@ -167,7 +167,7 @@ class GoalTable:
 
     def __init__(self, clipt_path: str, data: str, cache_dir: str, progress: bool):
         from nlgoals.backbones import load_backbone
-        from nlgoals.features import cached_features
+        from nlgoals.data import cached_features
         from nlgoals.train.clipt import load_clipt
 
         self.clipt, self.clipt_ckpt = load_clipt(clipt_path)

@@ -244,7 +244,7 @@ def add_arguments(p) -> None:
 
 def _run(args) -> int:
     from nlgoals.backbones import backbone_from_arg
-    from nlgoals.features import cached_features
+    from nlgoals.data import cached_features
 
     backbone = backbone_from_arg(args.backbone)
     cache = args.feature_cache or f"{args.out}/features"

@@ -95,7 +95,7 @@ def load_tabletop_policy(path: str | os.PathLike) -> tuple[CBCPolicy, TabletopGC
     ckpt = read_checkpoint(path, "tabletop policy checkpoint", "policy")
     if ckpt.get("kind") != "tabletop-gcbc":
         raise ValueError(f"{path}: not a tabletop GCBC checkpoint (kind {ckpt.get('kind')!r})")
-    from nlgoals.experiments.config import from_dict
+    from nlgoals.config import from_dict
 
     config = from_dict(TabletopGCBCConfig, ckpt["config"])
     policy = CBCPolicy(config.policy)

@@ -1,4 +1,5 @@
-"""Torch datasets of bot demonstrations, decoded and rendered in Rust (``nlgoals_rs.Dataset``).
+"""BabyAI data for learning: torch datasets of bot demonstrations, decoded and rendered in Rust
+(``nlgoals_rs.Dataset``), and the backbone features of their episodes.
 
 Two ways in:
 
@@ -13,19 +14,28 @@ strings) and, with ``frames="all"``, ``actions`` (B, S) int64 and ``rewards`` (B
 repeats each sequence's last element; ``seq_lens`` says where it starts, and ``padding_mask`` turns it
 into a mask. ``frames="first_last"`` (CLIPT) gives S = 2; ``frames="all"`` (GCBC/RCBC) gives every
 state. See ``nlgoals_rs.Dataset.batch`` for the step conventions.
+
+``episode_features``: every episode's first frame, last frame and mission through a backbone, as
+``nlgoals.features.Features``, cached.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
 from torch.utils.data import Dataset, IterableDataset, get_worker_info
+from tqdm import tqdm
 
 import nlgoals_rs
+from nlgoals.backbones import Backbone
+from nlgoals.features import Features, backbone_digest, cached
+from nlgoals.reproducibility import pinned_threads
 
 
 @dataclass
@@ -238,3 +248,60 @@ class EpisodeStream(IterableDataset):
     def __setstate__(self, state):
         self.__dict__.update(state)
         self._ds = _open(self.path, self.options)
+
+
+@torch.no_grad()
+def encode_dataset(
+    backbone: Backbone,
+    data: str | os.PathLike,
+    *,
+    frame_size: int = 64,
+    text: str = "mission",
+    batch_size: int = 512,
+    progress: bool = True,
+) -> Features:
+    """Backbone features of every episode's first frame, last frame and instruction, computed on
+    ``backbone.threads`` threads."""
+    with pinned_threads(backbone.threads):
+        return _encode(backbone, data, frame_size, text, batch_size, progress)
+
+
+def _encode(backbone: Backbone, data, frame_size: int, text: str, batch_size: int, progress: bool) -> Features:
+    ds = nlgoals_rs.Dataset(data)
+    info = ds.info()
+    n, u = len(ds), backbone.emb_dim
+    start, end, txt = (np.empty((n, u), np.float32) for _ in range(3))
+    cache: dict[str, np.ndarray] = {}
+    for lo in tqdm(range(0, n, batch_size), desc="backbone features", disable=not progress, leave=False):
+        idx = np.arange(lo, min(lo + batch_size, n), dtype=np.int64)
+        b = ds.batch(idx, frame_size=frame_size, frames="first_last", text=text)
+        frames = torch.from_numpy(b["frames"]).permute(0, 1, 4, 2, 3)  # (B, 2, 3, H, W)
+        feats = backbone.encode_images(frames.reshape(-1, *frames.shape[2:])).reshape(len(idx), 2, u)
+        start[idx], end[idx] = feats[:, 0].numpy(), feats[:, 1].numpy()
+        new = sorted({t for t in b["text"] if t not in cache})
+        if new:
+            for t, f in zip(new, backbone.encode_text(new).numpy(), strict=True):
+                cache[t] = f
+        txt[idx] = np.stack([cache[t] for t in b["text"]])
+    return Features(
+        {
+            "start": start,
+            "end": end,
+            "text": txt,
+            "task": info["task"],
+            "split": info["split"],
+            "frame_size": frame_size,
+            "digest": backbone_digest(backbone),
+        }
+    )
+
+
+def episode_features(
+    backbone: Backbone, data: str | os.PathLike, cache_dir: str | os.PathLike, *, frame_size: int = 64, **kw
+) -> Features:
+    """``encode_dataset``, cached in ``cache_dir`` under the dataset's and backbone's digests."""
+    manifest = Path(data) / "manifest.json"
+    data_key = hashlib.sha256(manifest.read_bytes()).hexdigest()[:12] if manifest.exists() else "nomanifest"
+    text = kw.get("text", "mission")
+    path = Path(cache_dir) / f"features-{data_key}-{backbone_digest(backbone)}-{frame_size}-{text}.npz"
+    return cached(path, lambda: encode_dataset(backbone, data, frame_size=frame_size, **kw))

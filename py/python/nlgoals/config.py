@@ -1,4 +1,7 @@
-"""Experiment configurations: JSON files (``nlgoals/configs/``) <-> nested dataclasses."""
+"""Configuration files <-> nested dataclasses: packaged presets (``nlgoals/configs/``), JSON
+overrides merged on top, and validation errors that name the offending field.
+
+At the bottom of the import graph: it imports nothing from ``nlgoals``, so any layer may use it."""
 
 from __future__ import annotations
 
@@ -51,3 +54,14 @@ def load_file(path: str | Path) -> dict:
         raise FileNotFoundError(f"config file {path} does not exist") from None
     except json.JSONDecodeError as e:
         raise ValueError(f"config file {path}: invalid JSON at line {e.lineno}: {e.msg}") from None
+
+
+def load_preset(cls, name: str, config_file: str | Path | None = None, overrides: dict | None = None):
+    """Dataclass ``cls`` from the packaged preset ``name``, with the JSON file ``config_file``
+    (``--config``) and then ``overrides`` merged on top."""
+    d = preset(name)
+    if config_file:
+        d = merge(d, load_file(config_file))
+    if overrides:
+        d = merge(d, overrides)
+    return from_dict(cls, d)

@@ -1,0 +1,189 @@
+"""The stages both experiments share: generating a dataset, the frozen backbone (OpenCLIP, or the
+embedded one pre-trained once), CLIPT's four trainings with their checks, and the task classifier.
+
+Each stage is skipped when its output exists, so an interrupted experiment resumes. An experiment
+passes its own configuration (``exp.backbone``, ``exp.clipt``, ``exp.reference_compat``) and, for
+world-specific checks, a callback.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import nlgoals_rs
+from nlgoals.experiments.gmg_tables import fmt, mean_se
+
+#: The experiments' ``--scale`` presets.
+SCALES = ("tiny", "small", "paper")
+
+
+@dataclass
+class BackboneConfig:
+    """The frozen backbone: "embedded" (pre-trained here) or "openclip"."""
+
+    kind: str = "embedded"
+    emb_dim: int = 128
+    epochs: int = 8
+    batch_size: int = 256
+    lr: float = 1e-3
+    max_episodes: int | None = None
+    #: OpenCLIP architecture and checkpoint (a local file or cache tag; never downloaded).
+    openclip_model: str = "ViT-L-14"
+    openclip_pretrained: str = "laion2b_s32b_b82k"
+    #: Frame size the backbone sees (224 for CLIP; 64 for the embedded one).
+    frame_size: int = 64
+
+
+@dataclass
+class CLIPTStageConfig:
+    """CLIPT training (thesis: Adam 5e-5, batch 64, <= 50 epochs, patience 3, 70k subset)."""
+
+    lr: float = 5e-5
+    batch_size: int = 64
+    max_epochs: int = 50
+    patience: int = 3
+    train_subset: int | None = 70_000
+    sample: int = 256
+    #: Held-out GoTo episodes embedded for the UMAP plots.
+    umap_points: int = 6000
+    #: Phase 2's pull of each textual embedding onto its trajectory's visual one (0: the thesis;
+    #: see ``CLIPTTrainConfig.align``).
+    align: float = 0.0
+
+
+def log(msg: str) -> None:
+    print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+def generate_dataset(out: Path, preset_name: str, episodes: int, val: int, seed: int, extra: tuple = ()) -> None:
+    """``gen-dataset`` into ``out`` unless it is finished; an interrupted run is resumed."""
+    if (out / "manifest.json").exists():
+        return
+    argv = ["--preset", preset_name, "--episodes", str(episodes), "--val-episodes", str(val)]
+    argv += ["--seed", str(seed), "--out", str(out), *extra]
+    if (out / "config.json").exists():
+        argv.append("--resume")
+    nlgoals_rs.gen_dataset_main(argv)
+
+
+def backbone_stage(exp, out: Path, play: Path, progress: bool, *, words: str = "babyai", pairs=None):
+    """The experiment's backbone: OpenCLIP, or the embedded one pre-trained once into
+    ``out/backbone`` on ``play`` (BabyAI's loaders, or ``pairs()``'s train/val batches)."""
+    from nlgoals.backbones import load_backbone, load_backbone_file
+
+    b = exp.backbone
+    if b.kind == "openclip":
+        from nlgoals.backbones.openclip import OpenCLIPBackbone
+
+        return load_backbone(OpenCLIPBackbone.reference_for(b.openclip_model, b.openclip_pretrained))
+    if b.kind != "embedded":
+        raise ValueError(f"backbone.kind must be 'embedded' or 'openclip', got {b.kind!r}")
+    from nlgoals.backbones.embedded import EmbeddedConfig, PretrainConfig, pretrain_backbone
+
+    path = out / "backbone" / "backbone.pt"
+    if not path.exists():
+        log(f"pre-training the embedded backbone on {play.name}")
+        pretrain_backbone(
+            PretrainConfig(
+                data=str(play),
+                out=str(path),
+                model=EmbeddedConfig(emb_dim=b.emb_dim, image_size=b.frame_size, words=words),
+                batch_size=b.batch_size,
+                epochs=b.epochs,
+                lr=b.lr,
+                max_episodes=b.max_episodes,
+            ),
+            progress=progress,
+            **(pairs() if pairs else {}),
+        )
+    return load_backbone_file(path)
+
+
+#: The CLIPT checks' rows (thesis Table 4.3): label, checkpoint, mask.
+CLIPT_VARIANTS = (
+    ("CLIPT-2P (baseline)", "2p", "none"),
+    ("masked second half", "2p", "second_half"),
+    ("single phase", "single", "none"),
+    ("random pairs", "random", "none"),
+    ("CLIPT-1P", "1p", "none"),
+)
+
+
+def clipt_stage(exp, out: Path, feats, ref: dict, progress: bool, extras) -> dict[str, Path]:
+    """CLIPT 1P, 2P, single-phase and random pairs, then their checks (top-k table, similarity
+    matrices) and the world's own, ``extras(exp, out, feats, paths)``."""
+    from nlgoals.eval.clipt import plot_similarity, sample_ids, similarity, top_k_accuracy, top_k_table
+    from nlgoals.models.clipt import CLIPTConfig
+    from nlgoals.train.clipt import CLIPTTrainConfig, load_clipt, train_clipt
+
+    c = exp.clipt
+    compat = exp.reference_compat
+    base = CLIPTConfig(exp_temperature=not compat, text_first=compat)
+
+    def run(name: str, phase: str, init=None, random_pairs=False) -> Path:
+        log(f"CLIPT {name}")
+        cfg = CLIPTTrainConfig(
+            align=c.align if phase == "2p" else 0.0,
+            out=str(out / "clipt" / name),
+            phase=phase,
+            init=str(init) if init else None,
+            clipt=base,
+            random_pairs=random_pairs,
+            lr=c.lr,
+            batch_size=c.batch_size,
+            max_epochs=c.max_epochs,
+            patience=c.patience,
+            train_subset=c.train_subset,
+        )
+        return train_clipt(cfg, feats, ref, progress=progress)
+
+    paths = {"1p": run("1p", "1p")}
+    paths["2p"] = run("2p", "2p", init=paths["1p"])
+    paths["single"] = run("single", "single")
+    paths["random"] = run("random-pairs", "single", random_pairs=True)  # the thesis' control
+    table_path = out / "clipt" / "top_k.md"
+    # The checks are redone whenever any CLIPT checkpoint changed (e.g. retrained under another config).
+    digest = hashlib.sha256(b"".join(paths[k].read_bytes() for k in sorted(paths))).hexdigest()
+    key_path = out / "clipt" / "checks.sha256"
+    if not key_path.exists() or key_path.read_text().strip() != digest:
+        derived = [out / "clipt" / "task_classifier.md", out / "clipt" / "task_top_k.md"]
+        for stale in [table_path, *derived, *(out / "clipt").glob("umap-*.png")]:
+            stale.unlink(missing_ok=True)
+    if not table_path.exists():
+        ids = sample_ids(feats, c.sample, seed=0)
+        rows = {}
+        for label, key, mask in CLIPT_VARIANTS:
+            model, _ = load_clipt(paths[key])
+            model.set_mask(mask)
+            sim = similarity(model, feats, ids)
+            rows[label] = top_k_accuracy(sim)
+            slug = label.split(" (")[0].replace(" ", "-").lower()
+            plot_similarity(sim, out / "clipt" / f"similarity-{slug}.png", f"{label}: {c.sample} held-out pairs")
+        table_path.write_text(top_k_table(rows) + "\n")
+    extras(exp, out, feats, paths)
+    key_path.write_text(digest + "\n")
+    return paths
+
+
+def task_classifier_table(out: Path, feats, paths: dict[str, Path]) -> None:
+    """``clipt/task_classifier.md``: the classifier on CLIPT-1P visual embeddings, tested on both
+    modalities (appendix A.3; 3 seeds), unless it exists."""
+    from nlgoals.eval.clipt import task_classifier
+    from nlgoals.train.clipt import CLIPTTrainConfig, load_clipt, split_ids
+
+    held_out = feats.ids("val")
+    md = out / "clipt" / "task_classifier.md"
+    if not md.exists():
+        model, ck = load_clipt(paths["1p"])
+        train_ids, val_ids = split_ids(
+            feats, CLIPTTrainConfig(out="", **{k: ck["config"][k] for k in ("train_subset", "val_fraction", "seed")})
+        )
+        runs = [task_classifier(model, feats, train_ids, val_ids, held_out, seed=s) for s in (0, 1, 2)]
+        lines = ["| split | visual | textual |", "|---|---|---|"]
+        for split in ("val", "test"):
+            cells = [fmt(*mean_se([r[f"{split}_{m}"] for r in runs])) for m in ("visual", "textual")]
+            lines.append(f"| {split} | " + " | ".join(cells) + " |")
+        md.write_text("\n".join(lines) + "\n")

@@ -1,0 +1,165 @@
+"""Contrastive pre-training of the embedded backbone (``nlgoals pretrain-backbone``).
+
+CLIP-style (symmetric InfoNCE, learnable temperature) on (goal frame, instruction) pairs: a
+``babyai-play`` dataset's (final frame, mission) or, for a tabletop language dataset, its
+windows' (last frame, instruction). The model itself is ``nlgoals.backbones.embedded``.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.nn import functional
+from tqdm import tqdm
+
+from nlgoals.backbones.embedded import EmbeddedBackbone, EmbeddedConfig
+from nlgoals.data import EpisodeDataset, collate, world_of
+from nlgoals.data.tabletop import PairBatches, goal_pairs
+from nlgoals.models.clipt import contrastive_loss
+from nlgoals.reproducibility import pinned_threads
+
+
+def clip_loss(image: torch.Tensor, text: torch.Tensor, logit_scale: torch.Tensor) -> torch.Tensor:
+    """CLIP's symmetric InfoNCE with an exponentiated, capped temperature."""
+    return contrastive_loss(image, text, logit_scale.clamp(max=float(np.log(100))).exp())
+
+
+@dataclass
+class PretrainConfig:
+    """``nlgoals pretrain-backbone``: contrastive pre-training of the embedded backbone."""
+
+    #: A babyai-play dataset (``gen-dataset --preset babyai-play``).
+    data: str
+    #: Output file (``backbone.pt``); a CSV log is written beside it.
+    out: str
+    model: EmbeddedConfig = dataclasses.field(default_factory=EmbeddedConfig)
+    batch_size: int = 256
+    epochs: int = 3
+    lr: float = 1e-3
+    seed: int = 0
+    #: Use only this many training episodes (None: all).
+    max_episodes: int | None = None
+    #: Mission strings or their paraphrases (``text="paraphrase"`` needs a ``--paraphrase`` dataset).
+    text: str = "mission"
+
+
+def _pairs_loader(data: str, split: str, config: PretrainConfig, shuffle: bool, limit: int | None):
+    from torch.utils.data import DataLoader, Subset
+
+    ds = EpisodeDataset(data, split=split, frames="first_last", frame_size=config.model.image_size, text=config.text)
+    if limit is not None and limit < len(ds):
+        ds = Subset(ds, range(limit))
+    gen = torch.Generator().manual_seed(config.seed)
+    return DataLoader(
+        ds, batch_size=config.batch_size, shuffle=shuffle, generator=gen, collate_fn=collate, drop_last=shuffle
+    )
+
+
+@torch.no_grad()
+def retrieval_accuracy(model: EmbeddedBackbone, loader, max_batches: int = 8) -> float:
+    """Share of goal frames whose own mission is the nearest text in a batch (ties: any equal
+    mission counts, since many episodes share a mission)."""
+    hits, total = 0, 0
+    for k, batch in enumerate(loader):
+        if k == max_batches:
+            break
+        img = functional.normalize(model.encode_images(batch["frames"][:, -1]), dim=-1)
+        txt = functional.normalize(model.encode_text(batch["text"]), dim=-1)
+        best = (img @ txt.T).argmax(dim=1)
+        hits += sum(batch["text"][int(j)] == batch["text"][i] for i, j in enumerate(best))
+        total += len(best)
+    return hits / max(total, 1)
+
+
+def pretrain_backbone(config: PretrainConfig, *, progress: bool = True, train=None, val=None) -> Path:
+    """Train the embedded backbone on (final frame, mission) pairs; writes ``config.out``. It runs
+    on one thread, so the weights are the same bits whatever the caller's thread count.
+
+    ``train`` and ``val`` replace the BabyAI loaders of ``config.data``: re-iterable sources of
+    batches ``{"frames": uint8 (B, K, 3, H, W) whose last frame is the goal, "text": [str]}``."""
+    with pinned_threads(EmbeddedBackbone.threads):
+        return _pretrain(config, progress, train, val)
+
+
+def _pretrain(config: PretrainConfig, progress: bool, train, val) -> Path:
+    out = Path(config.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(config.seed)
+    model = EmbeddedBackbone(config.model)
+    if train is None:
+        train = _pairs_loader(config.data, "train", config, True, config.max_episodes)
+    if val is None:
+        val = _pairs_loader(config.data, "val", config, False, None)
+    optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
+    log_path = out.with_suffix(".csv")
+    with open(log_path, "w", newline="") as f:
+        log = csv.writer(f)
+        log.writerow(["epoch", "step", "loss", "val_retrieval", "pairs_per_s"])
+        step = 0
+        for epoch in range(config.epochs):
+            model.train()
+            t0, seen, losses = time.perf_counter(), 0, []
+            for batch in tqdm(train, desc=f"backbone epoch {epoch + 1}/{config.epochs}", disable=not progress):
+                loss = clip_loss(
+                    model.encode_images(batch["frames"][:, -1]), model.encode_text(batch["text"]), model.logit_scale
+                )
+                optimiser.zero_grad(set_to_none=True)
+                loss.backward()
+                optimiser.step()
+                losses.append(loss.item())
+                seen += len(batch["text"])
+                step += 1
+            model.eval()
+            acc = retrieval_accuracy(model, val)
+            log.writerow([epoch, step, float(np.mean(losses)), acc, seen / (time.perf_counter() - t0)])
+            f.flush()
+    ref = model.reference()
+    ref["trained_on"] = {"data": str(config.data), "config": json.loads(json.dumps(dataclasses.asdict(config)))}
+    tmp = out.with_suffix(".tmp")
+    torch.save(ref, tmp)
+    tmp.replace(out)
+    return out
+
+
+def add_arguments(p) -> None:
+    """``nlgoals pretrain-backbone`` flags."""
+    p.add_argument("--data", required=True, help="a babyai-play or tabletop-lang dataset directory")
+    p.add_argument("--out", required=True, help="output file, e.g. runs/backbone.pt (log: backbone.csv)")
+    p.add_argument("--epochs", type=int, default=3)
+    p.add_argument("--batch-size", type=int, default=256)
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--emb-dim", type=int, default=128, help="embedding width u")
+    p.add_argument("--max-episodes", type=int, default=None, help="train on at most this many episodes")
+    p.add_argument("--text", choices=["mission", "paraphrase"], default="mission")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(run=_run)
+
+
+def _run(args) -> int:
+    tabletop = world_of(args.data) == "tabletop"
+    config = PretrainConfig(
+        data=args.data,
+        out=args.out,
+        model=EmbeddedConfig(emb_dim=args.emb_dim, words="tabletop" if tabletop else "babyai"),
+        batch_size=args.batch_size,
+        epochs=args.epochs,
+        lr=args.lr,
+        seed=args.seed,
+        max_episodes=args.max_episodes,
+        text=args.text,
+    )
+    loaders = {}
+    if tabletop:  # (last frame, instruction) pairs of the language windows
+        size = config.model.image_size
+        loaders["train"] = PairBatches(*goal_pairs(args.data, "train", size), config.batch_size, seed=config.seed)
+        loaders["val"] = PairBatches(*goal_pairs(args.data, "val", size), config.batch_size, seed=None)
+    path = pretrain_backbone(config, **loaders)
+    print(f"wrote {path}")
+    return 0
