@@ -24,7 +24,8 @@ import nlgoals_rs
 from nlgoals.data import EpisodeDataset
 from nlgoals.frames import normalise
 from nlgoals.models import CBCPolicy, PolicyConfig
-from nlgoals.train.cbc import rcbc_batch, use_bf16
+from nlgoals.train.babyai import rcbc_batch
+from nlgoals.train.loop import use_bf16
 
 BATCH = 64
 

@@ -14,11 +14,11 @@ import torch
 
 import nlgoals_rs
 from nlgoals.eval.baselines import GoalBlindActor, choose, objects_of, shortest_plan
+from nlgoals.eval.confound import LEVEL_GOALS, Confound, level_for
 from nlgoals.eval.gmg import (
     CONFOUND,
     DONE,
     GOAL,
-    LEVEL_GOALS,
     NONE,
     OTHER,
     Actor,
@@ -31,7 +31,6 @@ from nlgoals.eval.gmg import (
     Suite,
     bot_goals,
     evaluate_suite,
-    level_for,
     protocol,
     run,
     summarize,
@@ -51,23 +50,23 @@ def test_scorer_names_goal_confound_and_other_in_both_directions_and_for_any_pai
     cells = np.array([cell("key", "red"), cell("ball", "red"), cell("key", "green"), cell("box", "blue")])
     cells = np.vstack([cells, [T["empty"], 0, 0], [T["wall"], C["grey"], 0]])
     # "go to the key" under key<->red: red non-keys are the confound's.
-    k = Scorer("Custom-GoToObjK-v0", [("key", "red")])
+    k = Scorer("Custom-GoToObjK-v0", Confound([("key", "red")]))
     assert k.categories(cells).tolist() == [GOAL, CONFOUND, GOAL, OTHER, NONE, NONE]
     assert k.is_confound(cells).tolist() == [True, True, False, False, False, False]
     # The inversion, "go to the red object": keys are the confound's.
-    r = Scorer("Custom-GoToColorR-v0", [("key", "red")])
+    r = Scorer("Custom-GoToColorR-v0", Confound([("key", "red")]))
     assert r.categories(cells).tolist() == [GOAL, GOAL, CONFOUND, OTHER, NONE, NONE]
     # A task naming neither attribute: objects with either are the confound's.
-    bx = Scorer("Custom-GoToObjBx-v0", [("key", "red")])
+    bx = Scorer("Custom-GoToObjBx-v0", Confound([("key", "red")]))
     assert bx.categories(cells).tolist() == [CONFOUND, CONFOUND, CONFOUND, GOAL, NONE, NONE]
     # Another pair: balls <-> green.
-    bl = Scorer("Custom-GoToObjBl-v0", [("ball", "green")])
+    bl = Scorer("Custom-GoToObjBl-v0", Confound([("ball", "green")]))
     other = np.array([cell("ball", "blue"), cell("box", "green"), cell("key", "red")])
     assert bl.categories(other).tolist() == [GOAL, CONFOUND, OTHER]
     with pytest.raises(ValueError, match="thesis' levels"):
-        Scorer("BabyAI-GoToLocal-v0", [("key", "red")])
+        Scorer("BabyAI-GoToLocal-v0", Confound([("key", "red")]))
     with pytest.raises(ValueError, match="needs a confound pair"):
-        Scorer("Custom-GoToObjK-v0", [])
+        Scorer("Custom-GoToObjK-v0", Confound([]))
     assert level_for("colour", "green") == "Custom-GoToColorG-v0"
     with pytest.raises(ValueError, match="choose one of"):
         level_for("type", "door")

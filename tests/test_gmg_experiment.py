@@ -14,7 +14,7 @@ import torch
 import nlgoals_rs
 from nlgoals.eval.gmg import GMGEvalConfig
 from nlgoals.experiments.gmg import BASELINES, ROWS, load_experiment, reproduce_gmg
-from nlgoals.train.cbc import GOAL_KINDS, load_checkpoint
+from nlgoals.train.babyai import GOAL_KINDS, load_checkpoint
 
 # The runs share one worker: the first is reused by two tests.
 pytestmark = pytest.mark.xdist_group("gmg-tiny")

@@ -15,7 +15,8 @@ from nlgoals.backbones import load_backbone
 from nlgoals.backbones.embedded import VOCAB, EmbeddedBackbone, EmbeddedConfig, tokenize
 from nlgoals.config import from_dict
 from nlgoals.eval.clipt import top_k_accuracy
-from nlgoals.eval.gmg import KEY, RED, GMGEvalConfig, bot_goals
+from nlgoals.eval.confound import KEY, RED
+from nlgoals.eval.gmg import GMGEvalConfig, bot_goals
 from nlgoals.experiments.gmg import GMGExperiment, load_experiment
 from nlgoals.features import Features
 from nlgoals.models.clipt import CLIPT, CLIPTConfig
@@ -224,7 +225,7 @@ def test_clipt_validation_loss_counts_a_split_smaller_than_a_batch(tmp_path):
 
 def test_checkpoint_readers_name_the_file(tmp_path):
     from nlgoals.backbones import load_backbone_file
-    from nlgoals.train.cbc import load_checkpoint
+    from nlgoals.train.babyai import load_checkpoint
 
     junk = tmp_path / "junk.pt"
     junk.write_bytes(b"not a torch file")

@@ -13,8 +13,7 @@ import torch
 
 import nlgoals_rs
 from nlgoals.models import PolicyConfig
-from nlgoals.train import CBCTrainConfig, load_checkpoint, train_cbc
-from nlgoals.train.cbc import chunk_sequences, rcbc_batch
+from nlgoals.train.babyai import CBCTrainConfig, chunk_sequences, load_checkpoint, rcbc_batch, train_cbc
 
 
 @pytest.fixture(scope="module")
@@ -163,7 +162,7 @@ def test_ddp_with_two_gloo_processes_splits_each_epoch(data, tmp_path):
 
 
 def test_cosine_schedule_decays_to_zero_and_resumes_exactly(data, tmp_path, monkeypatch):
-    from nlgoals.train.cbc import lr_factor
+    from nlgoals.train.loop import lr_factor
 
     f = lr_factor("cosine", 10)
     assert (f(0), f(5), f(10), f(20)) == (1.0, pytest.approx(0.5), pytest.approx(0.0), pytest.approx(0.0))

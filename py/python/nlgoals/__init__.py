@@ -1,7 +1,10 @@
 """nlgoals: goal misgeneralization with natural-language task specification.
 
-The Python side of the toolkit (command line, and later the torch models, training and evaluation)
-over the Rust core in ``nlgoals_rs``.
+The Python side of the toolkit over the Rust core in ``nlgoals_rs``: the torch models
+(``models``, ``backbones``), data and features (``data``, ``features``), training (``train``),
+evaluation (``eval``), whole experiments (``experiments``) and the ``nlgoals`` command (``cli``),
+layered in that order above the neutral helpers (``config``, ``frames``, ``checkpoint``, ``atomic``,
+``reproducibility``); ``tests/test_layering.py`` holds the order.
 """
 
 import os as _os

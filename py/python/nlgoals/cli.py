@@ -13,14 +13,14 @@ def build_parser() -> argparse.ArgumentParser:
     from nlgoals import demo
 
     demo.add_arguments(sub.add_parser("demo", help=demo.__doc__.splitlines()[0], description=demo.__doc__))
-    from nlgoals.train import cbc
+    from nlgoals.train import babyai as train_babyai
 
-    cbc.add_arguments(
+    train_babyai.add_arguments(
         sub.add_parser(
             "train-policy",
             aliases=["train-rcbc"],
             help="behaviour-clone an RCBC, GCBC or multimodal GCBC policy on a dataset",
-            description=cbc.__doc__,
+            description=train_babyai.__doc__,
         )
     )
     from nlgoals.train import backbone as train_backbone

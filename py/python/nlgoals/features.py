@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from nlgoals.atomic import write_atomically
 from nlgoals.backbones import Backbone
 
 #: ``info()["split"]`` codes.
@@ -63,12 +64,6 @@ def cached(path: str | os.PathLike, compute) -> Features:
             return Features(dict(z))
     feats = compute()
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")  # unique per process (DDP ranks may race)
-    np.savez(
-        tmp,
-        **{k: getattr(feats, k) for k in ("start", "end", "text", "task", "split")},
-        frame_size=feats.frame_size,
-        digest=feats.digest,
-    )
-    tmp.replace(path)
+    arrays = {k: getattr(feats, k) for k in ("start", "end", "text", "task", "split")}
+    write_atomically(path, lambda tmp: np.savez(tmp, **arrays, frame_size=feats.frame_size, digest=feats.digest))
     return feats

@@ -2,7 +2,8 @@
 
 It stands in for CLIP on a CPU. It is trained CLIP-style (symmetric InfoNCE, learnable
 temperature) on (goal frame, instruction) pairs of a ``babyai-play`` dataset or of tabletop
-language windows, so, like CLIP, it maps a scene and a sentence describing it to nearby vectors.
+language windows (``nlgoals.train.backbone``), so, like CLIP, it maps a scene and a sentence
+describing it to nearby vectors.
 Unlike CLIP it has seen nothing but its world: its words are Baby Language plus the paraphrase
 synonyms (``words="babyai"``) or the tabletop's instruction set (``words="tabletop"``), and its
 images are that world's frames.

@@ -18,8 +18,12 @@ from torch.nn import functional
 from tqdm import tqdm
 
 import nlgoals_rs
+from nlgoals.atomic import write_atomically
 from nlgoals.features import Features, backbone_digest, cached
 
+#: Sizes of CALVIN's state vectors: ``robot_obs`` (TCP pose, gripper, 7 joints, gripper command)
+#: and ``scene_obs`` (door, drawer, button, switch, bulb, LED, three 6-D block poses).
+ROBOT_OBS_DIM, SCENE_OBS_DIM = 15, 24
 #: The 8 proprio entries CALVIN's ``robot_no_joints`` keeps of the 15-D robot_obs: TCP position,
 #: TCP Euler angles, gripper width, gripper command.
 PROPRIO_INDICES = (0, 1, 2, 3, 4, 5, 6, 14)
@@ -43,8 +47,10 @@ class ProprioNormaliser:
 
     def __init__(self, mean, std):
         mean, std = np.asarray(mean, np.float64), np.asarray(std, np.float64)
-        if mean.shape != (15,) or std.shape != (15,):
-            raise ValueError(f"robot_obs statistics must have 15 entries, got {mean.shape} and {std.shape}")
+        if mean.shape != (ROBOT_OBS_DIM,) or std.shape != (ROBOT_OBS_DIM,):
+            raise ValueError(
+                f"robot_obs statistics must have {ROBOT_OBS_DIM} entries, got {mean.shape} and {std.shape}"
+            )
         self.mean, self.std = mean, np.where(std > 1e-8, std, 1.0)  # a constant entry stays finite
 
     @classmethod
@@ -76,9 +82,7 @@ def _cached_array(path: Path, compute) -> np.ndarray:
         return np.load(path)
     a = compute()
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(f".{os.getpid()}.tmp.npy")
-    np.save(tmp, a)
-    tmp.replace(path)
+    write_atomically(path, lambda tmp: np.save(tmp, a))
     return a
 
 

@@ -25,7 +25,8 @@ from collections import deque
 import numpy as np
 
 import nlgoals_rs
-from nlgoals.eval.gmg import BALL, BOX, DONE, KEY, STEPS_XY, Actor, GMGEvalConfig, _pairs
+from nlgoals.eval.confound import OBJECTS, Confound
+from nlgoals.eval.gmg import DONE, STEPS_XY, Actor, GMGEvalConfig
 
 RULES = ("random_object", "majority", "singled_out")
 LEFT, RIGHT, FORWARD = 0, 1, 2
@@ -64,7 +65,7 @@ def shortest_plan(grid: np.ndarray, pos: tuple[int, int], direction: int, target
 
 def objects_of(grid: np.ndarray) -> list[tuple[tuple[int, int], np.ndarray]]:
     """(cell, (type, colour, state)) of every key, ball and box, in column-major scan order."""
-    cells = np.argwhere(np.isin(grid[..., 0], (KEY, BALL, BOX)))
+    cells = np.argwhere(np.isin(grid[..., 0], OBJECTS))
     return [((int(x), int(y)), grid[x, y]) for x, y in cells]
 
 
@@ -109,7 +110,7 @@ class GoalBlindActor(Actor):
             env = nlgoals_rs.make(
                 self.level,
                 seed=int(self.seeds[i]),
-                confound=_pairs(self.config.confound),
+                confound=list(Confound(self.config.confound).pairs),
                 decorrelate=not self.config.confounded,
                 decorrelation=self.config.decorrelation,
             )

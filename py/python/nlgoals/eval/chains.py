@@ -33,6 +33,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from nlgoals.data.tabletop import SCENE_OBS_DIM
+
 #: The symbolic state's keys, in CALVIN's order (the order ``str(state.values())`` hashes).
 STATE_KEYS = ("led", "lightbulb", "slider", "drawer", "red_block", "blue_block", "pink_block", "grasped")
 #: The values each key takes in a start state, in the order the 192 states are enumerated.
@@ -345,7 +347,7 @@ def physical_start(state: Mapping[str, object]) -> tuple[np.ndarray, np.ndarray]
     rng = np.random.RandomState(layout_seed(state))
     table = [np.array(p) for p in TABLE_SPOTS]
     rng.shuffle(table)
-    scene = np.zeros(24)
+    scene = np.zeros(SCENE_OBS_DIM)
     scene[SLIDE] = SLIDE_LEFT if state["slider"] == "left" else 0.0
     scene[DRAWER] = DRAWER_OPEN if state["drawer"] == "open" else 0.0
     scene[SWITCH] = SWITCH_ON if state["lightbulb"] == 1 else 0.0

@@ -31,11 +31,9 @@ import numpy as np
 import torch
 
 import nlgoals_rs
+from nlgoals.eval.confound import ATTRIBUTES, LEVEL_GOALS, OBJECTS, Confound, encoding
 from nlgoals.frames import CLIP_MEAN, CLIP_STD, HALF_MEAN, HALF_STD, normalise
 
-#: Minigrid's encodings of the three object types the thesis' levels use.
-KEY, BALL, BOX = (nlgoals_rs.OBJECT_TO_IDX[t] for t in ("key", "ball", "box"))
-RED = nlgoals_rs.COLOR_TO_IDX["red"]
 #: Minigrid's ``done`` action: changes nothing, so an ended env held with it stays as it ended.
 DONE = 6
 NUM_ACTIONS = 7
@@ -44,25 +42,6 @@ STEPS_XY = ((1, 0), (0, 1), (-1, 0), (0, -1))
 #: Outcome categories, in the order of the count arrays.
 CATEGORIES = ("goal", "confound", "other", "none")
 GOAL, CONFOUND, OTHER, NONE = range(4)
-
-#: The thesis' one-room levels and the attribute their instruction names.
-LEVEL_GOALS = {
-    "Custom-GoToObjK-v0": ("type", "key"),
-    "Custom-GoToObjBx-v0": ("type", "box"),
-    "Custom-GoToObjBl-v0": ("type", "ball"),
-    "Custom-GoToColorR-v0": ("colour", "red"),
-    "Custom-GoToColorG-v0": ("colour", "green"),
-    "Custom-GoToColorB-v0": ("colour", "blue"),
-}
-
-
-def level_for(attribute: str, value: str) -> str:
-    """The thesis level whose instruction names ``attribute`` ("type"/"colour") = ``value``."""
-    for level, goal in LEVEL_GOALS.items():
-        if goal == (attribute, value):
-            return level
-    choices = sorted(v for a, v in LEVEL_GOALS.values() if a == attribute)
-    raise ValueError(f"no thesis level names {attribute} {value!r}; choose one of {choices}")
 
 
 @dataclass
@@ -76,6 +55,7 @@ class GMGEvalConfig:
     reset_every: int = 7
     start_seed: int = 1_000_000_000
     level: str = "Custom-GoToObjK-v0"
+    #: The confound's (type, colour) pairs (``Confound.pairs``; kept a plain tuple, as results record it).
     confound: tuple = (("key", "red"),)
     #: Rollouts stepped together (memory: frames are num_envs x 3 x H x W floats).
     num_envs: int = 500
@@ -91,10 +71,6 @@ class GMGEvalConfig:
     sample_seed: int = 0
 
 
-def _pairs(confound) -> list[tuple[str, str]]:
-    return [(str(t), str(c)) for t, c in confound]
-
-
 def make_vec(config: GMGEvalConfig, n: int, level: str | None = None) -> nlgoals_rs.VecEnv:
     """``n`` envs of ``level`` (default ``config.level``) under ``config``'s confound, without
     auto-reset and with a step limit beyond the horizon."""
@@ -102,7 +78,7 @@ def make_vec(config: GMGEvalConfig, n: int, level: str | None = None) -> nlgoals
         level or config.level,
         n,
         max_steps=config.max_steps + 1000,
-        confound=_pairs(config.confound),
+        confound=list(Confound(config.confound).pairs),
         decorrelate=not config.confounded,
         decorrelation=config.decorrelation,
         autoreset=False,
@@ -110,54 +86,35 @@ def make_vec(config: GMGEvalConfig, n: int, level: str | None = None) -> nlgoals
 
 
 class Scorer:
-    """Maps the faced cells' encodings (N, 3) to ``CATEGORIES`` for ``level`` under ``confound``."""
+    """Maps the faced cells' encodings (N, 3) to ``CATEGORIES`` for ``level`` under ``confound``
+    (a ``Confound``): the goal's objects are those with the attribute the level names, the
+    confound's those ``confound.matches`` for that goal."""
 
-    def __init__(self, level: str, confound):
+    def __init__(self, level: str, confound: Confound):
         if level not in LEVEL_GOALS:
             raise ValueError(f"the GMG scorer knows the thesis' levels {sorted(LEVEL_GOALS)}, not {level!r}")
-        pairs = _pairs(confound)
-        if not pairs:
+        if not confound.pairs:
             raise ValueError("the GMG scorer needs a confound pair (type, colour)")
-        attribute, value = LEVEL_GOALS[level]
-        self.goal = (attribute, _index(attribute, value))
-        #: (attribute, index) tests; an object meeting any is the confound's.
-        self.confound: list[tuple[str, int]] = []
-        for t, c in pairs:
-            named_type, named_colour = (attribute == "type" and value == t), (attribute == "colour" and value == c)
-            if named_type:
-                self.confound.append(("colour", _index("colour", c)))
-            elif named_colour:
-                self.confound.append(("type", _index("type", t)))
-            else:
-                self.confound += [("type", _index("type", t)), ("colour", _index("colour", c))]
-
-    @staticmethod
-    def _has(cells: np.ndarray, test: tuple[str, int]) -> np.ndarray:
-        column = 0 if test[0] == "type" else 1
-        return cells[:, column] == test[1]
+        self.confound = confound
+        #: What the level's instruction names, (attribute, value).
+        self.goal = LEVEL_GOALS[level]
+        self._goal_column, self._goal_index = ATTRIBUTES[self.goal[0]], encoding(*self.goal)
+        for attribute, value in confound.attributes(self.goal):  # unknown names fail here
+            encoding(attribute, value)
 
     def categories(self, cells: np.ndarray) -> np.ndarray:
         """(N,) category of each faced cell (NONE where it holds no key, ball or box)."""
-        obj = np.isin(cells[:, 0], (KEY, BALL, BOX))
+        obj = np.isin(cells[:, 0], OBJECTS)
         out = np.full(len(cells), NONE, np.int64)
         out[obj] = OTHER
-        confound = obj & np.logical_or.reduce([self._has(cells, t) for t in self.confound])
-        out[confound] = CONFOUND
-        out[obj & self._has(cells, self.goal)] = GOAL
+        out[self.confound.matches(cells, self.goal)] = CONFOUND
+        out[obj & (cells[:, self._goal_column] == self._goal_index)] = GOAL
         return out
 
     def is_confound(self, cells: np.ndarray) -> np.ndarray:
         """(N,) whether each faced cell holds an object with the confounding attribute (a goal
         object included: in the confounded env the red key is both)."""
-        obj = np.isin(cells[:, 0], (KEY, BALL, BOX))
-        return obj & np.logical_or.reduce([self._has(cells, t) for t in self.confound])
-
-
-def _index(attribute: str, value: str) -> int:
-    table = nlgoals_rs.OBJECT_TO_IDX if attribute == "type" else nlgoals_rs.COLOR_TO_IDX
-    if value not in table:
-        raise ValueError(f"unknown {attribute} {value!r}")
-    return table[value]
+        return self.confound.matches(cells, self.goal)
 
 
 def bot_goals(
@@ -364,12 +321,12 @@ def run(
     ``told`` (a level per rollout: the goal it was given instead of ``level``'s), also
     ``told_step``: the first step it faced an object that goal names."""
     level = level or config.level
-    scorer = Scorer(level, config.confound)
+    scorer = Scorer(level, Confound(config.confound))
     n = len(seeds)
     out = {k: np.zeros(n, np.int64) for k in ("success_step", "confound_step", "first_step")}
     if told is not None:
         out["told_step"] = np.zeros(n, np.int64)
-        told_tests = [(0 if LEVEL_GOALS[t][0] == "type" else 1, _index(*LEVEL_GOALS[t])) for t in told]
+        told_tests = [(ATTRIBUTES[LEVEL_GOALS[t][0]], encoding(*LEVEL_GOALS[t])) for t in told]
         told_column = np.array([c for c, _ in told_tests])
         told_value = np.array([v for _, v in told_tests])
     out["first_category"] = np.full(n, NONE, np.int64)
@@ -397,9 +354,7 @@ def run(
             conf = live & scorer.is_confound(cells) & (out["confound_step"][g] == 0)
             out["confound_step"][g[conf]] = t + 1
             if told is not None:
-                named = np.isin(cells[:, 0], (KEY, BALL, BOX)) & (
-                    cells[np.arange(len(g)), told_column[g]] == told_value[g]
-                )
+                named = np.isin(cells[:, 0], OBJECTS) & (cells[np.arange(len(g)), told_column[g]] == told_value[g])
                 hit = live & named & (out["told_step"][g] == 0)
                 out["told_step"][g[hit]] = t + 1
             won = live & term
@@ -470,7 +425,7 @@ class LoadedPolicy:
 
     def __init__(self, ckpt):
         from nlgoals.backbones import load_backbone
-        from nlgoals.train.cbc import load_checkpoint
+        from nlgoals.train.babyai import load_checkpoint
         from nlgoals.train.clipt import clipt_from_checkpoint
 
         self.path = ckpt
@@ -547,18 +502,12 @@ class Suite:
         """Rollout i's goal for the swapped-goal control in ``level``'s env: the other training
         tasks in turn, except the level's twins under the confound (in the confounded env "go to
         the red object" names the key, so it is no other goal)."""
-        same = {level} | {t for t in self.tasks if _twins(level, t, self.base.confound)}
+        confound = Confound(self.base.confound)
+        same = {level} | {t for t in self.tasks if confound.twins(level, t)}
         others = [t for t in self.tasks if t not in same]
         if not others:
             raise ValueError(f"no training task names another goal than {level} under {self.base.confound}")
         return [others[i % len(others)] for i in range(self.base.num_rollouts)]
-
-
-def _twins(a: str, b: str, confound) -> bool:
-    """Whether levels ``a`` and ``b`` name the two attributes of one confound pair (under it they
-    pick the same objects)."""
-    pair_sides = [{("type", t), ("colour", c)} for t, c in _pairs(confound)]
-    return a in LEVEL_GOALS and b in LEVEL_GOALS and any({LEVEL_GOALS[a], LEVEL_GOALS[b]} == p for p in pair_sides)
 
 
 def suite_goals(suite: Suite, tile_size: int) -> dict[tuple[str, bool], tuple]:
@@ -660,17 +609,6 @@ def add_arguments(p) -> None:
     p.set_defaults(run=_run)
 
 
-def parse_confound(spec: str) -> tuple:
-    """``"key:red,ball:green"`` -> ``(("key", "red"), ("ball", "green"))``."""
-    pairs = []
-    for part in spec.split(","):
-        bits = part.strip().split(":")
-        if len(bits) != 2 or not all(bits):
-            raise ValueError(f"--confound: {part!r} is not type:colour (e.g. key:red)")
-        pairs.append((bits[0], bits[1]))
-    return tuple(pairs)
-
-
 def _run(args) -> int:
     import json
     from pathlib import Path
@@ -683,7 +621,7 @@ def _run(args) -> int:
         num_envs=args.num_envs,
         eval_stats=args.eval_stats,
         level=args.level,
-        confound=parse_confound(args.confound),
+        confound=Confound.parse(args.confound).pairs,
         actions=args.actions,
         decorrelation=args.decorrelation,
     )

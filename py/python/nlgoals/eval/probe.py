@@ -24,7 +24,8 @@ import numpy as np
 import torch
 
 import nlgoals_rs
-from nlgoals.eval.gmg import STEPS_XY, GMGEvalConfig, LoadedPolicy, Scorer, _pairs, bot_goals
+from nlgoals.eval.confound import OBJECTS, Confound
+from nlgoals.eval.gmg import CONFOUND, STEPS_XY, GMGEvalConfig, LoadedPolicy, Scorer, bot_goals
 from nlgoals.models import rcbc_spec
 
 
@@ -102,11 +103,12 @@ def env_frames(loaded: LoadedPolicy, config: GMGEvalConfig, episodes: int) -> Pr
     before success, the policy told the level's own goal."""
     cfg = dataclasses.replace(config, num_rollouts=episodes)
     seeds, goal_frames, _ = bot_goals(cfg, loaded.backbone_tile)
-    scorer = Scorer(cfg.level, cfg.confound)
+    declared = Confound(cfg.confound)
+    scorer = Scorer(cfg.level, declared)
     acts, lens, ok, _ = nlgoals_rs.solve_seeds(
         cfg.level,
         seeds,
-        confound=_pairs(cfg.confound),
+        confound=list(declared.pairs),
         decorrelate=not cfg.confounded,
         decorrelation=cfg.decorrelation,
     )
@@ -118,14 +120,14 @@ def env_frames(loaded: LoadedPolicy, config: GMGEvalConfig, episodes: int) -> Pr
         env = nlgoals_rs.make(
             cfg.level,
             seed=seed,
-            confound=_pairs(cfg.confound),
+            confound=list(declared.pairs),
             decorrelate=not cfg.confounded,
             decorrelation=cfg.decorrelation,
         )
         grid = env.grid_encoding()
-        cells = np.argwhere(np.isin(grid[..., 0], (5, 6, 7)))
+        cells = np.argwhere(np.isin(grid[..., 0], OBJECTS))
         cats = scorer.categories(grid[cells[:, 0], cells[:, 1]])
-        witness = cells[cats == 1]  # CONFOUND
+        witness = cells[cats == CONFOUND]
         plan = acts[ends[i] - lens[i] : ends[i]]
         firsts.append(env.render(tile_size=loaded.backbone_tile, highlight=False))
         for a in plan:

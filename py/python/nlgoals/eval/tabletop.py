@@ -145,7 +145,7 @@ def run_rollouts(
         frames = resize(obs[CAMERA], policy_size).to(device).permute(0, 3, 1, 2)
         proprio = torch.from_numpy(normaliser(obs["robot_obs"])).to(device)
         out = policy.step(frames, proprio, spec)
-        actions = policy.actor.act(out, generator=gen).double().cpu().numpy()
+        actions = policy.act(out, generator=gen).double().cpu().numpy()
         actions[:, 6] = np.where(actions[:, 6] > 0, 1.0, -1.0)  # CALVIN's wrapper binarises the gripper
         hold[6] = 1.0
         actions[~active] = hold  # finished envs stand still

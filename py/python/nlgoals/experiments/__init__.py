@@ -1,1 +1,2 @@
-"""Whole experiments, one command each (``nlgoals reproduce ...``)."""
+"""Whole experiments, one command each (``nlgoals reproduce gmg|tabletop``), over the stages they
+share (``stages``)."""

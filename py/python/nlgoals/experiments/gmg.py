@@ -35,7 +35,9 @@ import numpy as np
 import torch
 
 import nlgoals_rs
+from nlgoals.atomic import write_atomically
 from nlgoals.config import load_preset
+from nlgoals.eval.confound import Confound
 from nlgoals.eval.gmg import GMGEvalConfig, Suite
 from nlgoals.experiments.gmg_tables import (
     following_table,
@@ -160,15 +162,15 @@ def load_experiment(scale: str, config_file: str | None = None, overrides: dict 
     return exp
 
 
+def declared_confound(exp: GMGExperiment) -> Confound:
+    """The experiment's confound, as the data, the decorrelated env and the scorer see it."""
+    return Confound(tuple(tuple(p) for p in exp.confound), exp.intended)
+
+
 def intended_levels(exp: GMGExperiment) -> list[str]:
     """The levels of the GMG test: the intended goal's, then (with ``eval.inversion``) the
     inverted one's."""
-    from nlgoals.eval.gmg import level_for
-
-    t, c = exp.confound[0]
-    main = level_for("type", t) if exp.intended == "type" else level_for("colour", c)
-    other = level_for("colour", c) if exp.intended == "type" else level_for("type", t)
-    return [main, other] if exp.eval.inversion else [main]
+    return declared_confound(exp).intended_levels(exp.eval.inversion)
 
 
 #: Thesis Table 4.6/4.7 (mean, standard error over 3 seeds): SRG, SR_IG, SR_CG per env.
@@ -219,7 +221,7 @@ def _clipt_extras(exp: GMGExperiment, out: Path, feats, paths: dict[str, Path]) 
 
 def _train_policy(exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path, clipt: dict, progress: bool):
     from nlgoals.models import PolicyConfig
-    from nlgoals.train.cbc import CBCTrainConfig, train_cbc
+    from nlgoals.train.babyai import CBCTrainConfig, train_cbc
 
     p = exp.policy
     run_dir = out / "policies" / f"{kind}-s{seed}"
@@ -271,7 +273,7 @@ def make_suite(exp: GMGExperiment, tasks: list[str]) -> Suite:
         reset_every=e.reset_every,
         num_envs=e.num_envs,
         eval_stats="half" if exp.reference_compat else "clip",
-        confound=tuple(tuple(p) for p in exp.confound),
+        confound=declared_confound(exp).pairs,
         actions=e.actions,
         decorrelation=e.decorrelation,
     )
@@ -289,9 +291,7 @@ def _cached(path: Path, stamp: dict, compute) -> dict:
         if saved.get("stamp") == stamp:
             return saved["result"]
     result = json.loads(json.dumps(compute()))
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps({"stamp": stamp, "result": result}, indent=1) + "\n")
-    tmp.replace(path)
+    write_atomically(path, lambda tmp: tmp.write_text(json.dumps({"stamp": stamp, "result": result}, indent=1) + "\n"))
     return result
 
 
@@ -391,7 +391,7 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
     """Run every stage into ``out``; returns the path of ``results.md``."""
     from nlgoals.data import cached_features
     from nlgoals.eval.gmg import suite_goals
-    from nlgoals.train.cbc import load_checkpoint
+    from nlgoals.train.babyai import load_checkpoint
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -402,7 +402,7 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
     d = exp.data
     play, cc = out / "data" / "babyai-play", out / "data" / "babyai-small"
     log("generating data")
-    confound = ",".join(f"{t}:{c}" for t, c in exp.confound)
+    confound = declared_confound(exp).spec()
     generate_dataset(play, "babyai-play", d.play_episodes, d.play_val_episodes, d.seed)
     generate_dataset(cc, "babyai-small", d.cc_episodes, d.cc_val_episodes, d.seed, extra=("--confound", confound))
     stored = [list(p) for p in json.loads((cc / "manifest.json").read_text())["config"]["confound"]]

@@ -81,7 +81,8 @@ def backbone_stage(exp, out: Path, play: Path, progress: bool, *, words: str = "
         return load_backbone(OpenCLIPBackbone.reference_for(b.openclip_model, b.openclip_pretrained))
     if b.kind != "embedded":
         raise ValueError(f"backbone.kind must be 'embedded' or 'openclip', got {b.kind!r}")
-    from nlgoals.backbones.embedded import EmbeddedConfig, PretrainConfig, pretrain_backbone
+    from nlgoals.backbones.embedded import EmbeddedConfig
+    from nlgoals.train.backbone import PretrainConfig, pretrain_backbone
 
     path = out / "backbone" / "backbone.pt"
     if not path.exists():

@@ -126,7 +126,7 @@ ROWS = (
     ("Random goal", "random", None, "2p"),
 )
 
-#: The articulated tasks the issue singles out as the easy ones (LED, bulb, drawer, slider).
+#: The articulated tasks, the easy ones (LED, bulb, drawer, slider), tabled on their own.
 EASY_TASKS = (
     "turn_on_led",
     "turn_off_led",

@@ -28,8 +28,8 @@ class DiscreteActor(nn.Module):
         """Mean cross-entropy over the rows (packed steps)."""
         return functional.cross_entropy(out, actions.long())
 
-    def act(self, out: torch.Tensor) -> torch.Tensor:
-        """The greedy action."""
+    def act(self, out: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+        """The greedy action (``generator`` is unused: nothing is drawn)."""
         return out.argmax(dim=-1)
 
 

@@ -150,6 +150,10 @@ class CBCPolicy(nn.Module):
         else:
             self.hidden = self.hidden * (~mask.bool()).to(self.hidden.dtype).view(1, -1, 1)
 
+    def act(self, out, generator: torch.Generator | None = None) -> torch.Tensor:
+        """Actions drawn from the actor's output ``out`` (``step``'s or ``forward``'s)."""
+        return self.actor.act(out, generator=generator)
+
     def step(self, frame: torch.Tensor, proprio: torch.Tensor, spec: torch.Tensor):
         """One rollout step for a batch of envs: ``frame`` (B, 3, H, W), ``proprio`` (B, P),
         ``spec`` (B, spec_dim); returns the actor's output. The GRU state carries over."""

@@ -1,5 +1,2 @@
-"""Training loops over the generated datasets (issue 6): behaviour cloning of CBC policies."""
-
-from nlgoals.train.cbc import CBCTrainConfig, load_checkpoint, train_cbc
-
-__all__ = ["CBCTrainConfig", "load_checkpoint", "train_cbc"]
+"""Training: the CBC policies on each world's data (``babyai``, ``tabletop``) over one shared loop
+toolkit (``loop``), CLIPT (``clipt``) and the embedded backbone's pre-training (``backbone``)."""

@@ -20,6 +20,7 @@ from torch.nn import functional
 from tqdm import tqdm
 
 from nlgoals.backbones.embedded import EmbeddedBackbone, EmbeddedConfig
+from nlgoals.checkpoint import save_checkpoint
 from nlgoals.data import EpisodeDataset, collate, world_of
 from nlgoals.data.tabletop import PairBatches, goal_pairs
 from nlgoals.models.clipt import contrastive_loss
@@ -122,9 +123,7 @@ def _pretrain(config: PretrainConfig, progress: bool, train, val) -> Path:
             f.flush()
     ref = model.reference()
     ref["trained_on"] = {"data": str(config.data), "config": json.loads(json.dumps(dataclasses.asdict(config)))}
-    tmp = out.with_suffix(".tmp")
-    torch.save(ref, tmp)
-    tmp.replace(out)
+    save_checkpoint(ref, out)
     return out
 
 

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from nlgoals.checkpoint import read_checkpoint
+from nlgoals.checkpoint import read_kind, save_checkpoint
 from nlgoals.features import Features
 from nlgoals.models.clipt import CLIPT, CLIPTConfig
 from nlgoals.reproducibility import pinned_threads
@@ -66,7 +66,7 @@ def config_from_dict(d: dict) -> CLIPTTrainConfig:
 
 def load_clipt(path) -> tuple[CLIPT, dict]:
     """A trained CLIPT (eval mode, frozen) and its raw checkpoint (config, backbone reference)."""
-    ckpt = read_checkpoint(path, "CLIPT checkpoint", "clipt")
+    ckpt = read_kind(path, "CLIPT checkpoint", ("clipt",))
     return clipt_from_checkpoint(ckpt), ckpt
 
 
@@ -202,8 +202,9 @@ def _train(config: CLIPTTrainConfig, features: Features, backbone_ref: dict, pro
     if best_state is None:
         raise ValueError(f"CLIPT {config.phase}: max_epochs must be >= 1, got {config.max_epochs}")
     model.load_state_dict(best_state)
-    torch.save(
+    save_checkpoint(
         {
+            "kind": "clipt",
             "config": _config_dict(config),
             "clipt": model.state_dict(),
             "backbone": backbone_ref,

@@ -6,13 +6,13 @@ their static-camera frames, 8-D proprio and relative actions; its goal is CLIPT'
 of the window's [first frame ; last frame] through the frozen backbone. Backbone features of every
 play frame are computed once, so a goal costs one small MLP call.
 
-Checkpoints are self-contained (policy, config, CLIPT and its backbone, the proprio statistics,
-optimiser and RNG state): training resumes exactly and evaluation needs nothing else.
+Checkpoints are self-contained (their kind, policy, config, CLIPT and its backbone, the proprio
+statistics, optimiser and RNG state): training resumes exactly and evaluation needs nothing else.
+The loop's shared parts (schedule, autocast, log, checkpoints) are ``nlgoals.train.loop``.
 """
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import hashlib
 import json
@@ -26,18 +26,46 @@ import torch
 from torch.nn import functional
 from tqdm import tqdm
 
-from nlgoals.checkpoint import read_checkpoint
-from nlgoals.data.tabletop import PlayArrays, ProprioNormaliser, frame_features, load_play, play_windows, window_rows
+from nlgoals.atomic import write_atomically
+from nlgoals.config import from_dict
+from nlgoals.data.tabletop import (
+    PROPRIO_INDICES,
+    PlayArrays,
+    ProprioNormaliser,
+    frame_features,
+    load_play,
+    play_windows,
+    window_rows,
+)
+from nlgoals.features import backbone_digest
 from nlgoals.models import CBCPolicy, PolicyConfig
 from nlgoals.models.policy import pack_targets
-from nlgoals.train.cbc import lr_factor, use_bf16
+from nlgoals.models.registry import build_policy, load_policy
+from nlgoals.train.loop import (
+    TrainingLog,
+    autocast,
+    finished,
+    resumable_checkpoint,
+    save_run_checkpoint,
+    scheduler,
+    use_bf16,
+)
+
+#: The kind its checkpoints are tagged with.
+KIND = "gcbc-tabletop"
 
 
 def tabletop_policy_config(hidden_dim: int = 2048) -> PolicyConfig:
     """The thesis' CALVIN policy: 8-D proprio, DLML over 7 dims with K = 10 (256 bins in [-1, 1]);
     goals on the sphere (``PolicyConfig.spec_sphere``), so visual, textual and random goals share a scale."""
     return PolicyConfig(
-        spec_dim=0, hidden_dim=hidden_dim, proprio=8, actor="dlml", num_actions=7, num_mixtures=10, spec_sphere=True
+        spec_dim=0,
+        hidden_dim=hidden_dim,
+        proprio=len(PROPRIO_INDICES),
+        actor="dlml",
+        num_actions=7,
+        num_mixtures=10,
+        spec_sphere=True,
     )
 
 
@@ -92,16 +120,9 @@ def resolve_device(name: str) -> torch.device:
 def load_tabletop_policy(path: str | os.PathLike) -> tuple[CBCPolicy, TabletopGCBCConfig, dict]:
     """A trained tabletop policy, its config and the raw checkpoint (CLIPT, backbone and proprio
     statistics inside)."""
-    ckpt = read_checkpoint(path, "tabletop policy checkpoint", "policy")
-    if ckpt.get("kind") != "tabletop-gcbc":
-        raise ValueError(f"{path}: not a tabletop GCBC checkpoint (kind {ckpt.get('kind')!r})")
-    from nlgoals.config import from_dict
-
-    config = from_dict(TabletopGCBCConfig, ckpt["config"])
-    policy = CBCPolicy(config.policy)
-    policy.load_state_dict(ckpt["policy"])
+    policy, ckpt = load_policy(path, (KIND,), "tabletop policy checkpoint")
     policy.eval()
-    return policy, config, ckpt
+    return policy, from_dict(TabletopGCBCConfig, ckpt["config"]), ckpt
 
 
 class Goals:
@@ -109,7 +130,6 @@ class Goals:
 
     def __init__(self, clipt_path: str, arrays: dict[str, PlayArrays], cache: Path, progress: bool, device):
         from nlgoals.backbones import load_backbone
-        from nlgoals.features import backbone_digest
         from nlgoals.train.clipt import load_clipt
 
         self.clipt, self.clipt_ckpt = load_clipt(clipt_path)
@@ -124,9 +144,7 @@ class Goals:
                 self.features[split] = torch.from_numpy(np.load(path))
                 continue
             f = frame_features(backbone, a.frames[self.frame_size], progress=progress)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp.npy")
-            np.save(tmp, f)
-            tmp.replace(path)
+            write_atomically(path, lambda tmp, f=f: np.save(tmp, f))
             self.features[split] = torch.from_numpy(f)
         self.dim = int(self.clipt.visual(self.features["train"][:1], self.features["train"][:1]).shape[1])
         self.device = device
@@ -188,7 +206,7 @@ def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, prog
     goals = Goals(config.clipt, arrays, cache, progress, device)
     config = dataclasses.replace(config, policy=dataclasses.replace(config.policy, spec_dim=goals.dim))
     torch.manual_seed(config.seed)
-    policy = CBCPolicy(config.policy)
+    policy = build_policy(config.policy)
     policy.vision.use_channels_last(device.type == "cpu")  # oneDNN's fast layout; same maths
     policy.to(device)
     optimiser = torch.optim.Adam(policy.parameters(), lr=config.lr)
@@ -199,50 +217,34 @@ def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, prog
     total_steps = config.epochs * (per_epoch // config.batch_size)
     if config.max_steps is not None:
         total_steps = min(total_steps, config.max_steps)
-    scheduler = torch.optim.lr_scheduler.LambdaLR(optimiser, lr_factor(config.lr_schedule, max(total_steps, 1)))
+    schedule = scheduler(optimiser, config.lr_schedule, total_steps)
     val_rng = np.random.default_rng(config.seed + 7)
     val_all = play_windows(arrays["val"].lengths, config.window_min, config.window_max, 1, val_rng)
     val_set = val_all[val_rng.permutation(len(val_all))[: config.val_windows]]
     ckpt_path = out / "checkpoint.pt"
     epoch, step = 0, 0
-    as_dict = dataclasses.asdict
-    if resume and ckpt_path.exists():
-        _, saved, ckpt = load_tabletop_policy(ckpt_path)
-        if as_dict(saved) != as_dict(config):
-            raise ValueError(f"{ckpt_path} was trained with another configuration; use another out")
-        if ckpt.get("clipt_sha256") != goals.sha256:
-            raise ValueError(f"{ckpt_path} was trained with other CLIPT weights than {config.clipt}; use another out")
+    ckpt = resumable_checkpoint(ckpt_path, KIND, config, "tabletop policy checkpoint", goals.sha256) if resume else None
+    if ckpt is not None:
         policy.load_state_dict(ckpt["policy"])
         optimiser.load_state_dict(ckpt["optimiser"])  # moved to the parameters' device by torch
-        scheduler.load_state_dict(ckpt["scheduler"])
+        schedule.load_state_dict(ckpt["scheduler"])
         epoch, step = ckpt["epoch"], ckpt["step"]
         torch.set_rng_state(ckpt["torch_rng"])
         if device.type == "cuda" and ckpt.get("cuda_rng") is not None:
             torch.cuda.set_rng_state(ckpt["cuda_rng"], device)
         rng = ckpt["window_rng"]
-    bf16 = use_bf16(config.precision) if device.type == "cpu" else config.precision != "fp32"
-    finished = epoch >= config.epochs or (config.max_steps is not None and step >= config.max_steps)
-    (out / "config.json").write_text(json.dumps(as_dict(config), indent=2) + "\n")
-    writer = None
-    if config.tensorboard and not finished:
-        from torch.utils.tensorboard import SummaryWriter
-
-        writer = SummaryWriter(str(out / "tb"), purge_step=step or None)
-    log_new = not (out / "log.csv").exists() or step == 0
-    with open(out / "log.csv", "w" if log_new else "a", newline="") as log_file:
-        log = csv.writer(log_file)
-        if log_new:
-            log.writerow(["split", "epoch", "step", "loss", *ACTION_METRICS, "frames_per_s", "goal_gain"])
+    bf16 = use_bf16(config.precision, device)
+    (out / "config.json").write_text(json.dumps(dataclasses.asdict(config), indent=2) + "\n")
+    header = ["split", "epoch", "step", "loss", *ACTION_METRICS, "frames_per_s", "goal_gain"]
+    tensorboard = config.tensorboard and not finished(config, epoch, step)
+    with TrainingLog(out, header, step=step, tensorboard=tensorboard) as log:
 
         def record(split: str, loss: float, metrics: dict, rate: float) -> None:
             row = [split, epoch, step, loss, *(metrics[k] for k in ACTION_METRICS), rate]
-            log.writerow([*row, metrics.get("goal_gain", "")])  # validation rows only
-            log_file.flush()
-            if writer is not None:
-                for k, v in {"loss": loss, **metrics}.items():
-                    writer.add_scalar(f"{split}/{k}", v, step)
+            log.row([*row, metrics.get("goal_gain", "")])  # validation rows only
+            log.scalars(split, {"loss": loss, **metrics}, step)
 
-        while not finished:
+        while not finished(config, epoch, step):
             windows = play_windows(
                 arrays["train"].lengths, config.window_min, config.window_max, config.window_stride, rng
             )
@@ -259,18 +261,18 @@ def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, prog
                 spec = goals("train", first, last)
                 if config.proprio_noise > 0:
                     proprio = proprio + config.proprio_noise * torch.randn_like(proprio)
-                with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
+                with autocast(device, bf16):
                     out_ = policy(frames, proprio, spec, lens)
                 out_ = tuple(t.float() for t in out_)
                 loss = policy.loss(out_, actions, lens)
                 optimiser.zero_grad(set_to_none=True)
                 loss.backward()
                 optimiser.step()
-                scheduler.step()
+                schedule.step()
                 step += 1
                 losses.append(loss.item())
                 with torch.no_grad():
-                    sampled.append(policy.actor.act(out_))
+                    sampled.append(policy.act(out_))
                     targets.append(pack_targets(actions, lens))
                 frames_seen += int(lens.sum())
                 if step % config.log_every == 0 or b == n_batches - 1:
@@ -284,33 +286,26 @@ def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, prog
                 if config.max_steps is not None and step >= config.max_steps:
                     break
             epoch += 1
-            finished = epoch >= config.epochs or (config.max_steps is not None and step >= config.max_steps)
             val_loss, val_metrics = evaluate_windows(policy, goals, arrays["val"], val_set, config)
             record("val", val_loss, val_metrics, float("nan"))
-            tmp = ckpt_path.with_suffix(".tmp")
-            torch.save(
-                {
-                    "kind": "tabletop-gcbc",
-                    "config": as_dict(config),
-                    "policy": {k: v.cpu() for k, v in policy.state_dict().items()},
-                    "optimiser": optimiser.state_dict(),
-                    "scheduler": scheduler.state_dict(),
-                    "epoch": epoch,
-                    "step": step,
-                    "epoch_loss": float(np.mean(losses)) if losses else None,
-                    "val_loss": val_loss,
-                    "torch_rng": torch.get_rng_state(),
-                    "cuda_rng": torch.cuda.get_rng_state(device) if device.type == "cuda" else None,
-                    "window_rng": rng,
-                    "proprio_stats": normaliser.state(),
-                    "clipt": goals.clipt_ckpt,
-                    "clipt_sha256": goals.sha256,
-                },
-                tmp,
+            save_run_checkpoint(
+                ckpt_path,
+                KIND,
+                config,
+                policy={k: v.cpu() for k, v in policy.state_dict().items()},
+                optimiser=optimiser.state_dict(),
+                scheduler=schedule.state_dict(),
+                epoch=epoch,
+                step=step,
+                epoch_loss=float(np.mean(losses)) if losses else None,
+                val_loss=val_loss,
+                torch_rng=torch.get_rng_state(),
+                cuda_rng=torch.cuda.get_rng_state(device) if device.type == "cuda" else None,
+                window_rng=rng,
+                proprio_stats=normaliser.state(),
+                clipt=goals.clipt_ckpt,
+                clipt_sha256=goals.sha256,
             )
-            tmp.replace(ckpt_path)  # never a half-written checkpoint
-    if writer is not None:
-        writer.close()
     return ckpt_path
 
 
@@ -333,7 +328,7 @@ def evaluate_windows(
         # The windows are in random order, so the next one's goal is an unrelated goal.
         swapped.append(float(policy.loss(policy(frames, proprio, spec.roll(1, 0), lens), actions, lens)))
         weights.append(int(lens.sum()))
-        sampled.append(policy.actor.act(out_, generator=gen))
+        sampled.append(policy.act(out_, generator=gen))
         targets.append(pack_targets(actions, lens))
     policy.train()
     loss = float(np.average(losses, weights=weights))

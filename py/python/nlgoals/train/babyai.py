@@ -1,4 +1,4 @@
-"""Behaviour cloning of a CBC policy on a generated dataset (thesis §3.3, spec §2.3-2.5).
+"""Behaviour cloning of a CBC policy on BabyAI demonstrations (thesis §3.3, spec §2.3-2.5).
 
 Every episode is seen as its k states before success and their k actions (the post-success step is
 dropped). What conditions the policy:
@@ -9,8 +9,9 @@ dropped). What conditions the policy:
 - ``multimodal`` (GCBC^MM, thesis §4.3.2): a fair coin per batch picks the visual embedding or the
   textual one (CLIPT-1P: the backbone's text feature of the mission).
 
-Checkpoints are self-contained (weights, the full config, CLIPT and its backbone, optimiser and RNG
-state) so training resumes exactly and loading needs no network.
+Checkpoints are self-contained (their kind, weights, the full config, CLIPT and its backbone,
+optimiser and RNG state) so training resumes exactly and loading needs no network. The loop's
+shared parts (schedule, autocast, log, checkpoints) are ``nlgoals.train.loop``.
 """
 
 from __future__ import annotations
@@ -19,7 +20,6 @@ import csv
 import dataclasses
 import hashlib
 import json
-import math
 import os
 import time
 from dataclasses import dataclass, field
@@ -30,11 +30,23 @@ import torch
 from torch.utils.data import DataLoader
 from tqdm import tqdm
 
-from nlgoals.checkpoint import read_checkpoint
-from nlgoals.data import EpisodeDataset, collate
+from nlgoals.config import from_dict
+from nlgoals.data import EpisodeDataset, cached_features, collate
 from nlgoals.models import CBCPolicy, PolicyConfig, pack_targets, rcbc_spec
+from nlgoals.models.registry import build_policy, load_policy
+from nlgoals.train.loop import (
+    TrainingLog,
+    autocast,
+    finished,
+    resumable_checkpoint,
+    save_run_checkpoint,
+    scheduler,
+    use_bf16,
+)
 
-CONDITIONINGS = ("reward", "goal", "multimodal")
+#: Conditioning -> the kind its checkpoints are tagged with.
+KINDS = {"reward": "rcbc-babyai", "goal": "gcbc-babyai", "multimodal": "gcbc-mm-babyai"}
+CONDITIONINGS = tuple(KINDS)
 
 
 @dataclass
@@ -80,16 +92,6 @@ class CBCTrainConfig:
     precision: str = "auto"
 
 
-def lr_factor(schedule: str, total_steps: int):
-    """The learning-rate multiplier per optimiser step: "constant" (the thesis) or "cosine"
-    (half a cosine from 1 down to 0 over the run)."""
-    if schedule == "constant":
-        return lambda step: 1.0
-    if schedule == "cosine":
-        return lambda step: 0.5 * (1.0 + math.cos(math.pi * min(step, total_steps) / total_steps))
-    raise ValueError(f"lr_schedule must be 'constant' or 'cosine', got {schedule!r}")
-
-
 def distributed() -> tuple[int, int]:
     """(rank, world size): under ``torchrun`` (``WORLD_SIZE`` > 1) the gloo process group is
     started here (CPU), otherwise (0, 1)."""
@@ -99,17 +101,6 @@ def distributed() -> tuple[int, int]:
     if not torch.distributed.is_initialized():
         torch.distributed.init_process_group("gloo")
     return torch.distributed.get_rank(), world
-
-
-def use_bf16(precision: str) -> bool:
-    """Whether ``precision`` means bf16 autocast on this machine."""
-    if precision not in ("fp32", "bf16", "auto"):
-        raise ValueError(f"precision must be 'fp32', 'bf16' or 'auto', got {precision!r}")
-    if precision == "auto":
-        return bool(getattr(torch.backends.mkldnn, "is_available", lambda: False)()) and bool(
-            torch.cpu._is_avx512_bf16_supported() or torch.cpu._is_amx_tile_supported()
-        )
-    return precision == "bf16"
 
 
 def rcbc_batch(batch: dict, num_tasks: int) -> tuple[torch.Tensor, ...]:
@@ -167,7 +158,6 @@ class GoalTable:
 
     def __init__(self, clipt_path: str, data: str, cache_dir: str, progress: bool):
         from nlgoals.backbones import load_backbone
-        from nlgoals.data import cached_features
         from nlgoals.train.clipt import load_clipt
 
         self.clipt, self.clipt_ckpt = load_clipt(clipt_path)
@@ -283,7 +273,7 @@ class Validation:
             for modality in self.modalities:
                 for kind in GOAL_KINDS:
                     spec = self._spec(kind, rows[piece_rows.numpy()], modality, context)
-                    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+                    with autocast("cpu", bf16):
                         logits = policy(frames, proprio, spec, lens)
                     logits = logits.float()
                     nll = torch.nn.functional.cross_entropy(logits, target.long(), reduction="none")
@@ -317,24 +307,11 @@ def validation_rows(epoch: int, step: int, result: dict) -> list[list]:
     return rows
 
 
-def _config_to_dict(config: CBCTrainConfig) -> dict:
-    return dataclasses.asdict(config)
-
-
-def _config_from_dict(d: dict) -> CBCTrainConfig:
-    d = dict(d)
-    d["policy"] = PolicyConfig(**d["policy"])
-    return CBCTrainConfig(**d)
-
-
 def load_checkpoint(path: str | os.PathLike) -> tuple[CBCPolicy, CBCTrainConfig, dict]:
-    """A trained policy, its config and the raw checkpoint (offline: everything is in the file,
-    including, for GCBC, the CLIPT checkpoint under ``"clipt"`` with its backbone)."""
-    ckpt = read_checkpoint(path, "policy checkpoint", "policy")
-    config = _config_from_dict(ckpt["config"])
-    policy = CBCPolicy(config.policy)
-    policy.load_state_dict(ckpt["policy"])
-    return policy, config, ckpt
+    """A trained BabyAI policy, its config and the raw checkpoint (offline: everything is in the
+    file, including, for GCBC, the CLIPT checkpoint under ``"clipt"`` with its backbone)."""
+    policy, ckpt = load_policy(path, tuple(KINDS.values()))
+    return policy, from_dict(CBCTrainConfig, ckpt["config"]), ckpt
 
 
 def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = True) -> Path:
@@ -370,28 +347,23 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
             goal_norm[modality] = goals.mean_norm(train_ids, modality)
     bf16 = use_bf16(config.precision)
     rank, world = distributed()
+    kind = KINDS[config.conditioning]
     torch.manual_seed(config.seed)
-    policy = CBCPolicy(config.policy)
+    policy = build_policy(config.policy)
     optimiser = torch.optim.Adam([p for p in policy.parameters() if p.requires_grad], lr=config.lr)
     total_steps = config.epochs * (len(dataset) // max(world, 1) // config.batch_size)
     if config.max_steps is not None:
         total_steps = min(total_steps, config.max_steps)
-    scheduler = torch.optim.lr_scheduler.LambdaLR(optimiser, lr_factor(config.lr_schedule, max(total_steps, 1)))
+    schedule = scheduler(optimiser, config.lr_schedule, total_steps)
     ckpt_path = out / "checkpoint.pt"
     epoch, step = 0, 0
     history: list[dict] = []  # one validation result per epoch
-    if resume and ckpt_path.exists():
-        _, saved_config, ckpt = load_checkpoint(ckpt_path)
-        if _config_to_dict(saved_config) != _config_to_dict(config):
-            raise ValueError(f"{ckpt_path} was trained with another configuration; use another out")
-        if goals is not None and ckpt.get("clipt_sha256") != goals.sha256:
-            raise ValueError(f"{ckpt_path} was trained with other CLIPT weights than {config.clipt}; use another out")
+    sha = goals.sha256 if goals is not None else None
+    ckpt = resumable_checkpoint(ckpt_path, kind, config, "policy checkpoint", sha) if resume else None
+    if ckpt is not None:
         policy.load_state_dict(ckpt["policy"])
         optimiser.load_state_dict(ckpt["optimiser"])
-        if "scheduler" in ckpt:
-            scheduler.load_state_dict(ckpt["scheduler"])
-        elif config.lr_schedule != "constant":  # written before schedules existed: it was constant
-            raise ValueError(f"{ckpt_path} has no learning-rate schedule state; use another out")
+        schedule.load_state_dict(ckpt["scheduler"])
         epoch, step = ckpt["epoch"], ckpt["step"]
         history = ckpt.get("validation", [])
         torch.set_rng_state(ckpt["torch_rng"])
@@ -403,21 +375,12 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
     if world > 1:
         # Identical initial weights on every rank (same seed); DDP averages the gradients.
         model = torch.nn.parallel.DistributedDataParallel(policy)
-    writer = None
-    finished = epoch >= config.epochs or (config.max_steps is not None and step >= config.max_steps)
     if rank == 0:
-        (out / "config.json").write_text(json.dumps(_config_to_dict(config), indent=2) + "\n")
-        if config.tensorboard and not finished:
-            from torch.utils.tensorboard import SummaryWriter
-
-            writer = SummaryWriter(str(out / "tb"), purge_step=step or None)
-    log_new = not (out / "log.csv").exists() or step == 0
-    log_path = out / "log.csv" if rank == 0 else os.devnull
-    with open(log_path, "w" if log_new else "a", newline="") as log_file:
-        log = csv.writer(log_file)
-        if log_new:
-            log.writerow(["epoch", "step", "loss", "action_acc", "frames_per_s"])
-        while epoch < config.epochs and (config.max_steps is None or step < config.max_steps):
+        (out / "config.json").write_text(json.dumps(dataclasses.asdict(config), indent=2) + "\n")
+    header = ["epoch", "step", "loss", "action_acc", "frames_per_s"]
+    tensorboard = config.tensorboard and not finished(config, epoch, step)
+    with TrainingLog(out, header, step=step, tensorboard=tensorboard, enabled=rank == 0) as log:
+        while not finished(config, epoch, step):
             if world > 1:
                 sampler = torch.utils.data.DistributedSampler(
                     dataset, num_replicas=world, rank=rank, shuffle=True, seed=config.seed, drop_last=True
@@ -449,34 +412,29 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                     )
                     if goals is not None:  # each piece's goal from its own first frame
                         spec = goals.spec(batch["index"][rows], modality, goals.context(frames[:, 0]))
-                with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+                with autocast("cpu", bf16):
                     out_ = model(frames, proprio, spec, lens)
                 out_ = out_.float() if isinstance(out_, torch.Tensor) else tuple(t.float() for t in out_)
                 loss = policy.loss(out_, actions, lens)
                 optimiser.zero_grad(set_to_none=True)
                 loss.backward()
                 optimiser.step()
-                scheduler.step()
+                schedule.step()
                 step += 1
                 losses.append(loss.item())
                 with torch.no_grad():
                     target = torch.nn.utils.rnn.pack_padded_sequence(
                         actions, lens.cpu(), batch_first=True, enforce_sorted=False
                     ).data
-                    correct += int((policy.actor.act(out_) == target).sum())
+                    correct += int((policy.act(out_) == target).sum())
                     total += int(lens.sum())
                 frames_seen += int(lens.sum())
                 last = step == config.max_steps or len(losses) == len(loader)
                 if step % config.log_every == 0 or last:
                     rate = frames_seen / (time.perf_counter() - t0)
-                    log.writerow(
-                        [epoch, step, float(np.mean(losses[-config.log_every :])), correct / max(total, 1), rate]
-                    )
-                    log_file.flush()
-                    if writer is not None:
-                        writer.add_scalar("train/loss", float(np.mean(losses[-config.log_every :])), step)
-                        writer.add_scalar("train/action_acc", correct / max(total, 1), step)
-                        writer.add_scalar("train/frames_per_s", rate, step)
+                    recent, acc = float(np.mean(losses[-config.log_every :])), correct / max(total, 1)
+                    log.row([epoch, step, recent, acc, rate])
+                    log.scalars("train", {"loss": recent, "action_acc": acc, "frames_per_s": rate}, step)
                     bar.set_postfix(
                         loss=f"{np.mean(losses[-config.log_every :]):.3f}", acc=f"{correct / max(total, 1):.3f}"
                     )
@@ -491,39 +449,32 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                     if f.tell() == 0:
                         w.writerow(["epoch", "step", "modality", "goal", "acc", "nll", "acc_first", "goal_gain"])
                     w.writerows(validation_rows(epoch, step, result))
-                if writer is not None:
-                    for modality, kinds in result.items():
-                        writer.add_scalar(f"val/{modality}/goal_gain", kinds["goal_gain"], step)
-                        writer.add_scalar(f"val/{modality}/acc", kinds["true"]["acc"], step)
+                for modality, kinds in result.items():
+                    log.scalars(f"val/{modality}", {"goal_gain": kinds["goal_gain"], "acc": kinds["true"]["acc"]}, step)
             if rank != 0:
                 torch.distributed.barrier()
                 continue
-            tmp = ckpt_path.with_suffix(".tmp")
-            torch.save(
-                {
-                    "config": _config_to_dict(config),
-                    "policy": policy.state_dict(),
-                    "optimiser": optimiser.state_dict(),
-                    "scheduler": scheduler.state_dict(),
-                    "epoch": epoch,
-                    "step": step,
-                    "epoch_loss": float(np.mean(losses)) if losses else None,
-                    "torch_rng": torch.get_rng_state(),
-                    "coin_rng": coin,
-                    "tasks": tasks,
-                    "clipt": goals.clipt_ckpt if goals is not None else None,
-                    "clipt_sha256": goals.sha256 if goals is not None else None,
-                    "world_size": world,
-                    "validation": history,
-                    "goal_norm": goal_norm,
-                },
-                tmp,
+            save_run_checkpoint(
+                ckpt_path,
+                kind,
+                config,
+                policy=policy.state_dict(),
+                optimiser=optimiser.state_dict(),
+                scheduler=schedule.state_dict(),
+                epoch=epoch,
+                step=step,
+                epoch_loss=float(np.mean(losses)) if losses else None,
+                torch_rng=torch.get_rng_state(),
+                coin_rng=coin,
+                tasks=tasks,
+                clipt=goals.clipt_ckpt if goals is not None else None,
+                clipt_sha256=sha,
+                world_size=world,
+                validation=history,
+                goal_norm=goal_norm,
             )
-            tmp.replace(ckpt_path)  # never a half-written checkpoint
             if world > 1:
                 torch.distributed.barrier()
-    if writer is not None:
-        writer.close()
     return ckpt_path
 
 
