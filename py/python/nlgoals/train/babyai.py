@@ -38,6 +38,8 @@ from nlgoals.train.loop import (
     TrainingLog,
     autocast,
     finished,
+    float_outputs,
+    optimiser_step,
     resumable_checkpoint,
     save_run_checkpoint,
     scheduler,
@@ -414,14 +416,9 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                         spec = goals.spec(batch["index"][rows], modality, goals.context(frames[:, 0]))
                 with autocast("cpu", bf16):
                     out_ = model(frames, proprio, spec, lens)
-                out_ = out_.float() if isinstance(out_, torch.Tensor) else tuple(t.float() for t in out_)
-                loss = policy.loss(out_, actions, lens)
-                optimiser.zero_grad(set_to_none=True)
-                loss.backward()
-                optimiser.step()
-                schedule.step()
+                out_ = float_outputs(out_)
+                losses.append(optimiser_step(policy, optimiser, schedule, out_, actions, lens))
                 step += 1
-                losses.append(loss.item())
                 with torch.no_grad():
                     target = torch.nn.utils.rnn.pack_padded_sequence(
                         actions, lens.cpu(), batch_first=True, enforce_sorted=False

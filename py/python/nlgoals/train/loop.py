@@ -56,6 +56,23 @@ def autocast(device: torch.device | str, bf16: bool):
     return torch.autocast(device_type, dtype=torch.bfloat16, enabled=bf16)
 
 
+def float_outputs(out):
+    """The actor's outputs (a tensor or a tuple of them) in float32, as the losses expect them
+    after a bf16 forward pass."""
+    return out.float() if isinstance(out, torch.Tensor) else tuple(t.float() for t in out)
+
+
+def optimiser_step(policy, optimiser, schedule, out, actions: torch.Tensor, lens: torch.Tensor) -> float:
+    """One optimiser and schedule step on the policy's loss of ``out`` against ``actions``;
+    returns the loss."""
+    loss = policy.loss(out, actions, lens)
+    optimiser.zero_grad(set_to_none=True)
+    loss.backward()
+    optimiser.step()
+    schedule.step()
+    return loss.item()
+
+
 def finished(config, epoch: int, step: int) -> bool:
     """Whether a run of ``config`` (``epochs``, ``max_steps``) is done at ``epoch``/``step``."""
     return epoch >= config.epochs or (config.max_steps is not None and step >= config.max_steps)

@@ -45,6 +45,8 @@ from nlgoals.train.loop import (
     TrainingLog,
     autocast,
     finished,
+    float_outputs,
+    optimiser_step,
     resumable_checkpoint,
     save_run_checkpoint,
     scheduler,
@@ -263,14 +265,9 @@ def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, prog
                     proprio = proprio + config.proprio_noise * torch.randn_like(proprio)
                 with autocast(device, bf16):
                     out_ = policy(frames, proprio, spec, lens)
-                out_ = tuple(t.float() for t in out_)
-                loss = policy.loss(out_, actions, lens)
-                optimiser.zero_grad(set_to_none=True)
-                loss.backward()
-                optimiser.step()
-                schedule.step()
+                out_ = float_outputs(out_)
+                losses.append(optimiser_step(policy, optimiser, schedule, out_, actions, lens))
                 step += 1
-                losses.append(loss.item())
                 with torch.no_grad():
                     sampled.append(policy.act(out_))
                     targets.append(pack_targets(actions, lens))
