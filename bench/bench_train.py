@@ -21,10 +21,11 @@ import torch
 from torch.nn.utils.rnn import pack_padded_sequence
 
 import nlgoals_rs
-from nlgoals.backbones import normalise
 from nlgoals.data import EpisodeDataset
+from nlgoals.frames import normalise
 from nlgoals.models import CBCPolicy, PolicyConfig
-from nlgoals.train.cbc import rcbc_batch, use_bf16
+from nlgoals.train.babyai import rcbc_batch
+from nlgoals.train.loop import use_bf16
 
 BATCH = 64
 

@@ -13,23 +13,23 @@ def build_parser() -> argparse.ArgumentParser:
     from nlgoals import demo
 
     demo.add_arguments(sub.add_parser("demo", help=demo.__doc__.splitlines()[0], description=demo.__doc__))
-    from nlgoals.train import cbc
+    from nlgoals.train import babyai as train_babyai
 
-    cbc.add_arguments(
+    train_babyai.add_arguments(
         sub.add_parser(
             "train-policy",
             aliases=["train-rcbc"],
             help="behaviour-clone an RCBC, GCBC or multimodal GCBC policy on a dataset",
-            description=cbc.__doc__,
+            description=train_babyai.__doc__,
         )
     )
-    from nlgoals.backbones import embedded
+    from nlgoals.train import backbone as train_backbone
 
-    embedded.add_arguments(
+    train_backbone.add_arguments(
         sub.add_parser(
             "pretrain-backbone",
             help="pre-train the embedded image+text backbone on a babyai-play dataset",
-            description=embedded.__doc__,
+            description=train_backbone.__doc__,
         )
     )
     from nlgoals.train import clipt as train_clipt
