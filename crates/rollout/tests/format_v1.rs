@@ -11,19 +11,22 @@ fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/format-v1").join(name)
 }
 
-fn stored_config(dir: &Path) -> GenConfig {
+/// The fixture `name`, opened and verified; its manifest's configuration is its `config.json`'s.
+fn open_fixture(name: &str) -> Dataset {
+    let dir = fixture(name);
+    let ds = Dataset::open(&dir).unwrap();
+    ds.verify().unwrap();
     let text = std::fs::read_to_string(dir.join("config.json")).unwrap();
-    GenConfig::from_stored(serde_json::from_str(&text).unwrap()).unwrap()
+    let stored = GenConfig::from_stored(serde_json::from_str(&text).unwrap()).unwrap();
+    assert_eq!(ds.manifest().unwrap().config, stored);
+    ds
 }
 
 #[test]
 fn a_format_1_babyai_dataset_opens_verifies_and_decodes() {
-    let dir = fixture("babyai");
-    let ds = Dataset::open(&dir).unwrap();
-    ds.verify().unwrap();
+    let ds = open_fixture("babyai");
     let manifest = ds.manifest().unwrap();
     assert_eq!(manifest.format_version, 1);
-    assert_eq!(manifest.config, stored_config(&dir));
     let World::BabyAi(b) = &manifest.config.world else { panic!("a BabyAI configuration") };
     assert_eq!((b.paraphrase, b.frames_tile_size, b.confound.len()), (true, Some(2), 1));
     assert_eq!(manifest.config.tasks(), ds.tasks());
@@ -41,11 +44,8 @@ fn a_format_1_babyai_dataset_opens_verifies_and_decodes() {
 
 #[test]
 fn a_format_1_tabletop_dataset_opens_and_its_tasks_move_into_the_world() {
-    let dir = fixture("tabletop");
-    let ds = Dataset::open(&dir).unwrap();
-    ds.verify().unwrap();
+    let ds = open_fixture("tabletop");
     let manifest = ds.manifest().unwrap();
-    assert_eq!(manifest.config, stored_config(&dir));
     let World::Tabletop(t) = &manifest.config.world else { panic!("a tabletop configuration") };
     assert_eq!(t.tasks, ["play"]);
     manifest.config.validate().unwrap();
