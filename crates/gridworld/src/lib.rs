@@ -3,7 +3,7 @@
 //! from the numpy-compatible generator of the `nprandom` crate.
 //!
 //! Layout: [`object`] (types, colours, index tables) → [`grid`] (cells over an object arena) →
-//! [`env`] (agent, stepping, observations, frames) with [`render`] (tiles).
+//! [`env`](mod@env) (agent, stepping, observations, frames) with [`render`] (tiles).
 
 #![warn(missing_docs)]
 

@@ -3,7 +3,7 @@
 //!
 //! A generic core, in data-flow order: [`source`] (the `EpisodeSource` trait) and [`presets`]
 //! (named datasets) → [`plan`] (which task and seeds episode *i* of a split gets, from the dataset
-//! seed alone) → [`generate`] (rayon across episodes, output in episode order) → [`record`] (what
+//! seed alone) → [`generate`](mod@generate) (rayon across episodes, output in episode order) → [`record`] (what
 //! a shard stores per episode: a message and image streams; [`schema`] the descriptors and
 //! Foxglove's image) → [`shard`] (MCAP files, one chunk per episode, an episode index) →
 //! [`dataset`] (directories of shards: resumable runs in parts, `manifest.json`, reading, with

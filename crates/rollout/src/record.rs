@@ -1,5 +1,5 @@
 //! What a shard stores per episode: a protobuf message on the `/episodes` channel, plus any
-//! number of image streams on Foxglove `RawImage` channels. The BabyAI [`Episode`] and the
+//! number of image streams on Foxglove `RawImage` channels. The BabyAI [`Episode`](crate::babyai::Episode) and the
 //! tabletop's [`TabletopRecord`](crate::tabletop::TabletopRecord) both implement [`Record`], so
 //! generation, shards and datasets are written once for both.
 

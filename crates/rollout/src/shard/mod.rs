@@ -15,7 +15,7 @@
 //!   actions (u32), task (u16), flags (u16, bit 0 = success);
 //! - the summary (chunk, attachment and metadata indexes, statistics).
 //!
-//! Split by concept: [`format`] (the layout's constants, the metadata and the index rows),
+//! Split by concept: [`format`](mod@format) (the layout's constants, the metadata and the index rows),
 //! [`writer`], [`reader`] and [`chunk`] (chunk parsing for random access).
 
 pub mod chunk;

@@ -14,7 +14,7 @@ pub const THESIS_COLORS: [Color; 3] = [Color::Blue, Color::Green, Color::Red];
 pub const THESIS_TYPES: [ObjectType; 3] = [ObjectType::Ball, ObjectType::Box, ObjectType::Key];
 
 /// The goal a generated level's mission describes and its distractors, for decorrelation
-/// ([`super::confound::Confound::decorrelate_scene`]); `None` where the level has no single goal
+/// ([`crate::babyai::confound::Confound::decorrelate_scene`]); `None` where the level has no single goal
 /// among distractors (every level but the thesis' `Custom-GoToObj*`/`Custom-GoToColor*`, whose
 /// goal is the first object added and whose other objects are the distractors, in order).
 pub fn goal_of(g: &Gen<'_>, kind: &LevelKind) -> Option<Goal> {
