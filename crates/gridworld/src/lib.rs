@@ -3,8 +3,8 @@
 //! from the numpy-compatible generator of the `nprandom` crate.
 //!
 //! Layout: [`object`] (types, colours, index tables) → [`grid`] (cells over an object arena) →
-//! [`env`] (agent, stepping, observations, frames) with [`render`] (tiles);
-//! [`state`] builds an env from an explicit state (an encoding and what it cannot say).
+//! [`env`](mod@env) (agent, stepping, observations, frames) with [`render`] (tiles);
+//! [`state`](mod@state) builds an env from an explicit state (an encoding and what it cannot say).
 
 #![warn(missing_docs)]
 
