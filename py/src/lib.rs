@@ -1,9 +1,9 @@
 //! PyO3 bindings: the native module behind `nlgoals_rs`. The only crate that knows about Python.
 //!
-//! One module per concept: [`rng`] (`Rng`, seeds), [`grid_env`] (`GridEnv`, `render_tile`),
-//! [`levels`] (`make`, `level_ids`, `solve_seeds`), [`vec_env`] (`VecEnv`), [`dataset`] (the
-//! readers and generation), [`tabletop`] (the tabletop envs and oracle), [`error`] (exceptions)
-//! and [`pools`] (the thread pools, fork-safe). This file only registers them.
+//! One module per concept: `rng` (`Rng`, seeds), `grid_env` (`GridEnv`, `render_tile`),
+//! `levels` (`make`, `level_ids`, `solve_seeds`), `vec_env` (`VecEnv`), `dataset` (the
+//! readers and generation), `tabletop` (the tabletop envs and oracle), `error` (exceptions)
+//! and `pools` (the thread pools, fork-safe). This file only registers them.
 //!
 //! Conventions: every error names the argument or value at fault and becomes a Python exception;
 //! calls that do real work release the GIL; arrays go out as numpy arrays of the documented shape.
