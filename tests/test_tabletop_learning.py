@@ -204,24 +204,21 @@ def test_reproduce_tabletop_tiny_runs_every_stage_and_resumes(tiny_run):
 
 
 class ReplayPolicy:
-    """Stands in for a policy: at step t every env gets its recorded action t (then holds still)."""
+    """Stands in for a policy (``nlgoals.models.registry.Policy``): at step t every env gets its
+    recorded action t (then holds still)."""
 
     def __init__(self, actions: np.ndarray):
         self.actions = torch.from_numpy(actions)
         self.t = 0
-
-        class Actor:
-            @staticmethod
-            def act(out, generator=None):
-                return out
-
-        self.actor = Actor()
 
     def eval(self):
         return self
 
     def reset(self, mask=None):
         pass
+
+    def act(self, out, generator=None):
+        return out
 
     def step(self, frames, proprio, spec):
         n = self.actions.shape[1]
