@@ -8,6 +8,8 @@
 //! Conventions: every error names the argument or value at fault and becomes a Python exception;
 //! calls that do real work release the GIL; arrays go out as numpy arrays of the documented shape.
 
+#![warn(missing_docs)]
+
 mod dataset;
 mod error;
 mod grid_env;

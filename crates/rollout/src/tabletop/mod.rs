@@ -32,10 +32,7 @@ pub const CAMERAS: [(&str, &str, &str, &str, u32); 4] = [
 /// Steps of play before a language episode's task is attempted: a window's task must end after
 /// its 48th frame (spec §4.3), so play directed at once would label only slow tasks.
 pub const LEAD_IN: usize = 40;
-/// Length of `robot_obs`.
-pub const ROBOT_OBS: usize = 15;
-/// Length of `scene_obs`.
-pub const SCENE_OBS: usize = 24;
+pub use tabletop::{ROBOT_OBS, SCENE_OBS};
 /// Length of an action.
 pub const ACTION: usize = 7;
 
