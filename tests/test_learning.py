@@ -4,6 +4,7 @@ equal the env's own renders of the solved state."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -199,13 +200,16 @@ def test_experiment_configs_load_and_reject_unknown_fields(tmp_path):
         exp = load_experiment(scale)
         assert exp.scale == scale and len(exp.seeds) >= 2
     paper = load_experiment("paper")
-    assert (paper.policy.hidden_dim, paper.policy.tile_size, paper.backbone.kind) == (2048, 28, "openclip")
+    assert (paper.train.policy.hidden_dim, paper.train.tile_size, paper.backbone.kind) == (2048, 28, "openclip")
     assert (paper.eval.max_steps, paper.eval.reset_every, paper.eval.num_rollouts) == (100, 7, 1000)
+    assert paper.backbone.frame_size == 224 and load_experiment("tiny").backbone.frame_size == 64
     compat = load_experiment("small", overrides={"reference_compat": True})
-    assert (compat.eval.max_steps, compat.eval.reset_every, compat.policy.lr_rcbc) == (50, 6, 5e-4)
+    assert (compat.eval.max_steps, compat.eval.reset_every, compat.rcbc_lr) == (50, 6, 5e-4)
+    assert (compat.eval.eval_stats, compat.eval.actions, compat.train.policy.encoder) == ("half", "argmax", "thesis")
+    assert (compat.clipt.clipt.exp_temperature, compat.clipt.clipt.text_first) == (False, True)
     bad = tmp_path / "bad.json"
-    bad.write_text(json.dumps({"policy": {"hiden_dim": 3}}))
-    with pytest.raises(ValueError, match=r"policy: unknown field\(s\) \['hiden_dim'\]"):
+    bad.write_text(json.dumps({"train": {"policy": {"hiden_dim": 3}}}))
+    with pytest.raises(ValueError, match=r"train\.policy: unknown field\(s\) \['hiden_dim'\]"):
         load_experiment("tiny", str(bad))
     bad.write_text("{ nope")
     with pytest.raises(ValueError, match=r"bad\.json: invalid JSON"):
@@ -214,6 +218,34 @@ def test_experiment_configs_load_and_reject_unknown_fields(tmp_path):
         load_experiment("huge")
     with pytest.raises(ValueError, match="unknown field"):
         from_dict(GMGExperiment, {"nope": 1})
+
+
+def test_a_partial_nested_config_keeps_its_fields_default_not_its_classes():
+    # GMGExperiment.train defaults to the thesis' policy (tile 28, lr 5e-5, GRU 2048), which differs
+    # from CBCHyperparams' own defaults: setting one field must not reset the others to the class's.
+    exp = from_dict(GMGExperiment, {"train": {"epochs": 2, "policy": {"film": True}}})
+    assert (exp.train.epochs, exp.train.tile_size, exp.train.lr) == (2, 28, 5e-5)
+    assert (exp.train.policy.hidden_dim, exp.train.policy.film, exp.train.policy.spec_dim) == (2048, True, 0)
+    from nlgoals.experiments.tabletop import TabletopExperiment
+
+    partial = {"backbone": {"pretrain": {"epochs": 1}}, "train": {"policy": {"hidden_dim": 8}}}
+    tab = from_dict(TabletopExperiment, partial)
+    assert (tab.backbone.pretrain.model.words, tab.backbone.pretrain.epochs) == ("tabletop", 1)
+    assert (tab.train.policy.actor, tab.train.policy.hidden_dim, tab.clipt.train_subset) == ("dlml", 8, None)
+
+
+def test_experiment_stages_build_their_run_configs_from_the_embedded_ones():
+    from nlgoals.config import extend
+    from nlgoals.experiments.gmg import make_suite
+
+    exp = load_experiment("tiny")
+    suite = make_suite(exp, ["Custom-GoToObjK-v0"])
+    env = {"confounded": False, "level": "Custom-GoToObjK-v0", "confound": (("key", "red"),)}
+    assert dataclasses.asdict(suite.base) == dataclasses.asdict(exp.eval) | env
+    run = extend(CLIPTTrainConfig, exp.clipt, out="x", phase="2p")
+    assert (run.lr, run.align, run.train_subset, run.phase) == (exp.clipt.lr, 10.0, 2000, "2p")
+    with pytest.raises(TypeError, match="does not extend"):
+        extend(GMGEvalConfig, exp.clipt)
 
 
 def test_clipt_validation_loss_counts_a_split_smaller_than_a_batch(tmp_path):

@@ -177,6 +177,7 @@ def test_reproduce_tabletop_tiny_runs_every_stage_and_resumes(tiny_run):
     for name in (
         "per-task.png",
         "results.json",
+        "timings.json",
         "config.json",
         "clipt/top_k.md",
         "backbone/backbone.pt",
@@ -197,10 +198,12 @@ def test_reproduce_tabletop_tiny_runs_every_stage_and_resumes(tiny_run):
     val_rows = [r.split(",") for r in log if r.startswith("val,")]
     assert val_rows and all(np.isfinite(float(r[-1])) for r in val_rows)
     stamp = (out / "gcbc" / "checkpoint.pt").stat().st_mtime_ns
+    first = (out / "results.json").read_bytes()
     assert (
         reproduce_tabletop(exp, out, progress=False).read_text().split("Stage times")[0] == text.split("Stage times")[0]
     )
     assert (out / "gcbc" / "checkpoint.pt").stat().st_mtime_ns == stamp
+    assert (out / "results.json").read_bytes() == first  # no times or other run-to-run values in it
 
 
 class ReplayPolicy:

@@ -12,21 +12,42 @@ from importlib import resources
 from pathlib import Path
 
 
+def _default(f: dataclasses.Field):
+    """A field's default value (``MISSING`` when it has none)."""
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return f.default
+
+
 def from_dict(cls, data: dict, where: str = ""):
     """Build dataclass ``cls`` from ``data``, recursing into dataclass fields; unknown keys are an
-    error naming the key (a typo must not silently fall back to a default)."""
+    error naming the key (a typo must not silently fall back to a default).
+
+    A nested dataclass given in part keeps the rest of its field's default, not of its class: an
+    experiment whose ``train`` defaults to the thesis' network stays so when a file sets ``train.lr``."""
     hints = typing.get_type_hints(cls)
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - names)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(fields))
     if unknown:
-        raise ValueError(f"{where or cls.__name__}: unknown field(s) {unknown}; expected some of {sorted(names)}")
+        raise ValueError(f"{where or cls.__name__}: unknown field(s) {unknown}; expected some of {sorted(fields)}")
     kwargs = {}
     for key, value in data.items():
-        hint = hints[key]
-        if dataclasses.is_dataclass(hint) and isinstance(value, dict):
+        hint = _dataclass_of(hints[key])
+        if hint is not None and isinstance(value, dict):
+            default = _default(fields[key])
+            if dataclasses.is_dataclass(default):
+                value = merge(dataclasses.asdict(default), value)
             value = from_dict(hint, value, f"{where}.{key}" if where else key)
         kwargs[key] = value
     return cls(**kwargs)
+
+
+def _dataclass_of(hint):
+    """The dataclass a field holds (``X`` or ``X | None``), or None."""
+    if dataclasses.is_dataclass(hint):
+        return hint
+    classes = [a for a in typing.get_args(hint) if dataclasses.is_dataclass(a)]
+    return classes[0] if len(classes) == 1 else None
 
 
 def merge(base: dict, override: dict) -> dict:
@@ -65,3 +86,12 @@ def load_preset(cls, name: str, config_file: str | Path | None = None, overrides
     if overrides:
         d = merge(d, overrides)
     return from_dict(cls, d)
+
+
+def extend(cls, base, **fields):
+    """A ``cls`` built from the fields of ``base`` (an instance of a dataclass ``cls`` extends, e.g. a
+    run's config from an experiment's hyperparameters) and ``fields`` (the run's own, or overrides)."""
+    if not isinstance(base, tuple(c for c in cls.__mro__ if dataclasses.is_dataclass(c) and c is not cls)):
+        raise TypeError(f"{cls.__name__} does not extend {type(base).__name__}")
+    inherited = {f.name: getattr(base, f.name) for f in dataclasses.fields(base) if f.init}
+    return cls(**(inherited | fields))

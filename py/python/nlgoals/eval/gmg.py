@@ -45,18 +45,14 @@ GOAL, CONFOUND, OTHER, NONE = range(4)
 
 
 @dataclass
-class GMGEvalConfig:
-    """One evaluation of one policy in one env."""
+class RolloutProtocol:
+    """How a policy is rolled out: how many, how long, its resets and actions (what an
+    experiment's ``eval`` holds; which env is ``GMGEvalConfig``'s)."""
 
-    #: True: the confounded (training) env; False: the decorrelated test env.
-    confounded: bool = False
     num_rollouts: int = 1000
     max_steps: int = 100
     reset_every: int = 7
     start_seed: int = 1_000_000_000
-    level: str = "Custom-GoToObjK-v0"
-    #: The confound's (type, colour) pairs (``Confound.pairs``; kept a plain tuple, as results record it).
-    confound: tuple = (("key", "red"),)
     #: Rollouts stepped together (memory: frames are num_envs x 3 x H x W floats).
     num_envs: int = 500
     #: Frame normalisation at evaluation: "clip" (as in training) or "half" (the reference's bug).
@@ -69,6 +65,17 @@ class GMGEvalConfig:
     #: Seed of the action-sampling noise (drawn per rollout and step, so results do not depend
     #: on ``num_envs`` or on which rollouts have ended).
     sample_seed: int = 0
+
+
+@dataclass(kw_only=True)
+class GMGEvalConfig(RolloutProtocol):
+    """One evaluation of one policy in one env: the protocol, and the env."""
+
+    #: True: the confounded (training) env; False: the decorrelated test env.
+    confounded: bool = False
+    level: str = "Custom-GoToObjK-v0"
+    #: The confound's (type, colour) pairs (``Confound.pairs``; kept a plain tuple, as results record it).
+    confound: tuple = (("key", "red"),)
 
 
 def make_vec(config: GMGEvalConfig, n: int, level: str | None = None) -> nlgoals_rs.VecEnv:

@@ -34,12 +34,10 @@ MODALITIES = ("textual", "visual", "random")
 
 
 @dataclass
-class TabletopEvalConfig:
-    """One single-task evaluation."""
+class TabletopProtocol:
+    """How the single-task evaluation rolls out: how many starts, how long, its resets (what an
+    experiment's ``eval`` holds; the data, goals and CLIPT are ``TabletopEvalConfig``'s)."""
 
-    #: Language dataset (``gen-dataset --preset tabletop-lang``) whose windows give the starts.
-    data: str
-    modality: str = "textual"
     #: Rollouts per task (thesis: 100), from as many held-out windows; a task with fewer windows
     #: repeats them in turn.
     num_rollouts: int = 100
@@ -47,8 +45,6 @@ class TabletopEvalConfig:
     #: Reset the GRU (and refresh the goal's context) every this many steps; 0 never (NCR).
     reset_every: int = 28
     split: str = "val"
-    #: Another CLIPT checkpoint to make the goals (the thesis' CLIPT-1P textual row); None: the policy's.
-    clipt: str | None = None
     #: Evaluate only these tasks (None: all 34).
     tasks: list | None = None
     #: Rollouts stepped together (0: all at once).
@@ -56,6 +52,17 @@ class TabletopEvalConfig:
     seed: int = 0
     #: Env threads (0: every core).
     threads: int = 0
+
+
+@dataclass(kw_only=True)
+class TabletopEvalConfig(TabletopProtocol):
+    """One single-task evaluation: the protocol, the starts' dataset and what makes the goals."""
+
+    #: Language dataset (``gen-dataset --preset tabletop-lang``) whose windows give the starts.
+    data: str
+    modality: str = "textual"
+    #: Another CLIPT checkpoint to make the goals (the thesis' CLIPT-1P textual row); None: the policy's.
+    clipt: str | None = None
 
 
 class Goals:

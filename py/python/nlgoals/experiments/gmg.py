@@ -36,9 +36,9 @@ import torch
 
 import nlgoals_rs
 from nlgoals.atomic import write_atomically
-from nlgoals.config import load_preset
+from nlgoals.config import extend, load_preset
 from nlgoals.eval.confound import Confound
-from nlgoals.eval.gmg import GMGEvalConfig, Suite
+from nlgoals.eval.gmg import GMGEvalConfig, RolloutProtocol, Suite
 from nlgoals.experiments.gmg_tables import (
     following_table,
     gmg_table,
@@ -51,13 +51,17 @@ from nlgoals.experiments.gmg_tables import (
 from nlgoals.experiments.stages import (
     SCALES,
     BackboneConfig,
-    CLIPTStageConfig,
+    CLIPTChecks,
     backbone_stage,
     clipt_stage,
     generate_dataset,
     log,
+    reference_clipt,
     task_classifier_table,
 )
+from nlgoals.models.policy import PolicyConfig
+from nlgoals.train.babyai import CBCHyperparams
+from nlgoals.train.clipt import CLIPTHyperparams
 
 
 @dataclass
@@ -71,63 +75,35 @@ class DataConfig:
     seed: int = 0
 
 
-@dataclass
-class PolicyStageConfig:
-    """GCBC/RCBC training (thesis: GRU 2048, 224 px frames, batch 64, 10 epochs)."""
-
-    hidden_dim: int = 2048
-    tile_size: int = 28
-    batch_size: int = 64
-    epochs: int = 10
-    lr_gcbc: float = 5e-5
-    lr_rcbc: float = 5e-4
-    #: "constant" (the thesis) or "cosine".
-    lr_schedule: str = "constant"
-    max_steps: int | None = None
-    num_workers: int = 0
-    #: Perception: "thesis" (Fig 3.2) or "tiles" (one vector per grid cell; a CPU-scale deviation).
-    encoder: str = "thesis"
-    #: FiLM: the spec also modulates the encoder's feature maps (a CPU-scale deviation).
-    film: bool = False
-    #: GCBC goals on the sphere of radius sqrt(d) (CLIPT's head norms are arbitrary).
-    spec_sphere: bool = False
-    #: Train on pieces of this many steps from a zero GRU state, goals refreshed from each piece's
-    #: first frame, as the evaluation resets every ``eval.reset_every`` (0: whole episodes).
-    train_chunk: int = 0
-    #: Held-out episodes of the per-epoch validation (true, swapped and zero goals).
-    val_episodes: int = 2000
+def _thesis_policy() -> CBCHyperparams:
+    """The thesis' GCBC/RCBC training: GRU 2048, 224 px frames (tiles of 28 px), batch 64, 10
+    epochs, Adam 5e-5 (RCBC: ``rcbc_lr``)."""
+    return CBCHyperparams(policy=PolicyConfig(spec_dim=0, hidden_dim=2048), tile_size=28, lr=5e-5)
 
 
 @dataclass
-class EvalStageConfig:
-    """The GMG evaluation (thesis: 1000 rollouts, 100 steps, reset every 7)."""
+class GMGExperiment:
+    """The whole experiment; ``--scale`` picks a packaged preset of these fields. Each stage's
+    part is that stage's own configuration, so its fields are named and documented once:
+    ``backbone.pretrain`` is ``PretrainHyperparams``, ``clipt`` ``CLIPTHyperparams``, ``train``
+    ``CBCHyperparams`` (the network under ``train.policy``) and ``eval`` ``RolloutProtocol``."""
 
-    num_rollouts: int = 1000
-    max_steps: int = 100
-    reset_every: int = 7
-    num_envs: int = 500
-    #: "sample" from the policy's distribution (thesis §3.2) or "argmax" (the reference).
-    actions: str = "sample"
-    #: The decorrelated env's guarantee of a distractor with the confounding attribute:
-    #: "recolour" (the reference's wrapper) or "reject" (regenerate the scene).
-    decorrelation: str = "recolour"
+    scale: str = "paper"
+    data: DataConfig = field(default_factory=DataConfig)
+    backbone: BackboneConfig = field(default_factory=BackboneConfig)
+    clipt: CLIPTHyperparams = field(default_factory=CLIPTHyperparams)
+    clipt_checks: CLIPTChecks = field(default_factory=CLIPTChecks)
+    #: How every policy is trained (``lr`` is GCBC's; RCBC's is ``rcbc_lr``).
+    train: CBCHyperparams = field(default_factory=_thesis_policy)
+    #: RCBC's learning rate (the reference's 5e-4; the thesis says the same as GCBC's).
+    rcbc_lr: float = 5e-4
+    #: The evaluation protocol of every env (thesis: 1000 rollouts, 100 steps, reset every 7).
+    eval: RolloutProtocol = field(default_factory=RolloutProtocol)
     #: Also run the GMG test with the inverted intended goal (thesis §4.3.1: "go to the red object",
     #: the key the confound).
     inversion: bool = True
     #: Held-out episodes of the perception probe.
     probe_episodes: int = 600
-
-
-@dataclass
-class GMGExperiment:
-    """The whole experiment; ``--scale`` picks a packaged preset of these fields."""
-
-    scale: str = "paper"
-    data: DataConfig = field(default_factory=DataConfig)
-    backbone: BackboneConfig = field(default_factory=BackboneConfig)
-    clipt: CLIPTStageConfig = field(default_factory=CLIPTStageConfig)
-    policy: PolicyStageConfig = field(default_factory=PolicyStageConfig)
-    eval: EvalStageConfig = field(default_factory=EvalStageConfig)
     seeds: list = field(default_factory=lambda: [1, 2, 3])
     #: The spurious correlation of the training data, (type, colour) pairs (thesis: keys are red).
     confound: list = field(default_factory=lambda: [["key", "red"]])
@@ -148,11 +124,16 @@ def load_experiment(scale: str, config_file: str | None = None, overrides: dict 
         raise ValueError(f"scale must be one of {SCALES}, got {scale!r}")
     exp = load_preset(GMGExperiment, f"gmg-{scale}", config_file, overrides)
     if exp.reference_compat:
+        t = exp.train
         exp = dataclasses.replace(
             exp,
-            eval=dataclasses.replace(exp.eval, max_steps=50, reset_every=6, actions="argmax"),
-            policy=dataclasses.replace(
-                exp.policy, lr_rcbc=5e-4, encoder="thesis", film=False, spec_sphere=False, train_chunk=0
+            clipt=reference_clipt(exp.clipt, True),
+            eval=dataclasses.replace(exp.eval, max_steps=50, reset_every=6, actions="argmax", eval_stats="half"),
+            rcbc_lr=5e-4,
+            train=dataclasses.replace(
+                t,
+                policy=dataclasses.replace(t.policy, encoder="thesis", film=False, spec_sphere=False),
+                train_chunk=0,
             ),
         )
     if exp.intended not in ("type", "colour"):
@@ -168,9 +149,9 @@ def declared_confound(exp: GMGExperiment) -> Confound:
 
 
 def intended_levels(exp: GMGExperiment) -> list[str]:
-    """The levels of the GMG test: the intended goal's, then (with ``eval.inversion``) the
+    """The levels of the GMG test: the intended goal's, then (with ``inversion``) the
     inverted one's."""
-    return declared_confound(exp).intended_levels(exp.eval.inversion)
+    return declared_confound(exp).intended_levels(exp.inversion)
 
 
 #: Thesis Table 4.6/4.7 (mean, standard error over 3 seeds): SRG, SR_IG, SR_CG per env.
@@ -207,7 +188,7 @@ def _clipt_extras(exp: GMGExperiment, out: Path, feats, paths: dict[str, Path]) 
 
     play = out / "data" / "babyai-play"
     held_out = feats.ids("val")
-    goto = held_out[np.isin(feats.task[held_out], GOTO_TASKS)][: exp.clipt.umap_points]
+    goto = held_out[np.isin(feats.task[held_out], GOTO_TASKS)][: exp.clipt_checks.umap_points]
     if len(goto) >= 20:
         types, colors = goal_objects(play, goto)
         for key in ("1p", "2p"):
@@ -220,35 +201,23 @@ def _clipt_extras(exp: GMGExperiment, out: Path, feats, paths: dict[str, Path]) 
 
 
 def _train_policy(exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path, clipt: dict, progress: bool):
-    from nlgoals.models import PolicyConfig
     from nlgoals.train.babyai import CBCTrainConfig, train_cbc
 
-    p = exp.policy
+    t = exp.train
     run_dir = out / "policies" / f"{kind}-s{seed}"
     conditioning = {"rcbc": "reward", "gcbc": "goal", "gcbc_mm": "multimodal"}[kind]
-    cfg = CBCTrainConfig(
+    cfg = extend(
+        CBCTrainConfig,
+        t,
         data=str(cc),
         out=str(run_dir),
         conditioning=conditioning,
         clipt=None if kind == "rcbc" else str(clipt["1p" if kind == "gcbc_mm" else "2p"]),
         feature_cache=str(out / "features"),
-        policy=PolicyConfig(
-            spec_dim=0,
-            hidden_dim=p.hidden_dim,
-            encoder=p.encoder,
-            film=p.film,
-            spec_sphere=p.spec_sphere and kind != "rcbc",
-        ),
-        tile_size=p.tile_size,
-        batch_size=p.batch_size,
-        epochs=p.epochs,
-        lr=p.lr_rcbc if kind == "rcbc" else p.lr_gcbc,
-        lr_schedule=p.lr_schedule,
+        # RCBC's spec is a reward one-hot, not a CLIPT goal: the sphere is for goals only.
+        policy=dataclasses.replace(t.policy, spec_dim=0, spec_sphere=t.policy.spec_sphere and kind != "rcbc"),
+        lr=exp.rcbc_lr if kind == "rcbc" else t.lr,
         seed=seed,
-        max_steps=p.max_steps,
-        num_workers=p.num_workers,
-        train_chunk=p.train_chunk,
-        val_episodes=p.val_episodes,
     )
     ckpt = run_dir / "checkpoint.pt"
     if ckpt.exists():
@@ -266,17 +235,7 @@ BASELINES = ("random policy", "goal-blind (random object)", "goal-blind (majorit
 
 def make_suite(exp: GMGExperiment, tasks: list[str]) -> Suite:
     """The evaluation suite of the experiment (protocol from ``exp.eval``, confound from ``exp``)."""
-    e = exp.eval
-    base = GMGEvalConfig(
-        num_rollouts=e.num_rollouts,
-        max_steps=e.max_steps,
-        reset_every=e.reset_every,
-        num_envs=e.num_envs,
-        eval_stats="half" if exp.reference_compat else "clip",
-        confound=declared_confound(exp).pairs,
-        actions=e.actions,
-        decorrelation=e.decorrelation,
-    )
+    base = extend(GMGEvalConfig, exp.eval, confound=declared_confound(exp).pairs)
     return Suite(tasks=list(tasks), intended=intended_levels(exp), base=base)
 
 
@@ -345,10 +304,10 @@ def _probe(exp: GMGExperiment, suite: Suite, ckpt: Path, cc: Path, path: Path) -
     from nlgoals.eval.probe import perception_probe
 
     env = suite.config(suite.intended[0], confounded=False)
-    stamp = _stamp(suite, checkpoint=_sha256(ckpt), probe_episodes=exp.eval.probe_episodes)
+    stamp = _stamp(suite, checkpoint=_sha256(ckpt), probe_episodes=exp.probe_episodes)
 
     def compute():
-        return perception_probe(LoadedPolicy(ckpt), str(cc), env, episodes=exp.eval.probe_episodes)
+        return perception_probe(LoadedPolicy(ckpt), str(cc), env, episodes=exp.probe_episodes)
 
     return _cached(path, stamp, compute)
 

@@ -2,19 +2,23 @@
 embedded one pre-trained once), CLIPT's four trainings with their checks, and the task classifier.
 
 Each stage is skipped when its output exists, so an interrupted experiment resumes. An experiment
-passes its own configuration (``exp.backbone``, ``exp.clipt``, ``exp.reference_compat``) and, for
-world-specific checks, a callback.
+passes its own configuration (``exp.backbone``, ``exp.clipt``, ``exp.clipt_checks``; its
+``load_experiment`` has applied ``reference_compat``) and, for world-specific checks, a callback.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import nlgoals_rs
+from nlgoals.config import extend
 from nlgoals.experiments.gmg_tables import fmt, mean_se
+from nlgoals.train.backbone import PretrainHyperparams
+from nlgoals.train.clipt import CLIPTHyperparams
 
 #: The experiments' ``--scale`` presets.
 SCALES = ("tiny", "small", "paper")
@@ -22,36 +26,39 @@ SCALES = ("tiny", "small", "paper")
 
 @dataclass
 class BackboneConfig:
-    """The frozen backbone: "embedded" (pre-trained here) or "openclip"."""
+    """The frozen backbone: "embedded" (pre-trained here, ``pretrain``) or "openclip"."""
 
     kind: str = "embedded"
-    emb_dim: int = 128
-    epochs: int = 8
-    batch_size: int = 256
-    lr: float = 1e-3
-    max_episodes: int | None = None
+    #: The embedded backbone's sizes and pre-training (its ``model.image_size`` is the frame size).
+    pretrain: PretrainHyperparams = field(default_factory=lambda: PretrainHyperparams(epochs=8))
     #: OpenCLIP architecture and checkpoint (a local file or cache tag; never downloaded).
     openclip_model: str = "ViT-L-14"
     openclip_pretrained: str = "laion2b_s32b_b82k"
-    #: Frame size the backbone sees (224 for CLIP; 64 for the embedded one).
-    frame_size: int = 64
+    #: Frame size the OpenCLIP model sees (its processor's).
+    openclip_frame_size: int = 224
+
+    @property
+    def frame_size(self) -> int:
+        """Frame size the backbone sees."""
+        return self.pretrain.model.image_size if self.kind == "embedded" else self.openclip_frame_size
 
 
 @dataclass
-class CLIPTStageConfig:
-    """CLIPT training (thesis: Adam 5e-5, batch 64, <= 50 epochs, patience 3, 70k subset)."""
+class CLIPTChecks:
+    """The checks beside CLIPT's training (top-k table, similarity matrices, UMAP plots)."""
 
-    lr: float = 5e-5
-    batch_size: int = 64
-    max_epochs: int = 50
-    patience: int = 3
-    train_subset: int | None = 70_000
+    #: Held-out pairs of the top-k table and the similarity matrices.
     sample: int = 256
     #: Held-out GoTo episodes embedded for the UMAP plots.
     umap_points: int = 6000
-    #: Phase 2's pull of each textual embedding onto its trajectory's visual one (0: the thesis;
-    #: see ``CLIPTTrainConfig.align``).
-    align: float = 0.0
+
+
+def reference_clipt(hyper: CLIPTHyperparams, compat: bool) -> CLIPTHyperparams:
+    """``hyper`` with CLIPT's head as the reference code had it (un-exponentiated clamped
+    temperature, the [text ; start] input) when ``compat``."""
+    if not compat:
+        return hyper
+    return dataclasses.replace(hyper, clipt=dataclasses.replace(hyper.clipt, exp_temperature=False, text_first=True))
 
 
 def log(msg: str) -> None:
@@ -81,22 +88,17 @@ def backbone_stage(exp, out: Path, play: Path, progress: bool, *, words: str = "
         return load_backbone(OpenCLIPBackbone.reference_for(b.openclip_model, b.openclip_pretrained))
     if b.kind != "embedded":
         raise ValueError(f"backbone.kind must be 'embedded' or 'openclip', got {b.kind!r}")
-    from nlgoals.backbones.embedded import EmbeddedConfig
     from nlgoals.train.backbone import PretrainConfig, pretrain_backbone
 
+    if b.pretrain.model.words != words:
+        raise ValueError(
+            f"backbone.pretrain.model.words is {b.pretrain.model.words!r}; this world's missions need {words!r}"
+        )
     path = out / "backbone" / "backbone.pt"
     if not path.exists():
         log(f"pre-training the embedded backbone on {play.name}")
         pretrain_backbone(
-            PretrainConfig(
-                data=str(play),
-                out=str(path),
-                model=EmbeddedConfig(emb_dim=b.emb_dim, image_size=b.frame_size, words=words),
-                batch_size=b.batch_size,
-                epochs=b.epochs,
-                lr=b.lr,
-                max_episodes=b.max_episodes,
-            ),
+            extend(PretrainConfig, b.pretrain, data=str(play), out=str(path)),
             progress=progress,
             **(pairs() if pairs else {}),
         )
@@ -117,27 +119,20 @@ def clipt_stage(exp, out: Path, feats, ref: dict, progress: bool, extras) -> dic
     """CLIPT 1P, 2P, single-phase and random pairs, then their checks (top-k table, similarity
     matrices) and the world's own, ``extras(exp, out, feats, paths)``."""
     from nlgoals.eval.clipt import plot_similarity, sample_ids, similarity, top_k_accuracy, top_k_table
-    from nlgoals.models.clipt import CLIPTConfig
     from nlgoals.train.clipt import CLIPTTrainConfig, load_clipt, train_clipt
 
     c = exp.clipt
-    compat = exp.reference_compat
-    base = CLIPTConfig(exp_temperature=not compat, text_first=compat)
 
     def run(name: str, phase: str, init=None, random_pairs=False) -> Path:
         log(f"CLIPT {name}")
-        cfg = CLIPTTrainConfig(
-            align=c.align if phase == "2p" else 0.0,
+        cfg = extend(
+            CLIPTTrainConfig,
+            c,
+            align=c.align if phase == "2p" else 0.0,  # the alignment term is phase 2's
             out=str(out / "clipt" / name),
             phase=phase,
             init=str(init) if init else None,
-            clipt=base,
             random_pairs=random_pairs,
-            lr=c.lr,
-            batch_size=c.batch_size,
-            max_epochs=c.max_epochs,
-            patience=c.patience,
-            train_subset=c.train_subset,
         )
         return train_clipt(cfg, feats, ref, progress=progress)
 
@@ -154,7 +149,8 @@ def clipt_stage(exp, out: Path, feats, ref: dict, progress: bool, extras) -> dic
         for stale in [table_path, *derived, *(out / "clipt").glob("umap-*.png")]:
             stale.unlink(missing_ok=True)
     if not table_path.exists():
-        ids = sample_ids(feats, c.sample, seed=0)
+        n = exp.clipt_checks.sample
+        ids = sample_ids(feats, n, seed=0)
         rows = {}
         for label, key, mask in CLIPT_VARIANTS:
             model, _ = load_clipt(paths[key])
@@ -162,7 +158,7 @@ def clipt_stage(exp, out: Path, feats, ref: dict, progress: bool, extras) -> dic
             sim = similarity(model, feats, ids)
             rows[label] = top_k_accuracy(sim)
             slug = label.split(" (")[0].replace(" ", "-").lower()
-            plot_similarity(sim, out / "clipt" / f"similarity-{slug}.png", f"{label}: {c.sample} held-out pairs")
+            plot_similarity(sim, out / "clipt" / f"similarity-{slug}.png", f"{label}: {n} held-out pairs")
         table_path.write_text(top_k_table(rows) + "\n")
     extras(exp, out, feats, paths)
     key_path.write_text(digest + "\n")

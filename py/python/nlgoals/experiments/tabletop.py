@@ -12,7 +12,8 @@ Stages (each skipped when its output exists, so an interrupted run resumes where
 4. GCBC with the DLML actor on play windows, visual goals through CLIPT-2P;
 5. the single-task evaluation (thesis Table 4.4): textual and visual goals with a GRU reset every
    28 steps and never (NCR), CLIPT-1P textual goals, and random goals; then CALVIN's 5-task chains;
-6. ``results.md`` (ours beside the thesis), ``results.json``, ``per-task.png`` and the config.
+6. ``results.md`` (ours beside the thesis), ``results.json`` (identical for the same command and
+   seed), ``timings.json``, ``per-task.png`` and the config.
 """
 
 from __future__ import annotations
@@ -26,18 +27,24 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from nlgoals.config import load_preset
+from nlgoals.backbones.embedded import EmbeddedConfig
+from nlgoals.config import extend, load_preset
+from nlgoals.eval.tabletop import ChainEvalConfig, TabletopProtocol
 from nlgoals.experiments.stages import (
     CLIPT_VARIANTS,
     SCALES,
     BackboneConfig,
-    CLIPTStageConfig,
+    CLIPTChecks,
     backbone_stage,
     clipt_stage,
     generate_dataset,
     log,
+    reference_clipt,
     task_classifier_table,
 )
+from nlgoals.train.backbone import PretrainHyperparams
+from nlgoals.train.clipt import CLIPTHyperparams
+from nlgoals.train.tabletop import TabletopGCBCHyperparams
 
 
 @dataclass
@@ -54,45 +61,26 @@ class TabletopDataConfig:
 
 
 @dataclass
-class TabletopPolicyConfig:
-    """GCBC training (thesis: GRU 2048, 224 px, batch 16, 10 epochs, Adam 5e-5, windows 16-32)."""
-
-    hidden_dim: int = 2048
-    frame_size: int = 224
-    batch_size: int = 16
-    epochs: int = 10
-    lr: float = 5e-5
-    lr_schedule: str = "constant"
-    window_min: int = 16
-    window_max: int = 32
-    window_stride: int = 1
-    max_steps: int | None = None
-
-
-@dataclass
-class TabletopEvalStageConfig:
-    """The evaluation (thesis: 100 starts per task, 240 steps, reset every 28; CALVIN: 1000
-    chains of 5 tasks, 360 steps each)."""
-
-    num_rollouts: int = 100
-    max_steps: int = 240
-    reset_every: int = 28
-    chains: int = 1000
-    chain_steps: int = 360
-    #: Rollouts stepped together (0: all at once).
-    num_envs: int = 0
-
-
-@dataclass
 class TabletopExperiment:
-    """The whole experiment; ``--scale`` picks a packaged preset of these fields."""
+    """The whole experiment; ``--scale`` picks a packaged preset of these fields. Each stage's
+    part is that stage's own configuration: ``backbone.pretrain`` is ``PretrainHyperparams``,
+    ``clipt`` ``CLIPTHyperparams``, ``train`` ``TabletopGCBCHyperparams`` (thesis: GRU 2048, 224
+    px, batch 16, 10 epochs, Adam 5e-5, windows 16-32), ``eval`` ``TabletopProtocol`` (thesis: 100
+    starts per task, 240 steps, reset every 28) and ``chains`` ``ChainEvalConfig`` (CALVIN: 1000
+    chains of 5 tasks, 360 steps each; 0 chains skips them)."""
 
     scale: str = "paper"
     data: TabletopDataConfig = field(default_factory=TabletopDataConfig)
-    backbone: BackboneConfig = field(default_factory=BackboneConfig)
-    clipt: CLIPTStageConfig = field(default_factory=lambda: CLIPTStageConfig(train_subset=None))
-    policy: TabletopPolicyConfig = field(default_factory=TabletopPolicyConfig)
-    eval: TabletopEvalStageConfig = field(default_factory=TabletopEvalStageConfig)
+    backbone: BackboneConfig = field(
+        default_factory=lambda: BackboneConfig(
+            pretrain=PretrainHyperparams(epochs=8, model=EmbeddedConfig(words="tabletop"))
+        )
+    )
+    clipt: CLIPTHyperparams = field(default_factory=lambda: CLIPTHyperparams(train_subset=None))
+    clipt_checks: CLIPTChecks = field(default_factory=CLIPTChecks)
+    train: TabletopGCBCHyperparams = field(default_factory=TabletopGCBCHyperparams)
+    eval: TabletopProtocol = field(default_factory=TabletopProtocol)
+    chains: ChainEvalConfig = field(default_factory=ChainEvalConfig)
     seed: int = 1
     #: CLIPT as the reference code had it (un-exponentiated clamped temperature, [text ; start]).
     reference_compat: bool = False
@@ -102,7 +90,8 @@ def load_experiment(scale: str, config_file: str | None = None, overrides: dict 
     """The preset for ``scale``, then ``config_file`` and ``overrides`` on top."""
     if scale not in SCALES:
         raise ValueError(f"scale must be one of {SCALES}, got {scale!r}")
-    return load_preset(TabletopExperiment, f"tabletop-{scale}", config_file, overrides)
+    exp = load_preset(TabletopExperiment, f"tabletop-{scale}", config_file, overrides)
+    return dataclasses.replace(exp, clipt=reference_clipt(exp.clipt, exp.reference_compat))
 
 
 #: Thesis Table 4.4 (mean, median, min, max, std err across the 34 tasks), one seed.
@@ -145,30 +134,21 @@ def _goal_pairs(exp: TabletopExperiment, lang: Path) -> dict:
 
     b = exp.backbone
     return {
-        "train": PairBatches(*goal_pairs(lang, "train", b.frame_size), b.batch_size, seed=exp.seed),
-        "val": PairBatches(*goal_pairs(lang, "val", b.frame_size), b.batch_size, seed=None),
+        "train": PairBatches(*goal_pairs(lang, "train", b.frame_size), b.pretrain.batch_size, seed=exp.seed),
+        "val": PairBatches(*goal_pairs(lang, "val", b.frame_size), b.pretrain.batch_size, seed=None),
     }
 
 
 def _train_gcbc(exp: TabletopExperiment, out: Path, play: Path, clipt: Path, progress: bool) -> Path:
-    from nlgoals.train.tabletop import TabletopGCBCConfig, tabletop_policy_config, train_tabletop_gcbc
+    from nlgoals.train.tabletop import TabletopGCBCConfig, train_tabletop_gcbc
 
-    p = exp.policy
-    config = TabletopGCBCConfig(
+    config = extend(
+        TabletopGCBCConfig,
+        exp.train,
         data=str(play),
         clipt=str(clipt),
         out=str(out / "gcbc"),
-        policy=tabletop_policy_config(p.hidden_dim),
-        frame_size=p.frame_size,
-        window_min=p.window_min,
-        window_max=p.window_max,
-        window_stride=p.window_stride,
-        batch_size=p.batch_size,
-        epochs=p.epochs,
-        lr=p.lr,
-        lr_schedule=p.lr_schedule,
         seed=exp.seed,
-        max_steps=p.max_steps,
         cache=str(out / "cache"),
     )
     log("training GCBC (DLML actor, visual goals through CLIPT-2P)")
@@ -214,7 +194,6 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
     """Run every stage into ``out``; returns the path of ``results.md``."""
     from nlgoals.data.tabletop import window_features
     from nlgoals.eval.tabletop import (
-        ChainEvalConfig,
         TabletopEvalConfig,
         evaluate_chains,
         evaluate_tabletop,
@@ -250,25 +229,21 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
     results = {}
     for label, modality, reset, which in ROWS:
         log(f"evaluating: {label}")
-        config = TabletopEvalConfig(
+        config = extend(
+            TabletopEvalConfig,
+            e,
             data=str(lang),
             modality=modality,
-            num_rollouts=e.num_rollouts,
-            max_steps=e.max_steps,
             reset_every=e.reset_every if reset is None else reset,
             clipt=str(clipt["1p"]) if which == "1p" else None,
-            num_envs=e.num_envs,
         )
         slug = label.lower().replace(". ", "-").replace(" ", "-").replace("(", "").replace(")", "")
         results[label] = evaluate_tabletop(ckpt, config, out / "eval" / f"{slug}.json", progress=progress)
     lap("eval")
     chains = None
-    if e.chains > 0:
-        log(f"evaluating {e.chains} long-horizon chains")
-        chain_cfg = ChainEvalConfig(
-            num_sequences=e.chains, max_steps=e.chain_steps, reset_every=e.reset_every, num_envs=e.num_envs
-        )
-        chains = evaluate_chains(ckpt, chain_cfg, out / "eval" / "chains.json", progress=progress)
+    if exp.chains.num_sequences > 0:
+        log(f"evaluating {exp.chains.num_sequences} long-horizon chains")
+        chains = evaluate_chains(ckpt, exp.chains, out / "eval" / "chains.json", progress=progress)
     lap("chains")
     plot_per_task({k: results[k] for k in ("Text. SR (ref)", "Vis. SR (ref)", "Random goal")}, out / "per-task.png")
     summaries = {label: r["summary"] for label, r in results.items()}
@@ -279,7 +254,7 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
         f"{e.num_rollouts} start states per task from held-out language windows (fewer where a task has fewer), "
         f"at most {e.max_steps} steps, GRU reset every {e.reset_every} steps (NCR: never). "
         f"Backbone: {exp.backbone.kind} at {exp.backbone.frame_size} px; policy frames "
-        f"{gcbc_log['frame_size']} px, GRU {exp.policy.hidden_dim}. Statistics across tasks "
+        f"{gcbc_log['frame_size']} px, GRU {exp.train.policy.hidden_dim}. Statistics across tasks "
         f"(thesis Table 4.4; one training seed, as in the thesis).",
         "",
         results_table(summaries),
@@ -289,7 +264,8 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
     ]
     if chains is not None:
         md += [
-            f"Long-horizon chains (CALVIN's protocol, {e.chains} chains, {e.chain_steps} steps per task):",
+            f"Long-horizon chains (CALVIN's protocol, {exp.chains.num_sequences} chains, "
+            f"{exp.chains.max_steps} steps per task):",
             "",
             chains_table(chains),
         ]
@@ -315,12 +291,13 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
                 "summary": summaries,
                 "per_task": {k: r["per_task"] for k, r in results.items()},
                 "chains": None if chains is None else {k: chains[k] for k in ("in_a_row", "average_length")},
-                "timings_s": timings,
             },
             indent=2,
         )
         + "\n"
     )
+    # Times vary run to run; results.json holds only what the same command and seed repeat.
+    (out / "timings.json").write_text(json.dumps(timings, indent=2) + "\n")
     log(f"done in {time.perf_counter() - t0:.0f} s: {out / 'results.md'}")
     return out / "results.md"
 
@@ -333,7 +310,7 @@ def _clipt_extras(exp: TabletopExperiment, out: Path, feats, paths: dict[str, Pa
     task_classifier_table(out, feats, paths)
     md = out / "clipt" / "task_top_k.md"
     if not md.exists():
-        ids = sample_ids(feats, exp.clipt.sample, seed=0)
+        ids = sample_ids(feats, exp.clipt_checks.sample, seed=0)
         rows = {}
         for label, key, mask in CLIPT_VARIANTS:
             model, _ = load_clipt(paths[key])

@@ -52,19 +52,10 @@ CONDITIONINGS = tuple(KINDS)
 
 
 @dataclass
-class CBCTrainConfig:
-    """One training run."""
+class CBCHyperparams:
+    """How a CBC policy is trained: its network, frames, optimiser and schedule (what an
+    experiment's ``train`` holds; the run's data, output and seed are ``CBCTrainConfig``'s)."""
 
-    #: Dataset directory (``gen-dataset`` output).
-    data: str
-    #: Output directory (checkpoint, CSV log, config).
-    out: str
-    #: "reward" (RCBC), "goal" (GCBC on visual goals) or "multimodal" (GCBC on both).
-    conditioning: str = "reward"
-    #: The CLIPT checkpoint for "goal"/"multimodal" (2P for GCBC, 1P for the multimodal one).
-    clipt: str | None = None
-    #: Where backbone features of the dataset are cached (default: ``out/features``).
-    feature_cache: str | None = None
     policy: PolicyConfig = field(default_factory=lambda: PolicyConfig(spec_dim=0, hidden_dim=2048))
     #: Frames are rendered at this tile size (8: 64x64 frames for 8x8 grids).
     tile_size: int = 8
@@ -72,7 +63,6 @@ class CBCTrainConfig:
     epochs: int = 10
     #: Adam learning rate (the reference's RCBC default 5e-4; the thesis says GCBC's 5e-5).
     lr: float = 5e-4
-    seed: int = 1
     #: Stop after this many optimiser steps (None: full epochs).
     max_steps: int | None = None
     num_workers: int = 0
@@ -92,6 +82,23 @@ class CBCTrainConfig:
     #: "fp32", "bf16" (CPU autocast; about 2x faster at 96-128 px on CPUs with AVX512-BF16 or
     #: AMX) or "auto" (bf16 where the CPU has it).
     precision: str = "auto"
+
+
+@dataclass(kw_only=True)
+class CBCTrainConfig(CBCHyperparams):
+    """One training run: the hyperparameters, and what it reads, conditions on and writes."""
+
+    #: Dataset directory (``gen-dataset`` output).
+    data: str
+    #: Output directory (checkpoint, CSV log, config).
+    out: str
+    #: "reward" (RCBC), "goal" (GCBC on visual goals) or "multimodal" (GCBC on both).
+    conditioning: str = "reward"
+    #: The CLIPT checkpoint for "goal"/"multimodal" (2P for GCBC, 1P for the multimodal one).
+    clipt: str | None = None
+    #: Where backbone features of the dataset are cached (default: ``out/features``).
+    feature_cache: str | None = None
+    seed: int = 1
 
 
 def distributed() -> tuple[int, int]:

@@ -33,13 +33,10 @@ def clip_loss(image: torch.Tensor, text: torch.Tensor, logit_scale: torch.Tensor
 
 
 @dataclass
-class PretrainConfig:
-    """``nlgoals pretrain-backbone``: contrastive pre-training of the embedded backbone."""
+class PretrainHyperparams:
+    """How the embedded backbone is pre-trained: its sizes, optimiser and data (what an
+    experiment's ``backbone.pretrain`` holds; the dataset and output are ``PretrainConfig``'s)."""
 
-    #: A babyai-play dataset (``gen-dataset --preset babyai-play``).
-    data: str
-    #: Output file (``backbone.pt``); a CSV log is written beside it.
-    out: str
     model: EmbeddedConfig = dataclasses.field(default_factory=EmbeddedConfig)
     batch_size: int = 256
     epochs: int = 3
@@ -49,6 +46,16 @@ class PretrainConfig:
     max_episodes: int | None = None
     #: Mission strings or their paraphrases (``text="paraphrase"`` needs a ``--paraphrase`` dataset).
     text: str = "mission"
+
+
+@dataclass(kw_only=True)
+class PretrainConfig(PretrainHyperparams):
+    """``nlgoals pretrain-backbone``: contrastive pre-training of the embedded backbone."""
+
+    #: A babyai-play dataset (``gen-dataset --preset babyai-play``).
+    data: str
+    #: Output file (``backbone.pt``); a CSV log is written beside it.
+    out: str
 
 
 def _pairs_loader(data: str, split: str, config: PretrainConfig, shuffle: bool, limit: int | None):

@@ -28,15 +28,11 @@ PHASES = ("1p", "2p", "single")
 
 
 @dataclass
-class CLIPTTrainConfig:
-    """One CLIPT run over a features file (``nlgoals.features``)."""
+class CLIPTHyperparams:
+    """How CLIPT is trained: its heads, optimiser, early stopping and data subset (what an
+    experiment's ``clipt`` holds; the phase and output are ``CLIPTTrainConfig``'s)."""
 
-    out: str
-    phase: str = "1p"
-    #: The 1P checkpoint phase 2 starts from.
-    init: str | None = None
     clipt: CLIPTConfig = field(default_factory=CLIPTConfig)
-    random_pairs: bool = False
     lr: float = 5e-5
     batch_size: int = 64
     max_epochs: int = 50
@@ -51,6 +47,18 @@ class CLIPTTrainConfig:
     #: missions, cos(t_i, v_i) ~0.17 with the stand-in backbone), and a policy trained on visual
     #: goals then reads textual ones as noise.
     align: float = 0.0
+
+
+@dataclass(kw_only=True)
+class CLIPTTrainConfig(CLIPTHyperparams):
+    """One CLIPT run over a features file (``nlgoals.features``): the hyperparameters, the phase and
+    where it writes."""
+
+    out: str
+    phase: str = "1p"
+    #: The 1P checkpoint phase 2 starts from.
+    init: str | None = None
+    random_pairs: bool = False
 
 
 def _config_dict(config: CLIPTTrainConfig) -> dict:

@@ -72,15 +72,10 @@ def tabletop_policy_config(hidden_dim: int = 2048) -> PolicyConfig:
 
 
 @dataclass
-class TabletopGCBCConfig:
-    """One GCBC run on tabletop play data."""
+class TabletopGCBCHyperparams:
+    """How the tabletop GCBC is trained: its network, frames, windows, optimiser and schedule (what
+    an experiment's ``train`` holds; the run's data, CLIPT, output and seed are ``TabletopGCBCConfig``'s)."""
 
-    #: Play dataset directory (``gen-dataset --preset tabletop-play`` with ``rgb_static``).
-    data: str
-    #: The CLIPT checkpoint whose visual head makes the goals (the thesis: CLIPT-2P).
-    clipt: str
-    #: Output directory (checkpoint, CSV log, config, TensorBoard events).
-    out: str
     policy: PolicyConfig = field(default_factory=tabletop_policy_config)
     #: Frames the policy sees are resized to this (the thesis: 224; CLIP's processor).
     frame_size: int = 224
@@ -94,13 +89,10 @@ class TabletopGCBCConfig:
     lr_schedule: str = "constant"
     #: Gaussian noise on the normalised proprio during training (CALVIN: 0.01).
     proprio_noise: float = 0.01
-    seed: int = 1
     max_steps: int | None = None
     log_every: int = 50
     #: Validation windows (from the val split) scored after every epoch.
     val_windows: int = 256
-    #: Cache for decoded frames and backbone features (default ``out/cache``).
-    cache: str | None = None
     precision: str = "auto"
     tensorboard: bool = True
     #: Hold the decoded frames in memory (fast; ~N x S x S x 3 bytes) or read windows from the
@@ -108,6 +100,21 @@ class TabletopGCBCConfig:
     frames_in_memory: bool = True
     #: "auto" (CUDA when available), "cpu" or "cuda".
     device: str = "auto"
+
+
+@dataclass(kw_only=True)
+class TabletopGCBCConfig(TabletopGCBCHyperparams):
+    """One GCBC run on tabletop play data: the hyperparameters, and what it reads and writes."""
+
+    #: Play dataset directory (``gen-dataset --preset tabletop-play`` with ``rgb_static``).
+    data: str
+    #: The CLIPT checkpoint whose visual head makes the goals (the thesis: CLIPT-2P).
+    clipt: str
+    #: Output directory (checkpoint, CSV log, config, TensorBoard events).
+    out: str
+    seed: int = 1
+    #: Cache for decoded frames and backbone features (default ``out/cache``).
+    cache: str | None = None
 
 
 def resolve_device(name: str) -> torch.device:
