@@ -35,6 +35,7 @@ from nlgoals.data import EpisodeDataset, cached_features, collate
 from nlgoals.models import CBCPolicy, PolicyConfig, pack_targets, rcbc_spec
 from nlgoals.models.registry import build_policy, load_policy
 from nlgoals.train.loop import (
+    LoopHyperparams,
     TrainingLog,
     autocast,
     finished,
@@ -52,7 +53,7 @@ CONDITIONINGS = tuple(KINDS)
 
 
 @dataclass
-class CBCHyperparams:
+class CBCHyperparams(LoopHyperparams):
     """How a CBC policy is trained: its network, frames, optimiser and schedule (what an
     experiment's ``train`` holds; the run's data, output and seed are ``CBCTrainConfig``'s)."""
 
@@ -60,13 +61,9 @@ class CBCHyperparams:
     #: Frames are rendered at this tile size (8: 64x64 frames for 8x8 grids).
     tile_size: int = 8
     batch_size: int = 64
-    epochs: int = 10
     #: Adam learning rate (the reference's RCBC default 5e-4; the thesis says GCBC's 5e-5).
     lr: float = 5e-4
-    #: Stop after this many optimiser steps (None: full epochs).
-    max_steps: int | None = None
     num_workers: int = 0
-    log_every: int = 50
     #: Cut each training episode into pieces of at most this many steps, at a random phase per
     #: episode, each piece starting from a zero GRU state and (GCBC) with its goal recomputed from
     #: the piece's first frame: what the evaluation does when it resets the hidden state and
@@ -75,13 +72,6 @@ class CBCHyperparams:
     #: Validation episodes (from the dataset's val split) scored after every epoch with true,
     #: swapped and zero goals (``val.csv``); 0 skips validation.
     val_episodes: int = 2000
-    #: "constant" (the thesis) or "cosine" decay to zero over the run.
-    lr_schedule: str = "constant"
-    #: TensorBoard event files in ``out/tb`` (beside the CSV log).
-    tensorboard: bool = True
-    #: "fp32", "bf16" (CPU autocast; about 2x faster at 96-128 px on CPUs with AVX512-BF16 or
-    #: AMX) or "auto" (bf16 where the CPU has it).
-    precision: str = "auto"
 
 
 @dataclass(kw_only=True)

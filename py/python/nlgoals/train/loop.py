@@ -21,6 +21,24 @@ SCHEDULES = ("constant", "cosine")
 PRECISIONS = ("fp32", "bf16", "auto")
 
 
+@dataclasses.dataclass
+class LoopHyperparams:
+    """What every policy loop is configured by (each world's hyperparameters extend it)."""
+
+    epochs: int = 10
+    #: "constant" (the thesis) or "cosine" decay to zero over the run.
+    lr_schedule: str = "constant"
+    #: Stop after this many optimiser steps (None: full epochs).
+    max_steps: int | None = None
+    #: Optimiser steps between training rows of the CSV log.
+    log_every: int = 50
+    #: TensorBoard event files in ``out/tb`` (beside the CSV log).
+    tensorboard: bool = True
+    #: "fp32", "bf16" (CPU autocast; about 2x faster at 96-128 px on CPUs with AVX512-BF16 or
+    #: AMX) or "auto" (bf16 where the CPU has it).
+    precision: str = "auto"
+
+
 def lr_factor(schedule: str, total_steps: int):
     """The learning-rate multiplier per optimiser step: "constant" (the thesis) or "cosine"
     (half a cosine from 1 down to 0 over the run)."""

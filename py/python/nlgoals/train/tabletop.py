@@ -42,6 +42,7 @@ from nlgoals.models import CBCPolicy, PolicyConfig
 from nlgoals.models.policy import pack_targets
 from nlgoals.models.registry import build_policy, load_policy
 from nlgoals.train.loop import (
+    LoopHyperparams,
     TrainingLog,
     autocast,
     finished,
@@ -72,7 +73,7 @@ def tabletop_policy_config(hidden_dim: int = 2048) -> PolicyConfig:
 
 
 @dataclass
-class TabletopGCBCHyperparams:
+class TabletopGCBCHyperparams(LoopHyperparams):
     """How the tabletop GCBC is trained: its network, frames, windows, optimiser and schedule (what
     an experiment's ``train`` holds; the run's data, CLIPT, output and seed are ``TabletopGCBCConfig``'s)."""
 
@@ -84,17 +85,11 @@ class TabletopGCBCHyperparams:
     #: A window starts every ``window_stride`` states of every episode per epoch (CALVIN: 1).
     window_stride: int = 1
     batch_size: int = 16
-    epochs: int = 10
     lr: float = 5e-5
-    lr_schedule: str = "constant"
     #: Gaussian noise on the normalised proprio during training (CALVIN: 0.01).
     proprio_noise: float = 0.01
-    max_steps: int | None = None
-    log_every: int = 50
     #: Validation windows (from the val split) scored after every epoch.
     val_windows: int = 256
-    precision: str = "auto"
-    tensorboard: bool = True
     #: Hold the decoded frames in memory (fast; ~N x S x S x 3 bytes) or read windows from the
     #: shards as they are drawn (CALVIN-sized play at 224 px).
     frames_in_memory: bool = True
