@@ -1,24 +1,49 @@
 //! `nlgoals_rs.GridEnv` (one Minigrid world, built from an explicit state or a BabyAI level) and
 //! `render_tile`: numpy in and out, the GIL released for real work.
 
+use crate::args::{read, write, Int};
 use crate::error::{bot_err, describe_array, env_err, value_err};
 use crate::levels::parse_bot_mode;
-use crate::rng::{rng_from_state, seed_words, RngState};
+use crate::rng::{rng_from_state, seed_words, RngState, RngStateIn};
 use gridworld::babyai::BabyAiEnv;
 use gridworld::grid::decode_object;
 use gridworld::{Action, EnvConfig, EnvError, GridEnv, ObjId, WorldState};
 use numpy::ndarray::{Array1, Array2, Array3};
-use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArrayDyn, PyReadwriteArray4,
-    PyUntypedArrayMethods,
-};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyIndexError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
-use std::collections::HashMap;
 
 /// A `(type, colour, state)` triple as Python passes it.
 type Triple = (u8, u8, u8);
+
+/// A triple as Python passes it in, each entry range-checked by [`triple_in`].
+type TripleIn = (Int, Int, Int);
+
+/// The `[type, colour, state]` bytes of an argument triple, or an error naming `what`.
+fn triple_in(t: &TripleIn, what: &str) -> PyResult<[u8; 3]> {
+    Ok([t.0.get(&format!("{what}[0]"))?, t.1.get(&format!("{what}[1]"))?, t.2.get(&format!("{what}[2]"))?])
+}
+
+/// A grid position and the value a dict argument gives it.
+type Cell<'py> = ((i64, i64), Bound<'py, PyAny>);
+
+/// A `{(x, y): value}` dict argument as pairs, each coordinate range-checked, naming `what`.
+fn cells_in<'py>(dict: Option<&Bound<'py, PyDict>>, what: &str) -> PyResult<Vec<Cell<'py>>> {
+    let Some(dict) = dict else { return Ok(Vec::new()) };
+    let mut out = Vec::with_capacity(dict.len());
+    for (k, v) in dict.iter() {
+        let (x, y): (Int, Int) = k.extract().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "{what} keys must be (x, y) int pairs, got {}",
+                crate::args::repr(&k)
+            ))
+        })?;
+        let pos = (x.get(&format!("{what} key x"))?, y.get(&format!("{what} key y"))?);
+        out.push((pos, v));
+    }
+    Ok(out)
+}
 /// `(rewards, terminated, truncated)` returned by `GridEnv.step_many`.
 type StepArrays<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<bool>>);
 
@@ -108,22 +133,26 @@ impl PyGridEnv {
     /// be open *and* locked after Minigrid's `open_all_doors`).
     #[staticmethod]
     #[pyo3(signature = (encoding, agent_pos, agent_dir, carrying=None, contents=None, carrying_contents=None,
-                        door_flags=None, max_steps=100, agent_view_size=7, see_through_walls=false,
+                        door_flags=None, max_steps=Int::of(100), agent_view_size=Int::of(7), see_through_walls=false,
                         mission=String::new()))]
     #[allow(clippy::too_many_arguments)]
     fn from_encoding(
         encoding: &Bound<'_, PyAny>,
-        agent_pos: (i64, i64),
-        agent_dir: u8,
-        carrying: Option<Triple>,
-        contents: Option<HashMap<(i64, i64), Triple>>,
-        carrying_contents: Option<Triple>,
-        door_flags: Option<HashMap<(i64, i64), (bool, bool)>>,
-        max_steps: u32,
-        agent_view_size: usize,
+        agent_pos: (Int, Int),
+        agent_dir: Int,
+        carrying: Option<TripleIn>,
+        contents: Option<&Bound<'_, PyDict>>,
+        carrying_contents: Option<TripleIn>,
+        door_flags: Option<&Bound<'_, PyDict>>,
+        max_steps: Int,
+        agent_view_size: Int,
         see_through_walls: bool,
         mission: String,
     ) -> PyResult<Self> {
+        let agent_pos = (agent_pos.0.get("agent_pos[0]")?, agent_pos.1.get("agent_pos[1]")?);
+        let agent_dir = agent_dir.get("agent_dir")?;
+        let max_steps = max_steps.get("max_steps")?;
+        let agent_view_size = agent_view_size.get("agent_view_size")?;
         let encoding: PyReadonlyArrayDyn<'_, u8> = encoding.extract().map_err(|_| {
             let got = describe_array(encoding);
             PyTypeError::new_err(format!(
@@ -137,17 +166,26 @@ impl PyGridEnv {
             )));
         }
         let flat: Vec<u8> = encoding.as_array().iter().copied().collect();
-        let triple = |t: Triple| [t.0, t.1, t.2];
+        let carrying = carrying.map(|t| triple_in(&t, "carrying")).transpose()?;
+        let carrying_contents = carrying_contents.map(|t| triple_in(&t, "carrying_contents")).transpose()?;
+        let contents = cells_in(contents, "contents")?
+            .into_iter()
+            .map(|(p, t)| Ok((p, triple_in(&t.extract()?, "contents value")?)))
+            .collect::<PyResult<_>>()?;
+        let door_flags = cells_in(door_flags, "door_flags")?
+            .into_iter()
+            .map(|(p, f)| Ok((p, f.extract::<(bool, bool)>()?)))
+            .collect::<PyResult<_>>()?;
         let state = WorldState {
             width: shape[0],
             height: shape[1],
             encoding: &flat,
             agent_pos,
             agent_dir,
-            carrying: carrying.map(triple),
-            carrying_contents: carrying_contents.map(triple),
-            contents: contents.unwrap_or_default().into_iter().map(|(p, t)| (p, triple(t))).collect(),
-            door_flags: door_flags.unwrap_or_default().into_iter().collect(),
+            carrying,
+            carrying_contents,
+            contents,
+            door_flags,
             config: EnvConfig { max_steps, agent_view_size, see_through_walls },
             mission,
         };
@@ -155,7 +193,8 @@ impl PyGridEnv {
     }
 
     /// Take one action; returns `(obs, reward, terminated, truncated, info)` like Gymnasium.
-    fn step<'py>(&mut self, py: Python<'py>, action: i64) -> PyResult<Bound<'py, PyTuple>> {
+    fn step<'py>(&mut self, py: Python<'py>, action: Int) -> PyResult<Bound<'py, PyTuple>> {
+        let action = action.get("action")?;
         let a = Action::from_index(action).ok_or_else(|| env_err(EnvError::UnknownAction(action)))?;
         let out = self.inner.step(a).map_err(env_err)?;
         let obs = self.obs(py)?;
@@ -169,13 +208,14 @@ impl PyGridEnv {
     fn step_many<'py>(
         &mut self,
         py: Python<'py>,
-        actions: PyReadonlyArray1<'py, i64>,
-        obs_out: Option<PyReadwriteArray4<'py, u8>>,
+        actions: Bound<'py, PyArray1<i64>>,
+        obs_out: Option<Bound<'py, PyArray4<u8>>>,
     ) -> PyResult<StepArrays<'py>> {
+        let actions = read(&actions, "actions")?;
         let acts = actions.as_slice()?;
         let n = acts.len();
         let v = self.inner.view_size();
-        let mut obs_out = obs_out;
+        let mut obs_out = obs_out.as_ref().map(|o| write(o, "obs_out")).transpose()?;
         let mut buf = match obs_out.as_mut() {
             Some(o) => {
                 if o.shape() != [n, v, v, 3] {
@@ -239,13 +279,14 @@ impl PyGridEnv {
     }
 
     /// Full RGB frame `(height*ts, width*ts, 3)` uint8 (Minigrid's `get_full_render`).
-    #[pyo3(signature = (tile_size=32, highlight=true))]
+    #[pyo3(signature = (tile_size=Int::of(32), highlight=true))]
     fn render<'py>(
         &mut self,
         py: Python<'py>,
-        tile_size: usize,
+        tile_size: Int,
         highlight: bool,
     ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let tile_size = tile_size.get("tile_size")?;
         check_tile_size(tile_size)?;
         let (h, w) = self.inner.frame_shape(tile_size);
         check_frame(h, w, tile_size)?;
@@ -256,12 +297,13 @@ impl PyGridEnv {
     }
 
     /// Agent-view RGB frame `(V*ts, V*ts, 3)` uint8 (Minigrid's `get_pov_render`).
-    #[pyo3(signature = (tile_size=8))]
+    #[pyo3(signature = (tile_size=Int::of(8)))]
     fn render_agent_view<'py>(
         &mut self,
         py: Python<'py>,
-        tile_size: usize,
+        tile_size: Int,
     ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let tile_size = tile_size.get("tile_size")?;
         check_tile_size(tile_size)?;
         let side = self.inner.view_size() * tile_size;
         check_frame(side, side, tile_size)?;
@@ -272,14 +314,16 @@ impl PyGridEnv {
 
     /// Render `n` full frames of the current state into `out` (`(n, H*ts, W*ts, 3)`), for benchmarks
     /// and batch export; the GIL is released for the whole batch.
-    #[pyo3(signature = (out, tile_size=32, highlight=true))]
+    #[pyo3(signature = (out, tile_size=Int::of(32), highlight=true))]
     fn render_many(
         &mut self,
         py: Python<'_>,
-        mut out: PyReadwriteArray4<'_, u8>,
-        tile_size: usize,
+        out: Bound<'_, PyArray4<u8>>,
+        tile_size: Int,
         highlight: bool,
     ) -> PyResult<()> {
+        let mut out = write(&out, "out")?;
+        let tile_size = tile_size.get("tile_size")?;
         check_tile_size(tile_size)?;
         let (h, w) = self.inner.frame_shape(tile_size);
         let n = out.shape()[0];
@@ -380,8 +424,9 @@ impl PyGridEnv {
 
     /// Restore the random stream from a `rng_state` value.
     #[setter(rng_state)]
-    fn set_rng_state(&mut self, state: RngState) {
-        self.inner.rng = rng_from_state(state);
+    fn set_rng_state(&mut self, state: RngStateIn) -> PyResult<()> {
+        self.inner.rng = rng_from_state(state, "rng_state")?;
+        Ok(())
     }
 
     /// What a level remembers across episodes (LevelGen's `locked_room` as `(i, j)` or None).
@@ -395,12 +440,13 @@ impl PyGridEnv {
 
     /// Restore `level_memory`.
     #[setter(level_memory)]
-    fn set_level_memory(&mut self, memory: Option<(usize, usize)>) -> PyResult<()> {
+    fn set_level_memory(&mut self, memory: Option<(Int, Int)>) -> PyResult<()> {
+        let memory = match memory {
+            Some((i, j)) => Some((i.get("level_memory[0]")?, j.get("level_memory[1]")?)),
+            None => None,
+        };
         match &mut self.inner {
-            World::Level(l) => {
-                l.set_memory(memory);
-                Ok(())
-            }
+            World::Level(l) => l.set_memory(memory).map_err(env_err),
             World::Plain(_) => Err(PyValueError::new_err("level_memory: this env has no level")),
         }
     }
@@ -478,7 +524,8 @@ impl PyGridEnv {
     }
 
     /// The `(type, colour, state)` inside the box at `(x, y)`, or None if it is empty.
-    fn box_contents(&self, x: i64, y: i64) -> PyResult<Option<Triple>> {
+    fn box_contents(&self, x: Int, y: Int) -> PyResult<Option<Triple>> {
+        let (x, y): (i64, i64) = (x.get("x")?, y.get("y")?);
         let g = &self.inner.grid;
         if !g.in_bounds(x, y) {
             return Err(PyIndexError::new_err(format!("({x}, {y}) is outside the grid")));
@@ -526,20 +573,22 @@ fn check_frame(h: usize, w: usize, tile_size: usize) -> PyResult<()> {
 /// Render one tile like Minigrid's `Grid.render_tile`: `obj` is a `(type, colour, state)` triple or
 /// None for an empty cell. Returns `(tile_size, tile_size, 3)` uint8.
 #[pyfunction]
-#[pyo3(signature = (obj, agent_dir=None, highlight=false, tile_size=32))]
+#[pyo3(signature = (obj, agent_dir=None, highlight=false, tile_size=Int::of(32)))]
 pub fn render_tile<'py>(
     py: Python<'py>,
-    obj: Option<Triple>,
-    agent_dir: Option<u8>,
+    obj: Option<TripleIn>,
+    agent_dir: Option<Int>,
     highlight: bool,
-    tile_size: usize,
+    tile_size: Int,
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    let tile_size = tile_size.get("tile_size")?;
+    let agent_dir = agent_dir.map(|d| d.get::<u8>("agent_dir")).transpose()?;
     check_tile_size(tile_size)?;
     if let Some(d) = agent_dir.filter(|&d| d > 3) {
         return Err(PyValueError::new_err(format!("agent_dir must be 0..=3 or None, got {d}")));
     }
     let enc = match obj {
-        Some(t) => decode_object([t.0, t.1, t.2], "obj").map_err(value_err)?.map(|o| o.encode()),
+        Some(t) => decode_object(triple_in(&t, "obj")?, "obj").map_err(value_err)?.map(|o| o.encode()),
         None => None,
     };
     let px = py.detach(|| gridworld::render_tile(enc, agent_dir, highlight, tile_size));

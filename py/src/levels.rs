@@ -1,6 +1,7 @@
 //! The BabyAI levels: `make`, `level_ids`, `solve_seeds` and the keyword arguments every level
 //! constructor shares (the level, its options, the confound, the bot mode).
 
+use crate::args::Int;
 use crate::error::env_err;
 use crate::grid_env::PyGridEnv;
 use crate::pools::pool;
@@ -22,15 +23,15 @@ pub fn parse_bot_mode(mode: &str) -> PyResult<BotMode> {
 
 /// Create a BabyAI level by its Minigrid id (e.g. `"BabyAI-GoToLocal-v0"`), reset with `seed`.
 #[pyfunction]
-#[pyo3(signature = (level_id, seed=None, max_steps=None, agent_view_size=7, done_actions=false,
+#[pyo3(signature = (level_id, seed=None, max_steps=None, agent_view_size=Int::of(7), done_actions=false,
                     confound=None, decorrelate=false, decorrelation="recolour"))]
 #[allow(clippy::too_many_arguments)]
 pub fn make(
     py: Python<'_>,
     level_id: &str,
     seed: Option<&Bound<'_, PyAny>>,
-    max_steps: Option<u32>,
-    agent_view_size: usize,
+    max_steps: Option<Int>,
+    agent_view_size: Int,
     done_actions: bool,
     confound: Option<Vec<(String, String)>>,
     decorrelate: bool,
@@ -64,7 +65,7 @@ type SolvedSeeds<'py> = (
 /// episode's actions concatenated (uint8; split with `np.split(actions, np.cumsum(lengths)[:-1])`),
 /// episode lengths (uint32), success flags, and the bot's failure kind per episode (or None).
 #[pyfunction]
-#[pyo3(signature = (level_id, seeds, bot_mode="faithful", max_steps=None, agent_view_size=7, done_actions=false,
+#[pyo3(signature = (level_id, seeds, bot_mode="faithful", max_steps=None, agent_view_size=Int::of(7), done_actions=false,
                     confound=None, decorrelate=false, decorrelation="recolour"))]
 #[allow(clippy::too_many_arguments)]
 pub fn solve_seeds<'py>(
@@ -72,8 +73,8 @@ pub fn solve_seeds<'py>(
     level_id: &str,
     seeds: Vec<Bound<'py, PyAny>>,
     bot_mode: &str,
-    max_steps: Option<u32>,
-    agent_view_size: usize,
+    max_steps: Option<Int>,
+    agent_view_size: Int,
     done_actions: bool,
     confound: Option<Vec<(String, String)>>,
     decorrelate: bool,
@@ -146,13 +147,15 @@ fn parse_confound(
 /// The level and its options from the keyword arguments `make` and `VecEnv` share.
 pub fn level_setup(
     level_id: &str,
-    max_steps: Option<u32>,
-    agent_view_size: usize,
+    max_steps: Option<Int>,
+    agent_view_size: Int,
     done_actions: bool,
     confound: Option<Vec<(String, String)>>,
     decorrelate: bool,
     decorrelation: &str,
 ) -> PyResult<(LevelConfig, LevelOptions)> {
+    let max_steps = max_steps.map(|m| m.get("max_steps")).transpose()?;
+    let agent_view_size = agent_view_size.get("agent_view_size")?;
     let config = level_config_named(level_id)?;
     let confound = parse_confound(confound, decorrelate, decorrelation)?;
     Ok((config, LevelOptions { max_steps, agent_view_size, done_actions, confound }))

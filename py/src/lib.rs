@@ -10,6 +10,7 @@
 
 #![warn(missing_docs)]
 
+mod args;
 mod dataset;
 mod error;
 mod grid_env;

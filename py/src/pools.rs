@@ -16,9 +16,15 @@ fn pools() -> MutexGuard<'static, Vec<(usize, Arc<rayon::ThreadPool>)>> {
     POOLS.lock().unwrap_or_else(|p| p.into_inner())
 }
 
+/// The most threads a pool may have: a mistyped count is an error, not a thousand-thread spawn.
+const MAX_THREADS: usize = 1024;
+
 /// The pool of `threads` threads (0: rayon's default, `RAYON_NUM_THREADS` or one per core), built
 /// on first use. Call it with the GIL held.
 pub fn pool(threads: usize) -> PyResult<Arc<rayon::ThreadPool>> {
+    if threads > MAX_THREADS {
+        return Err(PyValueError::new_err(format!("threads must be in 0..={MAX_THREADS}, got {threads}")));
+    }
     let mut pools = pools();
     if let Some((_, p)) = pools.iter().find(|(t, _)| *t == threads) {
         return Ok(p.clone());

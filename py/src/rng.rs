@@ -4,16 +4,17 @@
 use gridworld::Color;
 use nprandom::{NpRandom, Pcg64};
 use numpy::ndarray::Array1;
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyInt};
+use pyo3::types::PyBool;
 
-/// Little-endian 32-bit words of a non-negative Python int of any size (numpy's seed entropy).
+use crate::args::{as_index, read, repr, Int};
+
+/// Little-endian 32-bit words of a non-negative Python (or NumPy) int of any size (numpy's seed entropy).
 pub fn seed_words(seed: &Bound<'_, PyAny>) -> PyResult<Vec<u32>> {
-    if seed.is_instance_of::<PyBool>() || !seed.is_instance_of::<PyInt>() {
-        return Err(PyTypeError::new_err(format!("seed must be a non-negative int, got {}", seed.repr()?)));
-    }
+    let seed = &as_index(seed, "seed")
+        .map_err(|_| PyTypeError::new_err(format!("seed must be a non-negative int, got {}", repr(seed))))?;
     if seed.lt(0)? {
         return Err(PyValueError::new_err(format!("seed must be non-negative, got {seed}")));
     }
@@ -48,9 +49,15 @@ pub fn seed_u64(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<u64> {
 /// The bit generator state `(state, inc, buffered 32-bit half or None)` Python sees.
 pub type RngState = (u128, u128, Option<u32>);
 
-/// The generator `state` (a `get_state` value) describes.
-pub fn rng_from_state(state: RngState) -> NpRandom {
-    NpRandom::from_bitgen(Pcg64::from_parts(state.0, state.1, state.2))
+/// A bit generator state as Python passes it in, each entry range-checked by [`rng_from_state`].
+pub type RngStateIn = (Int, Int, Option<Int>);
+
+/// The generator `state` (a `get_state` value) describes, or an error naming the entry of `what`
+/// that is out of range.
+pub fn rng_from_state(state: RngStateIn, what: &str) -> PyResult<NpRandom> {
+    let (s, inc) = (state.0.get(&format!("{what}[0]"))?, state.1.get(&format!("{what}[1]"))?);
+    let half = state.2.map(|h| h.get(&format!("{what}[2]"))).transpose()?;
+    Ok(NpRandom::from_bitgen(Pcg64::from_parts(s, inc, half)))
 }
 
 /// `(ints, floats)` returned by `Rng.mixed`.
@@ -71,7 +78,8 @@ impl PyRng {
     }
 
     /// `integers(low, high)`, high exclusive.
-    fn integers(&mut self, low: i64, high: i64) -> PyResult<i64> {
+    fn integers(&mut self, low: Int, high: Int) -> PyResult<i64> {
+        let (low, high): (i64, i64) = (low.get("low")?, high.get("high")?);
         if high <= low {
             return Err(PyValueError::new_err(format!("high must be > low, got low={low} high={high}")));
         }
@@ -91,12 +99,15 @@ impl PyRng {
     fn mixed<'py>(
         &mut self,
         py: Python<'py>,
-        ops: PyReadonlyArray1<'py, u8>,
-        int_low: PyReadonlyArray1<'py, i64>,
-        int_high: PyReadonlyArray1<'py, i64>,
-        float_low: PyReadonlyArray1<'py, f64>,
-        float_high: PyReadonlyArray1<'py, f64>,
+        ops: Bound<'py, PyArray1<u8>>,
+        int_low: Bound<'py, PyArray1<i64>>,
+        int_high: Bound<'py, PyArray1<i64>>,
+        float_low: Bound<'py, PyArray1<f64>>,
+        float_high: Bound<'py, PyArray1<f64>>,
     ) -> PyResult<MixedDraws<'py>> {
+        let (ops, int_low, int_high) =
+            (read(&ops, "ops")?, read(&int_low, "int_low")?, read(&int_high, "int_high")?);
+        let (float_low, float_high) = (read(&float_low, "float_low")?, read(&float_high, "float_high")?);
         let (ops, il, ih, fl, fh) = (
             ops.as_slice()?,
             int_low.as_slice()?,
@@ -151,7 +162,8 @@ impl PyRng {
     }
 
     /// Minigrid `_rand_subset(seq, n)` (removal by first equal element, like `list.remove`).
-    fn rand_subset<'py>(&mut self, seq: &Bound<'py, PyAny>, n: usize) -> PyResult<Vec<Bound<'py, PyAny>>> {
+    fn rand_subset<'py>(&mut self, seq: &Bound<'py, PyAny>, n: Int) -> PyResult<Vec<Bound<'py, PyAny>>> {
+        let n: usize = n.get("n")?;
         let mut pool: Vec<Bound<'py, PyAny>> = seq.try_iter()?.collect::<PyResult<_>>()?;
         if n > pool.len() {
             return Err(PyValueError::new_err(format!(
@@ -164,12 +176,15 @@ impl PyRng {
             let e = pool[self.inner.rand_index(pool.len())].clone();
             let mut first = None;
             for (i, x) in pool.iter().enumerate() {
-                if x.eq(&e)? {
+                // Identity first, as `list.remove` compares (so NaN and arrays are found).
+                if x.is(&e) || x.eq(&e)? {
                     first = Some(i);
                     break;
                 }
             }
-            pool.remove(first.expect("drawn element is in the pool"));
+            let first =
+                first.ok_or_else(|| PyValueError::new_err("rand_subset: drawn element left the pool"))?;
+            pool.remove(first);
             out.push(e);
         }
         Ok(out)
@@ -181,7 +196,9 @@ impl PyRng {
     }
 
     /// Minigrid `_rand_pos(x_low, x_high, y_low, y_high)`.
-    fn rand_pos(&mut self, x_low: i64, x_high: i64, y_low: i64, y_high: i64) -> PyResult<(i64, i64)> {
+    fn rand_pos(&mut self, x_low: Int, x_high: Int, y_low: Int, y_high: Int) -> PyResult<(i64, i64)> {
+        let (x_low, x_high): (i64, i64) = (x_low.get("x_low")?, x_high.get("x_high")?);
+        let (y_low, y_high): (i64, i64) = (y_low.get("y_low")?, y_high.get("y_high")?);
         if x_high <= x_low || y_high <= y_low {
             return Err(PyValueError::new_err("rand_pos: each high must exceed its low"));
         }
@@ -194,15 +211,16 @@ impl PyRng {
     }
 
     /// Restore a state returned by `get_state`.
-    fn set_state(&mut self, state: RngState) {
-        self.inner = rng_from_state(state);
+    fn set_state(&mut self, state: RngStateIn) -> PyResult<()> {
+        self.inner = rng_from_state(state, "state")?;
+        Ok(())
     }
 
     fn __getstate__(&self) -> RngState {
         self.get_state()
     }
 
-    fn __setstate__(&mut self, state: RngState) {
+    fn __setstate__(&mut self, state: RngStateIn) -> PyResult<()> {
         self.set_state(state)
     }
 

@@ -2,17 +2,22 @@
 //! (`crates/tabletop`, its `vec_env` for the seed streams, cameras and experts) with CALVIN's state
 //! vectors as numpy arrays, the GIL released while the envs work.
 
+use crate::args::{read, Int};
 use crate::error::{describe_array, tabletop_err, value_err};
 use crate::pools::pool;
 use crate::rng::seed_u64;
 use numpy::ndarray::{Array2, Array3, Array4};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tabletop::render::RgbdImage;
 use tabletop::vec_env::{CameraImages, EnvSlot, ImageBuffers, ObservationBuffers, VecEnv};
 use tabletop::{Action, SceneInfo, Task, ROBOT_OBS, SCENE_OBS};
+
+/// The most envs one `TabletopVecEnv` holds (as the BabyAI `VecEnv`): a mistyped count is an error,
+/// not an allocation the machine cannot make.
+const MAX_ENVS: usize = gridworld::babyai::vec_env::MAX_ENVS;
 
 /// A task from its CALVIN name, or a ValueError naming it.
 fn parse_task(name: &str) -> PyResult<Task> {
@@ -86,7 +91,7 @@ fn vector(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<Vec<f64>> {
     let arr = arr
         .cast::<PyArray1<f64>>()
         .map_err(|_| PyValueError::new_err(format!("{field} must be 1-D, got {}", describe_array(&arr))))?;
-    Ok(arr.readonly().as_array().to_vec())
+    Ok(read(arr, field)?.as_array().to_vec())
 }
 
 /// A `(rows, cols)` float matrix (any array-like), row-major, or an error naming `field`.
@@ -102,7 +107,7 @@ fn matrix(obj: &Bound<'_, PyAny>, field: &str, rows: usize, cols: usize) -> PyRe
     if arr2.shape() != [rows, cols] {
         return Err(wrong(&arr));
     }
-    Ok(arr2.readonly().as_array().iter().copied().collect())
+    Ok(read(arr2, field)?.as_array().iter().copied().collect())
 }
 
 /// The observation dict of one env: state vectors, and the camera images if observed.
@@ -488,16 +493,20 @@ fn env_seeds(
 #[pymethods]
 impl PyTabletopVecEnv {
     #[new]
-    #[pyo3(signature = (num_envs, cameras=false, seed=None, threads=0))]
+    #[pyo3(signature = (num_envs, cameras=false, seed=None, threads=Int::of(0)))]
     fn new(
         py: Python<'_>,
-        num_envs: usize,
+        num_envs: Int,
         cameras: bool,
         seed: Option<&Bound<'_, PyAny>>,
-        threads: usize,
+        threads: Int,
     ) -> PyResult<Self> {
-        if num_envs == 0 {
-            return Err(PyValueError::new_err("num_envs must be at least 1, got 0"));
+        let num_envs: usize = num_envs.get("num_envs")?;
+        let threads: usize = threads.get("threads")?;
+        if !(1..=MAX_ENVS).contains(&num_envs) {
+            return Err(PyValueError::new_err(format!(
+                "num_envs must be at least 1 and at most {MAX_ENVS}, got {num_envs}"
+            )));
         }
         let seeds = env_seeds(num_envs, seed, None)?;
         let pool = pool(threads)?;

@@ -1,6 +1,7 @@
 //! `nlgoals_rs.VecEnv`: the core's BabyAI `VecEnv` over numpy buffers it owns, stepped on the
 //! binding's pool with the GIL released.
 
+use crate::args::{check_output, read, write, Int};
 use crate::error::env_err;
 use crate::grid_env::check_tile_size;
 use crate::levels::{level_setup, parse_bot_mode};
@@ -8,10 +9,7 @@ use crate::pools::pool;
 use crate::rng::seed_u128;
 use gridworld::babyai::vec_env::{StepBuffers, VecEnv};
 use numpy::ndarray::{Dim, Dimension, IntoDimension};
-use numpy::{
-    Element, IntoPyArray, PyArray, PyArray1, PyArray2, PyArray4, PyArrayMethods, PyReadonlyArray1,
-    PyUntypedArrayMethods,
-};
+use numpy::{Element, IntoPyArray, PyArray, PyArray1, PyArray2, PyArray4, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyIndexError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
@@ -33,22 +31,24 @@ pub struct PyVecEnv {
     truncated: Py<PyArray1<bool>>,
     /// Current missions as a Python list, updated only where an episode restarted.
     missions: Py<PyList>,
+    /// The last `step`'s actions, copied out of the caller's array (kept to reuse its capacity).
+    actions: Vec<i64>,
 }
 
 #[pymethods]
 impl PyVecEnv {
     #[new]
-    #[pyo3(signature = (level_id, num_envs, seed=None, max_steps=None, agent_view_size=7, done_actions=false,
+    #[pyo3(signature = (level_id, num_envs, seed=None, max_steps=None, agent_view_size=Int::of(7), done_actions=false,
                         confound=None, decorrelate=false, decorrelation="recolour", bot_mode="faithful",
                         autoreset=true))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         level_id: &str,
-        num_envs: usize,
+        num_envs: Int,
         seed: Option<&Bound<'_, PyAny>>,
-        max_steps: Option<u32>,
-        agent_view_size: usize,
+        max_steps: Option<Int>,
+        agent_view_size: Int,
         done_actions: bool,
         confound: Option<Vec<(String, String)>>,
         decorrelate: bool,
@@ -65,6 +65,8 @@ impl PyVecEnv {
             decorrelate,
             decorrelation,
         )?;
+        let num_envs = num_envs.get("num_envs")?;
+        let v = options.agent_view_size;
         let seed = seed.map(seed_u128).transpose()?;
         let bot_mode = parse_bot_mode(bot_mode)?;
         let pool = pool(0)?;
@@ -72,7 +74,6 @@ impl PyVecEnv {
             py.detach(|| pool.install(|| VecEnv::new(config, options, num_envs, seed))).map_err(env_err)?;
         inner.set_bot_mode(bot_mode);
         inner.set_autoreset(autoreset);
-        let v = agent_view_size;
         Self {
             inner,
             obs: PyArray4::zeros(py, [num_envs, v, v, 3], false).unbind(),
@@ -82,6 +83,7 @@ impl PyVecEnv {
             terminated: PyArray1::zeros(py, [num_envs], false).unbind(),
             truncated: PyArray1::zeros(py, [num_envs], false).unbind(),
             missions: PyList::empty(py).unbind(),
+            actions: Vec::new(),
         }
         .with_missions(py)
     }
@@ -112,7 +114,7 @@ impl PyVecEnv {
         let seed = seed.map(seed_u128).transpose()?;
         let seeds = seeds.map(|s| s.iter().map(seed_u128).collect::<PyResult<Vec<_>>>()).transpose()?;
         {
-            let mut obs = self.obs.bind(py).readwrite();
+            let mut obs = write(self.obs.bind(py), "the obs['image'] buffer")?;
             let buf = obs.as_slice_mut().map_err(|_| PyValueError::new_err("obs buffer not contiguous"))?;
             let inner = &mut self.inner;
             let pool = pool(0)?;
@@ -128,7 +130,7 @@ impl PyVecEnv {
         }
         self.missions = PyList::new(py, self.missions())?.unbind();
         {
-            let mut d = self.directions.bind(py).readwrite();
+            let mut d = write(self.directions.bind(py), "the obs['direction'] buffer")?;
             for (slot, e) in d.as_slice_mut().expect("contiguous").iter_mut().zip(self.inner.envs()) {
                 *slot = e.env.agent_dir() as i64;
             }
@@ -141,23 +143,26 @@ impl PyVecEnv {
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        actions: PyReadonlyArray1<'py, i64>,
+        actions: Bound<'py, PyArray1<i64>>,
     ) -> PyResult<Bound<'py, PyTuple>> {
-        let acts = actions.as_slice()?;
-        if acts.len() != self.inner.len() {
+        // Copied first: `actions` may be a view of one of the buffers written below (the
+        // `direction` array, say).
+        self.actions.clear();
+        self.actions.extend_from_slice(read(&actions, "actions")?.as_slice()?);
+        if self.actions.len() != self.inner.len() {
             return Err(PyValueError::new_err(format!(
                 "actions has length {}, expected num_envs = {}",
-                acts.len(),
+                self.actions.len(),
                 self.inner.len()
             )));
         }
         {
-            let mut obs = self.obs.bind(py).readwrite();
-            let mut fin = self.final_obs.bind(py).readwrite();
-            let mut d = self.directions.bind(py).readwrite();
-            let mut r = self.rewards.bind(py).readwrite();
-            let mut te = self.terminated.bind(py).readwrite();
-            let mut tr = self.truncated.bind(py).readwrite();
+            let mut obs = write(self.obs.bind(py), "the obs['image'] buffer")?;
+            let mut fin = write(self.final_obs.bind(py), "the final_obs buffer")?;
+            let mut d = write(self.directions.bind(py), "the obs['direction'] buffer")?;
+            let mut r = write(self.rewards.bind(py), "the rewards buffer")?;
+            let mut te = write(self.terminated.bind(py), "the terminated buffer")?;
+            let mut tr = write(self.truncated.bind(py), "the truncated buffer")?;
             let bufs = StepBuffers {
                 obs: obs.as_slice_mut().expect("contiguous"),
                 directions: d.as_slice_mut().expect("contiguous"),
@@ -166,7 +171,7 @@ impl PyVecEnv {
                 truncated: tr.as_slice_mut().expect("contiguous"),
                 final_obs: fin.as_slice_mut().expect("contiguous"),
             };
-            let inner = &mut self.inner;
+            let (inner, acts) = (&mut self.inner, &self.actions);
             let pool = pool(0)?;
             py.detach(|| pool.install(|| inner.step(acts, bufs)))
                 .map_err(|(i, e)| PyValueError::new_err(format!("env {i} (actions[{i}]): {e}")))?;
@@ -174,8 +179,8 @@ impl PyVecEnv {
         let obs = self.obs_dict(py)?;
         let info = PyDict::new(py);
         let ended: Vec<bool> = {
-            let te = self.terminated.bind(py).readonly();
-            let tr = self.truncated.bind(py).readonly();
+            let te = read(self.terminated.bind(py), "the terminated buffer")?;
+            let tr = read(self.truncated.bind(py), "the truncated buffer")?;
             te.as_slice()?.iter().zip(tr.as_slice()?).map(|(a, b)| *a || *b).collect()
         };
         let missions = self.missions.bind(py);
@@ -208,7 +213,7 @@ impl PyVecEnv {
             None => PyArray1::zeros(py, [n], false),
         };
         {
-            let mut w = out.readwrite();
+            let mut w = write(&out, "out")?;
             let buf = w.as_slice_mut().map_err(|_| PyValueError::new_err("out must be contiguous"))?;
             let inner = &mut self.inner;
             let pool = pool(0)?;
@@ -219,23 +224,27 @@ impl PyVecEnv {
 
     /// Every env's full top-down frame, (num_envs, H, W, 3) uint8, rendered in parallel with the
     /// GIL released (Minigrid's `get_frame(highlight, tile_size)` per env). Fills `out` if given.
-    #[pyo3(signature = (tile_size=28, highlight=false, out=None))]
+    #[pyo3(signature = (tile_size=Int::of(28), highlight=false, out=None))]
     fn render<'py>(
         &mut self,
         py: Python<'py>,
-        tile_size: usize,
+        tile_size: Int,
         highlight: bool,
         out: Option<Bound<'py, PyArray4<u8>>>,
     ) -> PyResult<Bound<'py, PyArray4<u8>>> {
+        let tile_size = tile_size.get("tile_size")?;
         check_tile_size(tile_size)?;
         let n = self.inner.len();
         let (h, w) = self
             .inner
             .frame_shape(tile_size)
             .ok_or_else(|| PyValueError::new_err("envs differ in grid size"))?;
+        if out.is_none() {
+            check_output(&[n, h, w, 3], 1, &format!("render(tile_size={tile_size})"))?;
+        }
         let out = out_or_zeros(py, out, [n, h, w, 3])?;
         {
-            let mut rw = out.readwrite();
+            let mut rw = write(&out, "out")?;
             let buf = rw.as_slice_mut().map_err(|_| PyValueError::new_err("out must be C-contiguous"))?;
             let inner = &mut self.inner;
             let pool = pool(0)?;
@@ -255,7 +264,7 @@ impl PyVecEnv {
         let n = self.inner.len();
         let out = out_or_zeros(py, out, [n, 3])?;
         {
-            let mut rw = out.readwrite();
+            let mut rw = write(&out, "out")?;
             let buf = rw.as_slice_mut().map_err(|_| PyValueError::new_err("out must be C-contiguous"))?;
             self.inner.front_cells(buf);
         }
@@ -269,7 +278,8 @@ impl PyVecEnv {
     }
 
     /// Why the bot failed on env `i` this episode (a message), or None.
-    fn bot_error(&mut self, i: usize) -> PyResult<Option<String>> {
+    fn bot_error(&mut self, i: Int) -> PyResult<Option<String>> {
+        let i: usize = i.get("i")?;
         if i >= self.inner.len() {
             return Err(PyIndexError::new_err(format!(
                 "env index {i} out of range (num_envs = {})",

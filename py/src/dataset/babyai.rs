@@ -2,6 +2,7 @@
 //! decoded and rendered in parallel on the binding's pools.
 
 use super::manifest_dict;
+use crate::args::{check_output, read, Int};
 use crate::error::data_err;
 use crate::grid_env::check_tile_size;
 use crate::pools::pool;
@@ -155,8 +156,8 @@ impl PyDataset {
     /// states, `agent_pos` (L, 2), `agent_dir` (L,), `carrying` (L, 3), `actions` (length,),
     /// `rewards` (length,) float32, and `mission`, `paraphrase`, `level`, `task`, `seed`, `split`,
     /// `index`, `retries`, `success`, `max_steps`, `post_action`, `post_reward`.
-    fn __getitem__<'py>(&self, py: Python<'py>, i: isize) -> PyResult<Bound<'py, PyDict>> {
-        let g = self.global(i)?;
+    fn __getitem__<'py>(&self, py: Python<'py>, i: Int) -> PyResult<Bound<'py, PyDict>> {
+        let g = self.global(i.get("index")?)?;
         let ep = py.detach(|| self.inner.episode(g)).map_err(|e| data_err(py, &e))?;
         episode_dict(py, ep)
     }
@@ -214,8 +215,13 @@ impl PyDataset {
         &self,
         split: Option<&str>,
         levels: Option<Vec<String>>,
-        tasks: Option<Vec<u32>>,
+        tasks: Option<Vec<Int>>,
     ) -> PyResult<Self> {
+        let tasks: Option<Vec<u32>> = tasks
+            .map(|t| {
+                t.iter().enumerate().map(|(k, v)| v.get(&format!("tasks[{k}]"))).collect::<PyResult<_>>()
+            })
+            .transpose()?;
         if let Some(s) = split {
             if s != "train" && s != "val" {
                 return Err(PyValueError::new_err(format!("split must be 'train' or 'val', got {s:?}")));
@@ -259,12 +265,14 @@ impl PyDataset {
 
     /// The frames of episode `i` at `tile_size`, (L, H, W, 3) uint8, exactly Minigrid's full
     /// top-down render of each stored state.
-    #[pyo3(signature = (i, tile_size=28))]
-    fn render<'py>(&self, py: Python<'py>, i: isize, tile_size: usize) -> PyResult<Bound<'py, PyAny>> {
+    #[pyo3(signature = (i, tile_size=Int::of(28)))]
+    fn render<'py>(&self, py: Python<'py>, i: Int, tile_size: Int) -> PyResult<Bound<'py, PyAny>> {
+        let tile_size = tile_size.get("tile_size")?;
         check_tile_size(tile_size)?;
-        let g = self.global(i)?;
+        let g = self.global(i.get("i")?)?;
         let ep = py.detach(|| self.inner.episode(g)).map_err(|e| data_err(py, &e))?;
         let (h, w) = frame_shape(&ep, tile_size);
+        check_output(&[ep.len() + 1, h, w, 3], 1, &format!("render(tile_size={tile_size})"))?;
         let out = py.detach(|| {
             let mut r = gridworld::Renderer::new();
             let mut out = Vec::with_capacity((ep.len() + 1) * h * w * 3);
@@ -292,20 +300,23 @@ impl PyDataset {
     /// `frame_size`: square frames of this many pixels for grids of any size (BabyAIPlay mixes
     /// 7x7 and 8x8): each episode at the largest tile size that fits, centred, black border
     /// (224: 8x8 grids at tile 28, 7x7 at tile 32); overrides `tile_size`.
-    #[pyo3(signature = (indices, tile_size=28, frames="all", convention="reference", text="mission", threads=0, out=None, frame_size=None))]
+    #[pyo3(signature = (indices, tile_size=Int::of(28), frames="all", convention="reference", text="mission", threads=Int::of(0), out=None, frame_size=None))]
     #[allow(clippy::too_many_arguments)]
     fn batch<'py>(
         &self,
         py: Python<'py>,
-        indices: PyReadonlyArray1<'_, i64>,
-        tile_size: usize,
+        indices: Bound<'py, PyArray1<i64>>,
+        tile_size: Int,
         frames: &str,
         convention: &str,
         text: &str,
-        threads: usize,
+        threads: Int,
         out: Option<Bound<'py, PyArray5<u8>>>,
-        frame_size: Option<usize>,
+        frame_size: Option<Int>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let tile_size: usize = tile_size.get("tile_size")?;
+        let threads: usize = threads.get("threads")?;
+        let frame_size: Option<usize> = frame_size.map(|f| f.get("frame_size")).transpose()?;
         if let Some(fs) = frame_size {
             if !(1..=4096).contains(&fs) {
                 return Err(PyValueError::new_err(format!("frame_size must be in 1..=4096, got {fs}")));
@@ -331,7 +342,7 @@ impl PyDataset {
                 )))
             }
         };
-        let ids = self.globals(&indices)?;
+        let ids = self.globals(&read(&indices, "indices")?)?;
         if ids.is_empty() {
             return Err(PyValueError::new_err("indices is empty"));
         }
@@ -376,6 +387,9 @@ impl PyDataset {
             Frames::FirstLast => 2,
         };
         let frame = h * w * 3;
+        if out.is_none() {
+            check_output(&[b, s, h, w, 3], 1, "batch frames")?;
+        }
         if let Some(buf) = &out {
             let shape = buf.shape();
             let fits = shape.len() == 5

@@ -1,6 +1,7 @@
 //! The generation entry points the Python launcher (`python -m nlgoals.gen`, Ray) calls: the same
 //! runs as `gen-dataset`, with the GIL released.
 
+use crate::args::Int;
 use crate::error::value_err;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -39,16 +40,18 @@ fn config_from_json(config: &str) -> PyResult<GenConfig> {
 /// Generate part `part` of `num_parts` of the dataset `config` (JSON, as from `parse_gen_args`)
 /// into `out`, with the GIL released; returns the run report. Identical bytes to `gen-dataset`.
 #[pyfunction]
-#[pyo3(signature = (config, out, part=0, num_parts=1, workers=0, resume=false))]
+#[pyo3(signature = (config, out, part=Int::of(0), num_parts=Int::of(1), workers=Int::of(0), resume=false))]
 pub fn generate_dataset<'py>(
     py: Python<'py>,
     config: &str,
     out: PathBuf,
-    part: u32,
-    num_parts: u32,
-    workers: usize,
+    part: Int,
+    num_parts: Int,
+    workers: Int,
     resume: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let (part, num_parts) = (part.get("part")?, num_parts.get("num_parts")?);
+    let workers = workers.get("workers")?;
     let config = config_from_json(config)?;
     let opts = rollout::RunOptions { out, resume, part, num_parts, workers };
     let report = py.detach(|| rollout::run(&config, &opts, &|_| {})).map_err(value_err)?;
@@ -70,7 +73,8 @@ pub fn finalize_dataset<'py>(py: Python<'py>, out: PathBuf) -> PyResult<Bound<'p
 
 /// The shard files of `part` of `num_parts` for `config` (JSON), in order.
 #[pyfunction]
-pub fn part_shards(config: &str, part: u32, num_parts: u32) -> PyResult<Vec<String>> {
+pub fn part_shards(config: &str, part: Int, num_parts: Int) -> PyResult<Vec<String>> {
+    let (part, num_parts): (u32, u32) = (part.get("part")?, num_parts.get("num_parts")?);
     let config = config_from_json(config)?;
     if num_parts == 0 || part >= num_parts {
         return Err(PyValueError::new_err(format!("part {part} of {num_parts}: need 0 <= part < num_parts")));

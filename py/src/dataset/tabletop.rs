@@ -2,13 +2,14 @@
 //! Rust — the state/action columns as numpy arrays and any stored camera's frames.
 
 use super::manifest_dict;
+use crate::args::Int;
 use crate::error::{data_err, DatasetError};
 use numpy::ndarray::{Array1, Array2, ArrayD, IxDyn};
 use numpy::IntoPyArray;
 use pyo3::exceptions::{PyIndexError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use rollout::shard::ChunkBuffer;
+use rollout::shard::{ChunkBuffer, DataError};
 use rollout::tabletop::{ACTION, CAMERAS, ROBOT_OBS, SCENE_OBS, TABLETOP_SCHEMA};
 use rollout::{Dataset, TabletopRecord};
 use std::path::PathBuf;
@@ -92,8 +93,8 @@ impl PyTabletopDataset {
     /// (inclusive), `task`, `instruction`; play only), `attempts` (list of dicts `task`, `start`,
     /// `end`, `solved`), and `split`, `index`, `task`, `level`, `seed`, `retries`, `instruction`,
     /// `window_start`, `length`, `success`.
-    fn __getitem__<'py>(&self, py: Python<'py>, i: isize) -> PyResult<Bound<'py, PyDict>> {
-        let (s, k) = self.locate(i)?;
+    fn __getitem__<'py>(&self, py: Python<'py>, i: Int) -> PyResult<Bound<'py, PyDict>> {
+        let (s, k) = self.locate(i.get("index")?)?;
         let rec: TabletopRecord = py
             .detach(|| self.inner.shards()[s].record_with(k, &mut ChunkBuffer::default()))
             .map_err(|e| data_err(py, &e))?;
@@ -138,16 +139,18 @@ impl PyTabletopDataset {
 
     /// Frames `start..stop` (default: all) of episode `i` from `camera`: (n, H, W, 3) uint8 for
     /// the RGB cameras, (n, H, W) float32 metres for the depth ones.
-    #[pyo3(signature = (i, camera="rgb_static", start=0, stop=None))]
+    #[pyo3(signature = (i, camera="rgb_static", start=Int::of(0), stop=None))]
     fn frames<'py>(
         &self,
         py: Python<'py>,
-        i: isize,
+        i: Int,
         camera: &str,
-        start: usize,
-        stop: Option<usize>,
+        start: Int,
+        stop: Option<Int>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let (s, k) = self.locate(i)?;
+        let start: usize = start.get("start")?;
+        let stop: Option<usize> = stop.map(|s| s.get("stop")).transpose()?;
+        let (s, k) = self.locate(i.get("i")?)?;
         let Some(&(_, topic, _, _, _)) = CAMERAS.iter().find(|c| c.0 == camera) else {
             let names: Vec<_> = CAMERAS.iter().map(|c| c.0).collect();
             return Err(PyValueError::new_err(format!("camera {camera:?} is not one of {names:?}")));
@@ -171,6 +174,15 @@ impl PyTabletopDataset {
             })
             .map_err(|e| data_err(py, &e))?;
         let (w, h) = picked.first().map_or((0, 0), |im| (im.width as usize, im.height as usize));
+        let want = if camera.starts_with("rgb") { "rgb8" } else { "32FC1" };
+        if let Some(im) = picked.iter().find(|im| im.encoding != want) {
+            let e = DataError::new(
+                self.inner.shards()[s].path(),
+                None,
+                format!("episode {k}: {topic} holds {} images, expected {want}", im.encoding),
+            );
+            return Err(data_err(py, &e));
+        }
         if camera.starts_with("rgb") {
             let data: Vec<u8> = picked.iter().flat_map(|im| im.data.iter().copied()).collect();
             let a = ArrayD::from_shape_vec(IxDyn(&[picked.len(), h, w, 3]), data).expect("checked sizes");

@@ -143,56 +143,65 @@ impl Confound {
         self.pairs.is_empty()
     }
 
-    /// The colour a new object of `kind` gets, given the colour just drawn for it from `palette`.
-    pub fn fix_color(&self, kind: ObjectType, drawn: Color, palette: &[Color], rng: &mut NpRandom) -> Color {
+    /// The colour a new object of `kind` gets, given the colour just drawn for it from `palette`;
+    /// an `Err` rejects the attempt when no colour of `palette` is allowed.
+    pub fn fix_color(
+        &self,
+        kind: ObjectType,
+        drawn: Color,
+        palette: &[Color],
+        rng: &mut NpRandom,
+    ) -> GenResult<Color> {
         if self.pairs.is_empty() {
-            return drawn;
+            return Ok(drawn);
         }
         if self.decorrelate {
             if self.pairs.contains(&(kind, drawn)) {
                 let allowed: Vec<Color> = palette.iter().copied().filter(|&c| c != drawn).collect();
-                return rng.rand_elem(&allowed);
+                return pick(&allowed, rng, "no other colour for a decorrelated pair's type");
             }
-            return drawn;
+            return Ok(drawn);
         }
         if let Some(&(_, c)) = self.pairs.iter().find(|&&(t, _)| t == kind) {
-            return c;
+            return Ok(c);
         }
         if self.pairs.iter().any(|&(_, c)| c == drawn) {
             let allowed: Vec<Color> =
                 palette.iter().copied().filter(|c| !self.pairs.iter().any(|&(_, pc)| pc == *c)).collect();
-            return rng.rand_elem(&allowed);
+            return pick(&allowed, rng, "every colour belongs to a confound pair");
         }
-        drawn
+        Ok(drawn)
     }
 
-    /// The type a new object of `color` gets, given the type just drawn for it from `types`.
+    /// The type a new object of `color` gets, given the type just drawn for it from `types`; an
+    /// `Err` rejects the attempt when no type of `types` may have `color` (e.g. every type is paired
+    /// with another colour).
     pub fn fix_type(
         &self,
         color: Color,
         drawn: ObjectType,
         types: &[ObjectType],
         rng: &mut NpRandom,
-    ) -> ObjectType {
+    ) -> GenResult<ObjectType> {
         if self.pairs.is_empty() {
-            return drawn;
+            return Ok(drawn);
         }
         if self.decorrelate {
             if self.pairs.contains(&(drawn, color)) {
                 let allowed: Vec<ObjectType> = types.iter().copied().filter(|&t| t != drawn).collect();
-                return rng.rand_elem(&allowed);
+                return pick(&allowed, rng, "no other type for a decorrelated pair's colour");
             }
-            return drawn;
+            return Ok(drawn);
         }
         if let Some(&(t, _)) = self.pairs.iter().find(|&&(_, c)| c == color) {
-            return t;
+            return Ok(t);
         }
         if self.pairs.iter().any(|&(t, _)| t == drawn) {
             let allowed: Vec<ObjectType> =
                 types.iter().copied().filter(|t| !self.pairs.iter().any(|&(pt, _)| pt == *t)).collect();
-            return rng.rand_elem(&allowed);
+            return pick(&allowed, rng, "every type is paired with another colour");
         }
-        drawn
+        Ok(drawn)
     }
 
     /// Decorrelate mode, after a level generated (and checked reachability): make sure every pair
@@ -296,6 +305,14 @@ fn objects(grid: &Grid) -> impl Iterator<Item = &WorldObj> {
     (0..grid.width())
         .flat_map(move |x| (0..grid.height()).map(move |y| (x, y)))
         .filter_map(|(x, y)| grid.get_obj(x, y))
+}
+
+/// A uniform draw from `allowed` (as `rand_elem`), or a rejection naming `why` when it is empty.
+fn pick<T: Copy>(allowed: &[T], rng: &mut NpRandom, why: &'static str) -> GenResult<T> {
+    if allowed.is_empty() {
+        return Err(GenError::Reject(why));
+    }
+    Ok(rng.rand_elem(allowed))
 }
 
 #[cfg(test)]
@@ -625,5 +642,29 @@ mod tests {
         let door = Confound::new(vec![(ObjectType::Door, Color::Red)], true).expect("valid");
         let mut env = level("Custom-GoToColorR-v0", door);
         assert!(env.reset(Some(&[0]), None).is_err());
+    }
+
+    #[test]
+    fn pairs_that_leave_a_colour_no_type_reject_instead_of_panicking() {
+        // Every type is paired with another colour, so a red object can be none of them.
+        let pairs = [
+            (ObjectType::Key, Color::Green),
+            (ObjectType::Ball, Color::Blue),
+            (ObjectType::Box, Color::Grey),
+        ];
+        let c = confound(&pairs, false, Decorrelation::Recolour);
+        let types = [ObjectType::Key, ObjectType::Ball, ObjectType::Box];
+        let mut rng = NpRandom::from_seed_words(&[0]);
+        assert!(matches!(
+            c.fix_type(Color::Red, ObjectType::Key, &types, &mut rng),
+            Err(GenError::Reject(_))
+        ));
+        assert_eq!(c.fix_type(Color::Blue, ObjectType::Key, &types, &mut rng).ok(), Some(ObjectType::Ball));
+        let mut env = level("Custom-GoToColorR-v0", Confound::new(pairs.to_vec(), false).expect("valid"));
+        let err = env.reset(Some(&[0]), None).expect_err("no red object can be placed");
+        assert!(err.to_string().contains("every type is paired with another colour"), "{err}");
+        // A colour no pair leaves without a type: the same pairs on a level without a red goal work.
+        let mut fine = level("BabyAI-GoToLocal-v0", Confound::new(pairs.to_vec(), false).expect("valid"));
+        assert!(fine.reset(Some(&[0]), None).is_ok());
     }
 }

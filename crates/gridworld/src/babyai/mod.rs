@@ -121,9 +121,23 @@ impl BabyAiEnv {
         self.persistent.locked_room
     }
 
-    /// Restore [`BabyAiEnv::memory`] (for pickling).
-    pub fn set_memory(&mut self, locked_room: Option<(usize, usize)>) {
+    /// Forget [`BabyAiEnv::memory`], as a fresh env.
+    pub fn clear_memory(&mut self) {
+        self.persistent.locked_room = None;
+    }
+
+    /// Restore [`BabyAiEnv::memory`] (for pickling); a room outside this level's room grid is an
+    /// error (generation would index past the grid).
+    pub fn set_memory(&mut self, locked_room: Option<(usize, usize)>) -> Result<(), EnvError> {
+        let (cols, rows) = (self.config.num_cols, self.config.num_rows);
+        if let Some((i, j)) = locked_room.filter(|&(i, j)| i >= cols || j >= rows) {
+            return Err(EnvError::InvalidArgument {
+                name: "level_memory",
+                reason: format!("room ({i}, {j}) is outside this level's {cols}x{rows} room grid"),
+            });
+        }
         self.persistent.locked_room = locked_room;
+        Ok(())
     }
 
     /// The options the level was created with.

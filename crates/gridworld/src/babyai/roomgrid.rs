@@ -267,9 +267,9 @@ impl<'a> Gen<'a> {
         let mut kind = kind.unwrap_or_else(|| self.rng.rand_elem(&DISTRACTOR_KINDS));
         let mut color = color.unwrap_or_else(|| Color::random(self.rng));
         if color_drawn {
-            color = self.confound.fix_color(kind, color, &Color::NAMES_SORTED, self.rng);
+            color = self.confound.fix_color(kind, color, &Color::NAMES_SORTED, self.rng)?;
         } else if kind_drawn {
-            kind = self.confound.fix_type(color, kind, &DISTRACTOR_KINDS, self.rng);
+            kind = self.confound.fix_type(color, kind, &DISTRACTOR_KINDS, self.rng)?;
         }
         self.place_in_room(i, j, WorldObj::new(kind, color))
     }
@@ -294,7 +294,10 @@ impl<'a> Gen<'a> {
         });
         let color = color.unwrap_or_else(|| {
             let c = Color::random(self.rng);
-            self.confound.fix_color(ObjectType::Door, c, &Color::NAMES_SORTED, self.rng)
+            // Cannot fail: at most 4 pairs (one per type), 6 colours to choose from.
+            self.confound
+                .fix_color(ObjectType::Door, c, &Color::NAMES_SORTED, self.rng)
+                .expect("six colours leave one outside the confound's pairs")
         });
         let locked = locked.unwrap_or_else(|| self.rng.rand_bool());
         assert_eq!(self.room(i, j).doors[side], DoorSlot::Wall, "door already exists");
@@ -385,7 +388,7 @@ impl<'a> Gen<'a> {
                 continue;
             }
             let color = self.rng.rand_elem(door_colors);
-            let color = self.confound.fix_color(ObjectType::Door, color, door_colors, self.rng);
+            let color = self.confound.fix_color(ObjectType::Door, color, door_colors, self.rng)?;
             added.push(self.add_door(i, j, Some(k), Some(color), Some(false)).0);
         }
         Ok(added)
@@ -440,7 +443,7 @@ impl<'a> Gen<'a> {
         while dists.len() < n {
             let color = self.rng.rand_elem(&Color::NAMES_SORTED);
             let kind = self.rng.rand_elem(&DISTRACTOR_KINDS);
-            let color = self.confound.fix_color(kind, color, &Color::NAMES_SORTED, self.rng);
+            let color = self.confound.fix_color(kind, color, &Color::NAMES_SORTED, self.rng)?;
             if all_unique && existing.contains(&(kind, color)) {
                 continue;
             }

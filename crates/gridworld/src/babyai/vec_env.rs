@@ -35,7 +35,7 @@ pub fn solve_seeds(
         .map_init(
             || proto.clone(),
             |env, &seed| {
-                env.set_memory(None);
+                env.clear_memory();
                 env.reset(Some(&seed_words(seed, 0)), None)?;
                 env.solve()
             },
@@ -45,6 +45,10 @@ pub fn solve_seeds(
 
 /// Envs per rayon task: a step is ~0.1-1 µs, so smaller tasks cost more to schedule than to run.
 const MIN_ENVS_PER_TASK: usize = 32;
+
+/// The most envs one `VecEnv` holds: a bound that turns a mistyped count into an error instead of
+/// an allocation the machine cannot make.
+pub const MAX_ENVS: usize = 1 << 16;
 
 /// `num_envs` copies of one level.
 #[derive(Clone, Debug)]
@@ -80,8 +84,11 @@ impl VecEnv {
         num_envs: usize,
         seed: Option<u128>,
     ) -> Result<Self, EnvError> {
-        if num_envs == 0 {
-            return Err(EnvError::InvalidArgument { name: "num_envs", reason: "must be >= 1".into() });
+        if num_envs == 0 || num_envs > MAX_ENVS {
+            return Err(EnvError::InvalidArgument {
+                name: "num_envs",
+                reason: format!("must be in 1..={MAX_ENVS}, got {num_envs}"),
+            });
         }
         let view = options.agent_view_size;
         let proto = BabyAiEnv::new(config, options)?;

@@ -42,14 +42,14 @@ pub(super) fn gen_mission(g: &mut Gen<'_>, kind: &LevelKind) -> GenResult<Instr>
             let goal_type = obj_type.unwrap_or_else(|| g.rng.rand_elem(&THESIS_TYPES));
             let n = num_dists.unwrap_or_else(|| g.rng.rand_int(0, 8) as usize);
             let drawn = g.rng.rand_elem(&THESIS_COLORS);
-            let goal_color = g.confound.fix_color(goal_type, drawn, &THESIS_COLORS, g.rng);
+            let goal_color = g.confound.fix_color(goal_type, drawn, &THESIS_COLORS, g.rng)?;
             g.add_object(0, 0, Some(goal_type), Some(goal_color))?;
             let types: Vec<ObjectType> =
                 THESIS_TYPES.iter().copied().filter(|&t| !(*only_one && t == goal_type)).collect();
             for _ in 0..n {
                 let t = g.rng.rand_elem(&types);
                 let drawn = g.rng.rand_elem(&THESIS_COLORS);
-                let c = g.confound.fix_color(t, drawn, &THESIS_COLORS, g.rng);
+                let c = g.confound.fix_color(t, drawn, &THESIS_COLORS, g.rng)?;
                 g.add_object(0, 0, Some(t), Some(c))?;
             }
             g.check_objs_reachable()?;
@@ -60,14 +60,14 @@ pub(super) fn gen_mission(g: &mut Gen<'_>, kind: &LevelKind) -> GenResult<Instr>
             let goal_color = obj_color.unwrap_or_else(|| g.rng.rand_elem(&THESIS_COLORS));
             let n = num_dists.unwrap_or_else(|| g.rng.rand_int(0, 8) as usize);
             let drawn = g.rng.rand_elem(&THESIS_TYPES);
-            let goal_type = g.confound.fix_type(goal_color, drawn, &THESIS_TYPES, g.rng);
+            let goal_type = g.confound.fix_type(goal_color, drawn, &THESIS_TYPES, g.rng)?;
             g.add_object(0, 0, Some(goal_type), Some(goal_color))?;
             let colors: Vec<Color> =
                 THESIS_COLORS.iter().copied().filter(|&c| !(*only_one && c == goal_color)).collect();
             for _ in 0..n {
                 let c = g.rng.rand_elem(&colors);
                 let drawn = g.rng.rand_elem(&THESIS_TYPES);
-                let t = g.confound.fix_type(c, drawn, &THESIS_TYPES, g.rng);
+                let t = g.confound.fix_type(c, drawn, &THESIS_TYPES, g.rng)?;
                 g.add_object(0, 0, Some(t), Some(c))?;
             }
             g.check_objs_reachable()?;
