@@ -173,8 +173,9 @@ impl GenerateArgs {
         config.val_episodes = self.val_episodes.unwrap_or(config.val_episodes);
         let preset_shards = (config.train_shards, config.val_shards);
         // The preset's shard count, capped for small datasets; a given count is checked as given.
-        config.train_shards =
-            self.shards.unwrap_or_else(|| config.train_shards.min(config.train_episodes.max(1) as u32));
+        config.train_shards = self.shards.unwrap_or_else(|| {
+            config.train_shards.min(u32::try_from(config.train_episodes.max(1)).unwrap_or(u32::MAX))
+        });
         config.val_shards = self.val_shards.unwrap_or_else(|| {
             let (t, v) = (config.train_episodes.max(1), config.val_episodes);
             if v == 0 {

@@ -362,8 +362,11 @@ fn sha256_file(path: &Path) -> Result<(u64, String), GenError> {
     Ok((bytes.len() as u64, digest.iter().map(|b| format!("{b:02x}")).collect()))
 }
 
-fn split_summary(shards: &[(Shard, ShardEntry)], tasks: usize) -> SplitSummary {
-    let entries: Vec<&IndexEntry> = shards.iter().flat_map(|(s, _)| s.index()).collect();
+/// A split's figures from its shards' indexes (`shards` are `entries`' files, opened), with
+/// `entries` as its shard list. Every index task is below `tasks` (`Shard::open` checks it).
+fn split_summary(shards: &[&Shard], entries: Vec<ShardEntry>, tasks: usize) -> SplitSummary {
+    let listed = entries;
+    let entries: Vec<&IndexEntry> = shards.iter().flat_map(|s| s.index()).collect();
     let n = entries.len() as u64;
     let mut task_histogram = vec![0; tasks];
     let mut histogram = Vec::new();
@@ -392,8 +395,90 @@ fn split_summary(shards: &[(Shard, ShardEntry)], tasks: usize) -> SplitSummary {
             max: entries.iter().map(|e| e.length).max().unwrap_or(0),
             histogram,
         },
-        shards: shards.iter().map(|(_, e)| e.clone()).collect(),
+        shards: listed,
     }
+}
+
+/// Check the manifest's figures for one split (`summary`, under `splits.<split>`) against its
+/// shards: counts, successes, the task histogram, the length statistics and each file's size.
+/// An error names the manifest field and both values.
+fn check_split(
+    mpath: &Path,
+    root: &Path,
+    split: &str,
+    summary: &SplitSummary,
+    shards: &[&Shard],
+    tasks: usize,
+) -> Result<(), DataError> {
+    let field = |name: &str, listed: String, found: String| {
+        DataError::new(mpath, None, format!("splits.{split}.{name} is {listed}; the shards hold {found}"))
+    };
+    if summary.task_histogram.len() != tasks {
+        return Err(field(
+            "task_histogram",
+            format!("{} entries", summary.task_histogram.len()),
+            format!("{tasks} tasks"),
+        ));
+    }
+    let mut next = summary.shards.first().map_or(0, |e| e.first_episode);
+    for (k, e) in summary.shards.iter().enumerate() {
+        if e.first_episode != next {
+            return Err(field(
+                &format!("shards[{k}].first_episode"),
+                e.first_episode.to_string(),
+                format!("episodes from {next} (the previous shard ends there)"),
+            ));
+        }
+        next = e.first_episode.saturating_add(e.episodes);
+        let path = root.join(&e.file);
+        let size = std::fs::metadata(&path)
+            .map_err(|err| DataError::new(&path, None, format!("cannot stat ({err})")))?
+            .len();
+        if size != e.bytes {
+            return Err(field(
+                &format!("shards[{k}].bytes"),
+                e.bytes.to_string(),
+                format!("{size} bytes in {}", e.file),
+            ));
+        }
+    }
+    let want = split_summary(shards, summary.shards.clone(), tasks);
+    let counts = [
+        ("episodes", summary.episodes, want.episodes),
+        ("states", summary.states, want.states),
+        ("successes", summary.successes, want.successes),
+        ("length.min", summary.length.min.into(), want.length.min.into()),
+        ("length.max", summary.length.max.into(), want.length.max.into()),
+    ];
+    for (name, listed, found) in counts {
+        if listed != found {
+            return Err(field(name, listed.to_string(), found.to_string()));
+        }
+    }
+    if summary.task_histogram != want.task_histogram {
+        return Err(field(
+            "task_histogram",
+            format!("{:?}", summary.task_histogram),
+            format!("{:?}", want.task_histogram),
+        ));
+    }
+    if summary.length.histogram != want.length.histogram {
+        return Err(field(
+            "length.histogram",
+            format!("{:?}", summary.length.histogram),
+            format!("{:?}", want.length.histogram),
+        ));
+    }
+    // The same sums in the same order: equal up to the JSON round trip, which is exact for f64.
+    for (name, listed, found) in [
+        ("length.mean", summary.length.mean, want.length.mean),
+        ("length.std", summary.length.std, want.length.std),
+    ] {
+        if (listed - found).abs() > 1e-9 * found.abs().max(1.0) || listed.is_nan() {
+            return Err(field(name, listed.to_string(), found.to_string()));
+        }
+    }
+    Ok(())
 }
 
 /// Check every shard of the dataset in `out` and write `manifest.json`.
@@ -431,7 +516,9 @@ pub fn finalize(out: &Path) -> Result<Manifest, GenError> {
             shards.push((shard, entry));
         }
         if !shards.is_empty() {
-            splits.insert(split.to_string(), split_summary(&shards, config.tasks().len()));
+            let opened: Vec<&Shard> = shards.iter().map(|(s, _)| s).collect();
+            let entries = shards.iter().map(|(_, e)| e.clone()).collect();
+            splits.insert(split.to_string(), split_summary(&opened, entries, config.tasks().len()));
         }
     }
     let (crate_version, git_revision) = generator.unwrap_or_default();
@@ -472,7 +559,8 @@ pub struct Dataset {
 }
 
 impl Dataset {
-    /// Open a dataset directory (needs `manifest.json`) or a single shard file.
+    /// Open a dataset directory (needs `manifest.json`) or a single shard file; every figure of the
+    /// manifest but the checksums ([`Dataset::verify`]) is checked against the shards.
     pub fn open(path: &Path) -> Result<Self, DataError> {
         let (manifest, files) = if path.is_dir() {
             let mpath = path.join(MANIFEST_FILE);
@@ -489,6 +577,9 @@ impl Dataset {
                 .map_err(|e| DataError::new(&mpath, None, format!("not a dataset manifest ({e})")))?;
             let files: Vec<PathBuf> =
                 m.splits.values().flat_map(|s| &s.shards).map(|s| path.join(&s.file)).collect();
+            if files.is_empty() {
+                return Err(DataError::new(&mpath, None, "splits lists no shards"));
+            }
             (Some(m), files)
         } else {
             (None, vec![path.to_path_buf()])
@@ -518,6 +609,19 @@ impl Dataset {
         };
         if let Some(s) = shards.iter().find(|s| s.meta().tasks != tasks) {
             return Err(DataError::new(s.path(), None, "task list differs from the manifest's"));
+        }
+        if let Some(m) = &manifest {
+            let mpath = path.join(MANIFEST_FILE);
+            if m.tasks != m.config.tasks() {
+                return Err(DataError::new(&mpath, None, "tasks differs from config's task list"));
+            }
+            let mut rest = shards.as_slice();
+            for (split, summary) in &m.splits {
+                let (mine, others) = rest.split_at(summary.shards.len());
+                rest = others;
+                let mine: Vec<&Shard> = mine.iter().collect();
+                check_split(&mpath, path, split, summary, &mine, tasks.len())?;
+            }
         }
         let mut starts = vec![0];
         for s in &shards {
@@ -583,7 +687,9 @@ impl Dataset {
         self.shards[s].record_with(k, &mut ChunkBuffer::default())
     }
 
-    /// Compare every shard's SHA-256 with the manifest.
+    /// Compare every shard's SHA-256 (and size) with the manifest. Opening has already checked
+    /// every other figure of the manifest against the shards (counts, successes, task and length
+    /// histograms, length statistics, file sizes, contiguous episode ranges).
     pub fn verify(&self) -> Result<(), DataError> {
         let Some(m) = &self.manifest else { return Ok(()) };
         for entry in m.splits.values().flat_map(|s| &s.shards) {

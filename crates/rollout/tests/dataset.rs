@@ -92,6 +92,60 @@ fn the_manifest_counts_what_the_shards_hold() {
     assert!(ds.episode(1100).unwrap_err().to_string().contains("out of range"));
 }
 
+/// An edit of a manifest's JSON.
+type ManifestEdit = fn(&mut serde_json::Value);
+
+/// `manifest.json` with `edit` applied to its JSON, then opened: the error, if any.
+fn open_edited(out: &Path, edit: impl Fn(&mut serde_json::Value)) -> Option<String> {
+    let path = out.join(MANIFEST_FILE);
+    let original = std::fs::read_to_string(&path).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&original).unwrap();
+    edit(&mut v);
+    std::fs::write(&path, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    let err = Dataset::open(out).err().map(|e| e.to_string());
+    std::fs::write(&path, original).unwrap();
+    err
+}
+
+#[test]
+fn every_figure_of_the_manifest_is_checked_against_the_shards_on_open() {
+    let out = tmp("manifest-integrity");
+    run(&config(500, 60, 2), &opts(&out, 2), &|_| {}).unwrap();
+    assert_eq!(open_edited(&out, |_| {}), None);
+    let cases: [(&str, ManifestEdit); 11] = [
+        ("splits lists no shards", |v| v["splits"] = serde_json::json!({})),
+        ("splits.train.episodes is 440; the shards hold 500", |v| {
+            v["splits"]["train"]["episodes"] = 440.into()
+        }),
+        ("splits.val.states is 1; the shards hold", |v| v["splits"]["val"]["states"] = 1.into()),
+        ("splits.train.successes is 0; the shards hold", |v| v["splits"]["train"]["successes"] = 0.into()),
+        ("splits.train.task_histogram is [", |v| v["splits"]["train"]["task_histogram"][0] = 0.into()),
+        ("splits.train.task_histogram is 5 entries; the shards hold 6 tasks", |v| {
+            v["splits"]["train"]["task_histogram"].as_array_mut().unwrap().pop();
+        }),
+        ("splits.train.length.max is 999", |v| v["splits"]["train"]["length"]["max"] = 999.into()),
+        ("splits.train.length.mean is 1.5", |v| v["splits"]["train"]["length"]["mean"] = 1.5.into()),
+        ("splits.train.length.histogram is [", |v| v["splits"]["train"]["length"]["histogram"][1] = 7.into()),
+        ("splits.train.shards[1].bytes is 12", |v| v["splits"]["train"]["shards"][1]["bytes"] = 12.into()),
+        ("holds train episodes 250.. x250, the manifest lists train episodes 250.. x240", |v| {
+            v["splits"]["train"]["shards"][1]["episodes"] = 240.into()
+        }),
+    ];
+    for (want, edit) in cases {
+        let err =
+            open_edited(&out, edit).unwrap_or_else(|| panic!("accepted a manifest that should fail: {want}"));
+        assert!(err.contains(want), "{err}\nshould say: {want}");
+    }
+    // The checksums are verify()'s: a flipped digest opens but does not verify.
+    let path = out.join(MANIFEST_FILE);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["splits"]["val"]["shards"][0]["sha256"] = "00".repeat(32).into();
+    std::fs::write(&path, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    let err = Dataset::open(&out).unwrap().verify().unwrap_err().to_string();
+    assert!(err.contains("checksum mismatch"), "{err}");
+}
+
 #[test]
 fn resume_keeps_finished_shards_and_redoes_the_rest_to_the_same_bytes() {
     let c = config(2000, 200, 4);
@@ -305,4 +359,45 @@ fn inspect_summarises_and_writes_a_png_strip_and_a_gif() {
         "3",
     ]);
     assert!(!ok && err.contains("--resume"), "{err}");
+}
+
+#[test]
+fn bad_options_exit_with_a_message_and_status_2_never_a_panic() {
+    let bin = env!("CARGO_BIN_EXE_gen-dataset");
+    let out = tmp("bad-options");
+    let dir = out.join("ds").display().to_string();
+    let status = |args: &[&str]| {
+        let o = std::process::Command::new(bin).args(args).output().unwrap();
+        (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let cases: [(&[&str], &str); 5] = [
+        // Satisfiable pairs that leave no type for the level's red goal: a clean generation error.
+        (
+            &[
+                "--levels",
+                "Custom-GoToColorR-v0",
+                "--confound",
+                "key:green,ball:blue,box:grey",
+                "--episodes",
+                "2",
+            ],
+            "every type is paired with another colour",
+        ),
+        (&["--episodes", "-1"], "unexpected argument '-1'"),
+        (&["--levels", "BabyAI-Nope-v0", "--episodes", "2"], "unknown level"),
+        (
+            &["--levels", "BabyAI-GoToLocal-v0", "--episodes", "18446744073709551615", "--val-episodes", "2"],
+            "a dataset can index",
+        ),
+        (&["inspect", "/nonexistent/dataset", "--tile", "0"], "--tile"),
+    ];
+    for (args, want) in cases {
+        let mut argv = args.to_vec();
+        if argv[0] != "inspect" {
+            argv.extend(["--out", &dir, "--quiet"]);
+        }
+        let (code, err) = status(&argv);
+        assert_eq!(code, Some(2), "{argv:?}: {err}");
+        assert!(err.contains(want) && !err.contains("panicked"), "{argv:?}: {err}\nshould say: {want}");
+    }
 }

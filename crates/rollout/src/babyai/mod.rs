@@ -133,7 +133,7 @@ impl EpisodeSource for BabyAiSource {
             error: error.to_string(),
         };
         // As a fresh env: LevelGen's remembered locked room must not leak between episodes.
-        env.set_memory(None);
+        env.clear_memory();
         let words = [seed as u32, (seed >> 32) as u32];
         let words = if seed >> 32 == 0 { &words[..1] } else { &words[..] };
         env.reset(Some(words), None).map_err(err)?;

@@ -54,9 +54,9 @@ struct Inspect {
     /// Write the episode as an animated GIF.
     #[arg(long, requires = "episode")]
     gif: Option<PathBuf>,
-    /// Tile size of the pictures.
-    #[arg(long, default_value_t = 16)]
-    tile: usize,
+    /// Tile size of the pictures, in 1..=64.
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u16).range(1..=64))]
+    tile: u16,
     /// Also check every shard's checksum against the manifest.
     #[arg(long)]
     verify: bool,
@@ -163,12 +163,12 @@ fn inspect(args: &Inspect) -> Result<(), String> {
         println!("post-success action: {}", ACTIONS.get(a as usize).unwrap_or(&"?"));
     }
     if let Some(p) = &args.png {
-        let (w, h, px) = strip(&ep, args.tile);
+        let (w, h, px) = strip(&ep, args.tile.into());
         write_png(p, w, h, &px)?;
         println!("wrote {}", p.display());
     }
     if let Some(g) = &args.gif {
-        write_gif(g, &ep, args.tile)?;
+        write_gif(g, &ep, args.tile.into())?;
         println!("wrote {}", g.display());
     }
     Ok(())
@@ -245,7 +245,8 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::FAILURE
+            // As clap's own usage errors: the options, or the files they point at, are at fault.
+            ExitCode::from(2)
         }
     }
 }

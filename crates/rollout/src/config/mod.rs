@@ -146,8 +146,17 @@ impl GenConfig {
                 return Err(format!("{split}_shards: {shards} shards for only {n} episodes"));
             }
         }
-        if self.train_episodes + self.val_episodes == 0 {
-            return Err("episodes: the dataset would be empty".into());
+        match self.train_episodes.checked_add(self.val_episodes) {
+            Some(0) => return Err("episodes: the dataset would be empty".into()),
+            Some(n) if n <= crate::shard::MAX_EPISODES => {}
+            _ => {
+                return Err(format!(
+                    "episodes: {} train + {} val episodes is over the {} a dataset can index",
+                    self.train_episodes,
+                    self.val_episodes,
+                    crate::shard::MAX_EPISODES
+                ))
+            }
         }
         if self.max_attempts == 0 {
             return Err("max_attempts: must be at least 1".into());

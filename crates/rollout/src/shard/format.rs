@@ -24,6 +24,10 @@ pub const FORMAT_VERSION: u32 = 2;
 pub const READABLE_VERSIONS: [u32; 2] = [1, 2];
 /// Log-time span of one episode, nanoseconds.
 pub const EPISODE_SPAN_NS: u64 = 10_000_000_000;
+/// The most episodes a dataset indexes: each has its own `EPISODE_SPAN_NS` window of a `u64` time axis.
+pub const MAX_EPISODES: u64 = u64::MAX / EPISODE_SPAN_NS;
+/// The most actions an episode may have (a bound the reader holds a shard's index to).
+pub const MAX_EPISODE_LENGTH: u32 = 1 << 20;
 pub(super) const FRAME_PERIOD_NS: u64 = 100_000_000;
 /// States per chunk of a record's image streams (the record's message has its own chunk).
 pub const FRAMES_PER_CHUNK: usize = 32;

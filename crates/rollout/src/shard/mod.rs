@@ -24,6 +24,8 @@ pub mod reader;
 pub mod writer;
 
 pub use chunk::ChunkBuffer;
-pub use format::{DataError, IndexEntry, ShardMeta, FORMAT_VERSION, FRAMES_PER_CHUNK};
+pub use format::{
+    DataError, IndexEntry, ShardMeta, FORMAT_VERSION, FRAMES_PER_CHUNK, MAX_EPISODES, MAX_EPISODE_LENGTH,
+};
 pub use reader::Shard;
 pub use writer::ShardWriter;

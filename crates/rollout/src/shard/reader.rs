@@ -4,7 +4,7 @@
 use super::chunk::{le, message_on, record, ChunkBuffer};
 use super::format::{
     frame_period, DataError, IndexEntry, ShardMeta, EPISODE_SPAN_NS, EPISODE_TOPIC, INDEX_ATTACHMENT,
-    INDEX_ENTRY_BYTES, METADATA_NAME,
+    INDEX_ENTRY_BYTES, MAX_EPISODES, MAX_EPISODE_LENGTH, METADATA_NAME,
 };
 use crate::babyai::Episode;
 use crate::record::Record;
@@ -87,6 +87,24 @@ impl Shard {
             return Err(err(
                 Some(at_index.offset),
                 format!("index entry {k} has task {} of {}", e.task, meta.tasks.len()),
+            ));
+        }
+        if let Some((k, e)) = index.iter().enumerate().find(|(_, e)| e.length > MAX_EPISODE_LENGTH) {
+            return Err(err(
+                Some(at_index.offset),
+                format!(
+                    "index entry {k} has length {}, over the {MAX_EPISODE_LENGTH} an episode may have",
+                    e.length
+                ),
+            ));
+        }
+        if meta.first_episode.checked_add(meta.episodes).is_none_or(|end| end > MAX_EPISODES) {
+            return Err(err(
+                None,
+                format!(
+                    "metadata: episodes {}..+{} are beyond the {MAX_EPISODES} a dataset can index",
+                    meta.first_episode, meta.episodes
+                ),
             ));
         }
         let channel = summary
@@ -301,9 +319,19 @@ impl Shard {
                 }
             }
         }
-        match out.iter().position(Option::is_none) {
-            Some(missing) => Err(err(format!("no image of state {} on {topic}", missing + range.start))),
-            None => Ok(out.into_iter().map(|im| im.expect("checked")).collect()),
+        if let Some(missing) = out.iter().position(Option::is_none) {
+            return Err(err(format!("no image of state {} on {topic}", missing + range.start)));
         }
+        let images: Vec<RawImage> = out.into_iter().flatten().collect();
+        // One stream, one shape: callers stack the frames into one array.
+        let shape = |im: &RawImage| (im.width, im.height, im.encoding.clone());
+        if let Some(t) = images.iter().position(|im| shape(im) != shape(&images[0])) {
+            let ((w0, h0, e0), (w, h, e)) = (shape(&images[0]), shape(&images[t]));
+            return Err(err(format!(
+                "image of state {} on {topic} is {w}x{h} {e}, the stream's first {w0}x{h0} {e0}",
+                t + range.start
+            )));
+        }
+        Ok(images)
     }
 }
