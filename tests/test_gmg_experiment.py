@@ -160,7 +160,7 @@ def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tiny, tmp_path):
     from nlgoals.experiments.gmg import _train_policy
 
     clipt_path = out / "clipt" / "2p" / "clipt.pt"
-    ck = torch.load(clipt_path, weights_only=False)
+    ck = torch.load(clipt_path, weights_only=True)
     ck["clipt"]["temperature"] = ck["clipt"]["temperature"] + 1.0
     torch.save(ck, clipt_path)
     with pytest.raises(ValueError, match="other CLIPT weights"):

@@ -39,10 +39,10 @@ assert torch.get_num_threads() == threads  # the caller's count is restored
 
 def _outputs(out) -> dict[str, np.ndarray]:
     """Every trained weight and every feature of one run, by name."""
-    ref = torch.load(out / "backbone.pt", map_location="cpu", weights_only=False)
+    ref = torch.load(out / "backbone.pt", map_location="cpu", weights_only=True)
     arrays = {f"backbone.{k}": v.numpy() for k, v in torch.load(io.BytesIO(ref["state"]), weights_only=True).items()}
     for phase in ("1p", "2p"):
-        ckpt = torch.load(out / phase / "clipt.pt", map_location="cpu", weights_only=False)
+        ckpt = torch.load(out / phase / "clipt.pt", map_location="cpu", weights_only=True)
         arrays |= {f"clipt{phase}.{k}": v.numpy() for k, v in ckpt["clipt"].items()}
     (cache,) = (out / "features").glob("*.npz")
     with np.load(cache) as z:

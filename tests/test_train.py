@@ -125,11 +125,11 @@ def test_an_interrupted_run_resumes_to_the_same_weights(data, tmp_path):
     train_cbc(dataclasses.replace(part, epochs=1), progress=False)  # "killed" after one epoch
     with pytest.raises(ValueError, match="another configuration"):
         train_cbc(part, progress=False)  # epochs differ from the saved run's: refused
-    ckpt = torch.load(tmp_path / "part" / "checkpoint.pt", weights_only=False)
+    ckpt = torch.load(tmp_path / "part" / "checkpoint.pt", weights_only=True)
     ckpt["config"]["epochs"] = 2  # the same run, asked to go on to 2 epochs
     torch.save(ckpt, tmp_path / "part" / "checkpoint.pt")
     resumed = train_cbc(part, progress=False)
-    a, b = torch.load(whole, weights_only=False), torch.load(resumed, weights_only=False)
+    a, b = torch.load(whole, weights_only=True), torch.load(resumed, weights_only=True)
     assert a["step"] == b["step"]
     for k, v in a["policy"].items():
         assert torch.equal(v, b["policy"][k]), k
@@ -182,7 +182,7 @@ def test_cosine_schedule_decays_to_zero_and_resumes_exactly(data, tmp_path, monk
     with pytest.raises(KeyboardInterrupt):
         train_cbc(part, progress=False)
     monkeypatch.setattr(torch, "save", real_save)
-    a, b = torch.load(whole, weights_only=False), torch.load(train_cbc(part, progress=False), weights_only=False)
+    a, b = torch.load(whole, weights_only=True), torch.load(train_cbc(part, progress=False), weights_only=True)
     assert a["step"] == b["step"] and b["scheduler"]["last_epoch"] == b["step"]
     for k, v in a["policy"].items():
         assert torch.equal(v, b["policy"][k]), k

@@ -13,6 +13,15 @@ def build_parser() -> argparse.ArgumentParser:
     from nlgoals import demo
 
     demo.add_arguments(sub.add_parser("demo", help=demo.__doc__.splitlines()[0], description=demo.__doc__))
+    from nlgoals import checkpoint
+
+    checkpoint.add_arguments(
+        sub.add_parser(
+            "convert-checkpoint",
+            help="rewrite a checkpoint from before safe loading (once, for a file you trust)",
+            description=checkpoint.__doc__,
+        )
+    )
     from nlgoals.train import babyai as train_babyai
 
     train_babyai.add_arguments(

@@ -36,6 +36,7 @@ import torch
 
 import nlgoals_rs
 from nlgoals.atomic import write_atomically
+from nlgoals.checkpoint import read_checkpoint
 from nlgoals.config import extend, load_preset
 from nlgoals.eval.confound import Confound
 from nlgoals.eval.gmg import GMGEvalConfig, RolloutProtocol, Suite
@@ -221,7 +222,7 @@ def _train_policy(exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path,
     )
     ckpt = run_dir / "checkpoint.pt"
     if ckpt.exists():
-        saved = torch.load(ckpt, map_location="cpu", weights_only=False)
+        saved = read_checkpoint(ckpt, "policy checkpoint", "epoch")
         if saved["epoch"] >= cfg.epochs or (cfg.max_steps is not None and saved["step"] >= cfg.max_steps):
             # Finished; train_cbc still checks it was this configuration and this CLIPT (or refuses).
             return train_cbc(cfg, progress=False)

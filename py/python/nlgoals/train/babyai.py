@@ -30,6 +30,7 @@ import torch
 from torch.utils.data import DataLoader
 from tqdm import tqdm
 
+from nlgoals.checkpoint import generator_state, restore_generator
 from nlgoals.config import from_dict
 from nlgoals.data import EpisodeDataset, cached_features, collate
 from nlgoals.models import CBCPolicy, PolicyConfig, pack_targets, rcbc_spec
@@ -366,7 +367,7 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
         epoch, step = ckpt["epoch"], ckpt["step"]
         history = ckpt.get("validation", [])
         torch.set_rng_state(ckpt["torch_rng"])
-        coin = ckpt["coin_rng"]
+        coin = restore_generator(ckpt["coin_rng"])
     validation = Validation(config, len(tasks), goals) if rank == 0 and config.val_episodes > 0 else None
     if validation is not None and step == 0:
         (out / "val.csv").unlink(missing_ok=True)
@@ -459,7 +460,7 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                 step=step,
                 epoch_loss=float(np.mean(losses)) if losses else None,
                 torch_rng=torch.get_rng_state(),
-                coin_rng=coin,
+                coin_rng=generator_state(coin),
                 tasks=tasks,
                 clipt=goals.clipt_ckpt if goals is not None else None,
                 clipt_sha256=sha,

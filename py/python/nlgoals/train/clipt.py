@@ -151,7 +151,7 @@ def _train(config: CLIPTTrainConfig, features: Features, backbone_ref: dict, pro
     config = dataclasses.replace(config, clipt=clipt_cfg)
     ckpt_path = out / "clipt.pt"
     if ckpt_path.exists():
-        saved = torch.load(ckpt_path, map_location="cpu", weights_only=False)
+        saved = read_kind(ckpt_path, "CLIPT checkpoint", ("clipt",))
         if saved.get("finished") and saved["config"] == _config_dict(config) and saved["digest"] == features.digest:
             return ckpt_path
     torch.manual_seed(config.seed)

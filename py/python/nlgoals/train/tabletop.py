@@ -27,6 +27,7 @@ from torch.nn import functional
 from tqdm import tqdm
 
 from nlgoals.atomic import write_atomically
+from nlgoals.checkpoint import generator_state, restore_generator
 from nlgoals.config import from_dict
 from nlgoals.data.tabletop import (
     PROPRIO_INDICES,
@@ -236,7 +237,7 @@ def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, prog
         torch.set_rng_state(ckpt["torch_rng"])
         if device.type == "cuda" and ckpt.get("cuda_rng") is not None:
             torch.cuda.set_rng_state(ckpt["cuda_rng"], device)
-        rng = ckpt["window_rng"]
+        rng = restore_generator(ckpt["window_rng"])
     bf16 = use_bf16(config.precision, device)
     (out / "config.json").write_text(json.dumps(dataclasses.asdict(config), indent=2) + "\n")
     header = ["split", "epoch", "step", "loss", *ACTION_METRICS, "frames_per_s", "goal_gain"]
@@ -300,7 +301,7 @@ def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, prog
                 val_loss=val_loss,
                 torch_rng=torch.get_rng_state(),
                 cuda_rng=torch.cuda.get_rng_state(device) if device.type == "cuda" else None,
-                window_rng=rng,
+                window_rng=generator_state(rng),
                 proprio_stats=normaliser.state(),
                 clipt=goals.clipt_ckpt,
                 clipt_sha256=goals.sha256,
