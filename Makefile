@@ -78,13 +78,13 @@ bench-quick: develop
 lint: setup
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets --release -- -D warnings
-	$(BIN)/ruff check py tests bench
-	$(BIN)/ruff format --check py tests bench
+	$(BIN)/ruff check py tests bench crates/fuzz
+	$(BIN)/ruff format --check py tests bench crates/fuzz
 
 fmt: setup
 	cargo fmt --all
-	$(BIN)/ruff format py tests bench
-	$(BIN)/ruff check --fix py tests bench
+	$(BIN)/ruff format py tests bench crates/fuzz
+	$(BIN)/ruff check --fix py tests bench crates/fuzz
 
 clean:
 	rm -rf $(VENV) target results

@@ -11,7 +11,7 @@ pub struct ChunkBuffer {
 }
 
 /// Little-endian reads that fail with a message instead of panicking.
-pub(super) fn le<const N: usize>(b: &[u8], at: usize) -> Result<[u8; N], String> {
+pub fn le<const N: usize>(b: &[u8], at: usize) -> Result<[u8; N], String> {
     b.get(at..at + N).map(|s| s.try_into().expect("N bytes")).ok_or_else(|| "record truncated".to_string())
 }
 
@@ -76,7 +76,7 @@ impl ChunkBuffer {
 }
 
 /// The MCAP record at the start of `bytes`: (opcode, body, what follows), its length checked.
-pub(super) fn record(bytes: &[u8]) -> Result<(u8, &[u8], &[u8]), String> {
+pub fn record(bytes: &[u8]) -> Result<(u8, &[u8], &[u8]), String> {
     let len = u64::from_le_bytes(le(bytes, 1)?);
     let rest = &bytes[9..];
     if (rest.len() as u64) < len {
@@ -87,7 +87,7 @@ pub(super) fn record(bytes: &[u8]) -> Result<(u8, &[u8], &[u8]), String> {
 }
 
 /// The data of the first message on `channel` among chunk `records`.
-pub(super) fn message_on(mut records: &[u8], channel: u16) -> Result<&[u8], String> {
+pub fn message_on(mut records: &[u8], channel: u16) -> Result<&[u8], String> {
     while !records.is_empty() {
         let (op, body, after) = record(records)?;
         if op == mcap::records::op::MESSAGE && u16::from_le_bytes(le(body, 0)?) == channel {
