@@ -98,3 +98,59 @@ pub fn message_on(mut records: &[u8], channel: u16) -> Result<&[u8], String> {
     }
     Err(format!("chunk holds no {EPISODE_TOPIC} message"))
 }
+
+/// The data of the attachment record at `offset` (`length` bytes, as its summary index says), its
+/// sizes bounds-checked and its CRC verified. Our own parser: `mcap::read::attachment` panics on
+/// a record shorter than its header claims, and on an offset + length that overflows.
+pub fn attachment_data(file: &[u8], offset: u64, length: u64) -> Result<&[u8], String> {
+    let range = offset
+        .checked_add(length)
+        .filter(|&end| end <= file.len() as u64)
+        .map(|end| offset as usize..end as usize);
+    let bytes =
+        range.and_then(|r| file.get(r)).ok_or("the attachment index points past the end of the file")?;
+    let (op, body, after) = record(bytes).map_err(|e| format!("attachment {e}"))?;
+    if op != mcap::records::op::ATTACHMENT || !after.is_empty() {
+        return Err(format!("the attachment index points at opcode {op:#04x}, not one attachment record"));
+    }
+    // log_time u64, create_time u64, name and media_type (u32 length + bytes), data (u64 length +
+    // bytes), crc u32 of everything before it.
+    let mut at = 16;
+    for _ in 0..2 {
+        let n = u32::from_le_bytes(le(body, at)?) as usize;
+        at = at.checked_add(4 + n).filter(|&a| a <= body.len()).ok_or("attachment name truncated")?;
+    }
+    let n = u64::from_le_bytes(le(body, at)?);
+    let start = at + 8;
+    let end = usize::try_from(n).ok().and_then(|n| start.checked_add(n)).filter(|&e| e <= body.len());
+    let end = end.ok_or_else(|| format!("attachment claims {n} bytes of data, the record holds fewer"))?;
+    let crc = u32::from_le_bytes(le(body, end)?);
+    if end + 4 != body.len() {
+        return Err("attachment record has bytes after its CRC".into());
+    }
+    if crc != 0 && crc32fast::hash(&body[..end]) != crc {
+        return Err(format!("attachment CRC mismatch (stored {crc:08x}): the data is corrupted"));
+    }
+    Ok(&body[start..end])
+}
+
+/// Check that the summary section (from `summary_start` to the footer) is a sequence of whole
+/// records and holds no attachment record, before `mcap`'s summary reader parses it (its
+/// attachment parsing panics on a short record).
+pub fn check_summary_records(file: &[u8], summary_start: u64) -> Result<(), String> {
+    // The footer record (opcode, length, 20 bytes) and the closing magic end the file.
+    let footer_at = file.len().checked_sub(8 + 29).ok_or("file too short for a footer")?;
+    if summary_start == 0 {
+        return Ok(());
+    }
+    let start = usize::try_from(summary_start).ok().filter(|&s| s >= 8 && s <= footer_at);
+    let mut records = start.map(|s| &file[s..footer_at]).ok_or("summary_start points outside the file")?;
+    while !records.is_empty() {
+        let (op, _, after) = record(records).map_err(|e| format!("summary {e}"))?;
+        if op == mcap::records::op::ATTACHMENT {
+            return Err("the summary section holds an attachment record".into());
+        }
+        records = after;
+    }
+    Ok(())
+}

@@ -1,7 +1,7 @@
 //! Reading a shard: memory-mapped, checked on opening (complete MCAP, our metadata, an index that
 //! fits the file), records decoded one chunk read each, image streams read by state range.
 
-use super::chunk::{le, message_on, record, ChunkBuffer};
+use super::chunk::{attachment_data, check_summary_records, le, message_on, record, ChunkBuffer};
 use super::format::{
     frame_period, DataError, IndexEntry, ShardMeta, EPISODE_SPAN_NS, EPISODE_TOPIC, INDEX_ATTACHMENT,
     INDEX_ENTRY_BYTES, MAX_EPISODES, MAX_EPISODE_LENGTH, METADATA_NAME,
@@ -40,11 +40,14 @@ impl Shard {
         // SAFETY: shards are written once (atomically) and never modified in place.
         let map = unsafe { memmap2::Mmap::map(&file) }.map_err(|e| err(None, format!("cannot map: {e}")))?;
         let len = map.len() as u64;
-        mcap::read::footer(&map).map_err(|e| {
+        let footer = mcap::read::footer(&map).map_err(|e| {
             err(
                 Some(len),
                 format!("not a complete MCAP file ({e}); {len} bytes, the footer is missing: truncated?"),
             )
+        })?;
+        check_summary_records(&map, footer.summary_start).map_err(|e| {
+            err(Some(footer.summary_start), format!("the summary section is unreadable ({e})"))
         })?;
         let summary = Summary::read(&map)
             .map_err(|e| err(None, format!("the summary section is unreadable ({e})")))?
@@ -53,6 +56,13 @@ impl Shard {
             summary.metadata_indexes.iter().find(|m| m.name == METADATA_NAME).ok_or_else(|| {
                 err(None, format!("no `{METADATA_NAME}` metadata record: not an nlgoals shard"))
             })?;
+        // `mcap::read::metadata` slices `offset..offset + length` unchecked.
+        if meta_index.offset.checked_add(meta_index.length).is_none_or(|end| end > len) {
+            return Err(err(
+                Some(meta_index.offset),
+                "the metadata index points past the end of the file".into(),
+            ));
+        }
         let record = mcap::read::metadata(&map, meta_index)
             .map_err(|e| err(Some(meta_index.offset), format!("metadata record unreadable ({e})")))?;
         let meta = ShardMeta::from_map(path, &record.metadata)?;
@@ -61,9 +71,8 @@ impl Shard {
             .iter()
             .find(|a| a.name == INDEX_ATTACHMENT)
             .ok_or_else(|| err(None, format!("no `{INDEX_ATTACHMENT}` attachment")))?;
-        let attachment = mcap::read::attachment(&map, at_index)
+        let data = attachment_data(&map, at_index.offset, at_index.length)
             .map_err(|e| err(Some(at_index.offset), format!("episode index unreadable ({e})")))?;
-        let data = &attachment.data;
         let want = meta.episodes.checked_mul(INDEX_ENTRY_BYTES as u64);
         if want != Some(data.len() as u64) {
             return Err(err(
