@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import os
 import re
 from pathlib import Path
 
@@ -110,7 +111,9 @@ FUNCTIONS = {
     "GridEnv.from_encoding": nlgoals_rs.GridEnv.from_encoding,
 }
 
-CHEAP = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# 150 draws per callable in the suite; NLGOALS_HOSTILE_EXAMPLES=N for a long campaign (docs/reliability.md).
+EXAMPLES = int(os.environ.get("NLGOALS_HOSTILE_EXAMPLES", "150"))
+CHEAP = settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 @pytest.mark.parametrize("name", sorted(FUNCTIONS))
@@ -228,7 +231,7 @@ GEN_VALUES = ["-1", "0", "1", "2", "18446744073709551616", "nan", "x", "", "key:
               "BabyAI-GoToLocal-v0", "Custom-GoToColorR-v0", "tabletop-play", "babyai-small", "rgb_static"]  # fmt: skip
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=max(60, EXAMPLES // 3), deadline=None)
 @given(data=st.data())
 def test_gen_dataset_refuses_hostile_flags_without_panicking(tmp_path_factory, data):
     out = tmp_path_factory.mktemp("gen") / "ds"

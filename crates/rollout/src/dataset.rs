@@ -524,6 +524,9 @@ pub fn finalize(out: &Path) -> Result<Manifest, GenError> {
     let (crate_version, git_revision) = generator.unwrap_or_default();
     let statistics = match &config.world {
         World::BabyAi(_) => None,
+        // No training states, no statistics (min/max of nothing would be infinite, which JSON
+        // cannot hold).
+        World::Tabletop(_) if config.train_episodes == 0 => None,
         World::Tabletop(_) => {
             let files: Vec<PathBuf> = splits
                 .get("train")

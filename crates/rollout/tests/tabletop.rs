@@ -179,3 +179,14 @@ fn bad_tabletop_settings_name_their_field() {
     assert!(err("--preset tabletop-play --action-noise 2").contains("tabletop.action_noise"));
     assert!(err("--preset babyai-small --steps 10").contains("--steps: applies to the tabletop presets only"));
 }
+
+#[test]
+fn a_dataset_without_training_episodes_has_no_statistics_and_opens() {
+    let c = config("tabletop-play", "--episodes 0 --val-episodes 1 --steps 20");
+    let out = std::env::temp_dir().join(format!("rollout-tabletop-val-only-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    generate(&c, &out, 1);
+    let ds = Dataset::open(&out).expect("a val-only dataset opens");
+    assert_eq!(ds.len(), 1);
+    assert!(ds.manifest().expect("manifest").statistics.is_none());
+}
