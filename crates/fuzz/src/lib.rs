@@ -156,7 +156,7 @@ impl Bytes<'_> {
 }
 
 /// A BabyAI level (`data` picks the level, the confound pairs, the decorrelation procedure, the
-/// view size, the step limit, the seed and some actions): built, reset, stepped.
+/// view size, the step limit, the seed and some actions): built, reset, stepped, the bot asked.
 pub fn level_options(data: &[u8]) {
     let mut b = Bytes(data);
     let ids = level_ids();
@@ -179,9 +179,18 @@ pub fn level_options(data: &[u8]) {
     if env.reset(Some(&seed), None).is_err() {
         return;
     }
+    // Random actions (7 is not one: then the bot's advice is taken), so the bot replans from
+    // states its own play would not reach.
     for _ in 0..16 {
-        if let Some(a) = gridworld::Action::from_index(b.u8() as i64 % 8) {
-            let _ = env.step(a);
+        let a = match gridworld::Action::from_index(b.u8() as i64 % 8) {
+            Some(a) => a,
+            None => match env.bot_action() {
+                Ok(a) => a,
+                Err(_) => continue,
+            },
+        };
+        if env.step(a).is_err() {
+            return;
         }
     }
 }
