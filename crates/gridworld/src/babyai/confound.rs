@@ -173,6 +173,27 @@ impl Confound {
         Ok(drawn)
     }
 
+    /// Every colour [`Confound::fix_color`] can give an object of `kind` drawn from `palette`.
+    pub fn colors_for<'a>(
+        &'a self,
+        kind: ObjectType,
+        palette: &'a [Color],
+    ) -> impl Iterator<Item = Color> + 'a {
+        let paired = self.pairs.iter().find(|&&(t, _)| t == kind).map(|&(_, c)| c);
+        palette.iter().copied().filter(move |&c| {
+            if self.pairs.is_empty() {
+                true
+            } else if self.decorrelate {
+                // A drawn pair colour is redrawn from the others (a type has at most one pair).
+                !self.pairs.contains(&(kind, c))
+            } else if let Some(p) = paired {
+                c == p
+            } else {
+                !self.pairs.iter().any(|&(_, pc)| pc == c)
+            }
+        })
+    }
+
     /// The type a new object of `color` gets, given the type just drawn for it from `types`; an
     /// `Err` rejects the attempt when no type of `types` may have `color` (e.g. every type is paired
     /// with another colour).
@@ -642,6 +663,36 @@ mod tests {
         let door = Confound::new(vec![(ObjectType::Door, Color::Red)], true).expect("valid");
         let mut env = level("Custom-GoToColorR-v0", door);
         assert!(env.reset(Some(&[0]), None).is_err());
+    }
+
+    #[test]
+    fn colors_for_is_what_fix_color_gives() {
+        let pairs = [(ObjectType::Key, Color::Red), (ObjectType::Ball, Color::Blue)];
+        for decorrelate in [false, true] {
+            let c = confound(&pairs, decorrelate, Decorrelation::Reject);
+            let mut rng = NpRandom::from_seed_words(&[1]);
+            for kind in [ObjectType::Key, ObjectType::Ball, ObjectType::Box] {
+                let want: Vec<Color> = c.colors_for(kind, &Color::NAMES_SORTED).collect();
+                let mut seen = std::collections::BTreeSet::new();
+                for _ in 0..400 {
+                    let drawn = rng.rand_elem(&Color::NAMES_SORTED);
+                    seen.insert(
+                        c.fix_color(kind, drawn, &Color::NAMES_SORTED, &mut rng).expect("allowed").index(),
+                    );
+                }
+                let want: std::collections::BTreeSet<u8> = want.iter().map(|c| c.index()).collect();
+                assert_eq!(seen, want, "{kind:?}, decorrelate={decorrelate}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_confound_that_leaves_too_few_unique_objects_rejects_instead_of_hanging() {
+        // MoveTwoAcross S8N9 needs 18 unique distractors; without purple keys only 17 exist.
+        let c = Confound::new(vec![(ObjectType::Key, Color::Purple)], true).expect("valid");
+        let mut env = level("BabyAI-MoveTwoAcrossS8N9-v0", c.with_decorrelation(Decorrelation::Reject));
+        let err = env.reset(Some(&[2]), None).expect_err("infeasible");
+        assert!(err.to_string().contains("no unique object to add"), "{err}");
     }
 
     #[test]

@@ -445,6 +445,16 @@ impl<'a> Gen<'a> {
             let kind = self.rng.rand_elem(&DISTRACTOR_KINDS);
             let color = self.confound.fix_color(kind, color, &Color::NAMES_SORTED, self.rng)?;
             if all_unique && existing.contains(&(kind, color)) {
+                // Minigrid redraws until it finds a new pair; a confound can leave none (it
+                // removes colours), and then redrawing would never end.
+                let left = DISTRACTOR_KINDS.iter().any(|&k| {
+                    self.confound.colors_for(k, &Color::NAMES_SORTED).any(|c| !existing.contains(&(k, c)))
+                });
+                if !left {
+                    return Err(GenError::Reject(
+                        "add_distractors: the confound leaves no unique object to add",
+                    ));
+                }
                 continue;
             }
             let ri = i.unwrap_or_else(|| self.rng.rand_int(0, self.num_cols as i64) as usize);
