@@ -5,15 +5,22 @@
 use fuzz_targets::{target, TARGETS};
 use std::path::PathBuf;
 
-/// The corpus of `name`: every file under `corpus/<name>/`, sorted.
-fn corpus(name: &str) -> Vec<Vec<u8>> {
+/// The corpus of `name`: every file under `corpus/<name>/`, sorted, with whether to mutate it
+/// (not a `hang-*` file: a former hang now takes its full rejection budget, about a second).
+fn corpus(name: &str) -> Vec<(Vec<u8>, bool)> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("corpus").join(name);
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
         .map(|e| e.unwrap().path())
         .collect();
     files.sort();
-    files.iter().map(|f| std::fs::read(f).unwrap()).collect()
+    files
+        .iter()
+        .map(|f| {
+            let hang = f.file_name().is_some_and(|n| n.to_string_lossy().starts_with("hang-"));
+            (std::fs::read(f).unwrap(), !hang)
+        })
+        .collect()
 }
 
 /// A small xorshift stream: the same mutations on every run.
@@ -70,10 +77,10 @@ fn every_target_has_a_corpus_and_survives_it_and_its_mutations() {
         let files = corpus(name);
         assert!(!files.is_empty(), "corpus/{name} is empty");
         let mut s = Stream(0x9e37_79b9_7f4a_7c15);
-        for (k, seed) in files.iter().enumerate() {
+        for (k, (seed, mutate_it)) in files.iter().enumerate() {
             run(seed);
-            let other = &files[(k + 1) % files.len()];
-            for _ in 0..mutations(name) {
+            let other = &files[(k + 1) % files.len()].0;
+            for _ in 0..if *mutate_it { mutations(name) } else { 0 } {
                 run(&mutate(seed, other, &mut s));
             }
         }
