@@ -10,13 +10,17 @@ seconds=${2:-600}
 jobs=${3:-1}
 cargo afl build --release --quiet --bin "$target"
 out=../../../target/afl/$target
-mkdir -p "$out"
+seeds=../../../target/afl/$target-seeds
+mkdir -p "$out" "$seeds"
+# A former hang (hang-*) now takes its whole rejection budget, over AFL's per-input limit: the
+# corpus test replays it, AFL starts without it.
+find ../corpus/"$target" -type f ! -name 'hang-*' -exec cp {} "$seeds"/ \;
 export AFL_SKIP_CPUFREQ=1 AFL_NO_UI=1 AFL_I_DONT_CARE_ABOUT_MISSING_CRASHES=1 AFL_NO_AFFINITY=1
 bin=target/release/$target
 for j in $(seq 2 "$jobs"); do
-    cargo afl fuzz -S "s$j" -V "$seconds" -i ../corpus/"$target" -o "$out" "$bin" > "$out/s$j.log" 2>&1 &
+    cargo afl fuzz -S "s$j" -V "$seconds" -i "$seeds" -o "$out" "$bin" > "$out/s$j.log" 2>&1 &
 done
-cargo afl fuzz -M main -V "$seconds" -i ../corpus/"$target" -o "$out" "$bin" > "$out/main.log" 2>&1 || true
+cargo afl fuzz -M main -V "$seconds" -i "$seeds" -o "$out" "$bin" > "$out/main.log" 2>&1 || true
 wait
 for d in "$out"/*/; do
     [ -f "$d/fuzzer_stats" ] || continue
