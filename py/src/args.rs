@@ -81,10 +81,16 @@ impl<'py> FromPyObject<'_, 'py> for Int {
         // PyO3 prefixes the argument's name to this TypeError.
         let i = as_index(&obj, "")
             .map_err(|_| PyTypeError::new_err(format!("expected an int, got {}", repr(&obj))))?;
-        Ok(match (i.extract::<i128>(), i.extract::<u128>()) {
-            (Ok(v), _) => Int::Value(v),
-            (_, Ok(v)) => Int::Wide(v),
-            _ => Int::Huge(i.to_string()),
+        // i64 first: one C call. The 128-bit conversions go through Python under the stable ABI.
+        if let Ok(v) = i.extract::<i64>() {
+            return Ok(Int::Value(v as i128));
+        }
+        Ok(match i.extract::<i128>() {
+            Ok(v) => Int::Value(v),
+            Err(_) => match i.extract::<u128>() {
+                Ok(v) => Int::Wide(v),
+                Err(_) => Int::Huge(i.to_string()),
+            },
         })
     }
 }

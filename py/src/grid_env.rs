@@ -9,7 +9,7 @@ use gridworld::babyai::BabyAiEnv;
 use gridworld::grid::decode_object;
 use gridworld::{Action, EnvConfig, EnvError, GridEnv, ObjId, WorldState};
 use numpy::ndarray::{Array1, Array2, Array3};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyIndexError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -44,6 +44,7 @@ fn cells_in<'py>(dict: Option<&Bound<'py, PyDict>>, what: &str) -> PyResult<Vec<
     }
     Ok(out)
 }
+
 /// `(rewards, terminated, truncated)` returned by `GridEnv.step_many`.
 type StepArrays<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<bool>>, Bound<'py, PyArray1<bool>>);
 
@@ -153,12 +154,13 @@ impl PyGridEnv {
         let agent_dir = agent_dir.get("agent_dir")?;
         let max_steps = max_steps.get("max_steps")?;
         let agent_view_size = agent_view_size.get("agent_view_size")?;
-        let encoding: PyReadonlyArrayDyn<'_, u8> = encoding.extract().map_err(|_| {
+        let encoding = encoding.cast::<PyArrayDyn<u8>>().map_err(|_| {
             let got = describe_array(encoding);
             PyTypeError::new_err(format!(
                 "encoding must be a uint8 numpy array of shape (width, height, 3), got {got}"
             ))
         })?;
+        let encoding = read(encoding, "encoding")?;
         let shape = encoding.shape();
         if shape.len() != 3 || shape[2] != 3 {
             return Err(PyValueError::new_err(format!(

@@ -22,6 +22,8 @@ for j in $(seq 2 "$jobs"); do
 done
 cargo afl fuzz -M main -V "$seconds" -i "$seeds" -o "$out" "$bin" > "$out/main.log" 2>&1 || true
 wait
+# Each fuzzed process leaves its scratch folder (a persistent-mode process is restarted often).
+rm -rf "${TMPDIR:-/tmp}"/nlgoals-fuzz-*
 for d in "$out"/*/; do
     [ -f "$d/fuzzer_stats" ] || continue
     grep -E "^(execs_done|run_time|saved_crashes|saved_hangs|corpus_count|bitmap_cvg) " "$d/fuzzer_stats" | tr -s ' ' | paste -sd' ' | sed "s|^|$(basename "$d"): |"

@@ -43,6 +43,17 @@ fn scratch(what: &str) -> PathBuf {
     dir
 }
 
+/// Remove this process's scratch folders (the targets' temporary files and small dataset).
+pub fn remove_scratch() {
+    let prefix = format!("nlgoals-fuzz-{}-", std::process::id());
+    let Ok(entries) = std::fs::read_dir(std::env::temp_dir()) else { return };
+    for e in entries.flatten() {
+        if e.file_name().to_string_lossy().starts_with(&prefix) {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
+}
+
 /// A shard file (`data`), opened and read through: metadata, every episode, every image stream.
 pub fn shard(data: &[u8]) {
     let path = scratch("shard").join("input.mcap");

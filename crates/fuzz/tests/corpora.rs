@@ -2,7 +2,7 @@
 //! corpus, then a few hundred deterministic mutations of each (bit flips, byte edits, cuts,
 //! splices), must run without a panic. The long runs are AFL++'s (docs/reliability.md).
 
-use fuzz_targets::{target, TARGETS};
+use fuzz_targets::{remove_scratch, target, TARGETS};
 use std::path::PathBuf;
 
 /// The corpus of `name`: every file under `corpus/<name>/`, sorted, with whether to mutate it
@@ -86,4 +86,5 @@ fn every_target_has_a_corpus_and_survives_it_and_its_mutations() {
         }
     }
     assert!(target("shard").is_some() && target("nope").is_none());
+    remove_scratch();
 }

@@ -55,7 +55,9 @@ def read_checkpoint(path: str | os.PathLike, what: str, key: str) -> dict:
     except FileNotFoundError:
         raise FileNotFoundError(f"{what} {path} does not exist") from None
     except pickle.UnpicklingError as e:
-        if "Weights only load failed" in str(e):
+        # A pickle that names a class or function: something a safe load will not build. Any other
+        # failure (bytes that are no pickle at all) is an unreadable file.
+        if "Weights only load failed" in str(e) and "Unsupported global" in str(e):
             first = next((ln.strip() for ln in str(e).splitlines() if "Unsupported" in ln), str(e).splitlines()[0])
             raise UnsafeCheckpointError(
                 f"{path} holds Python objects that a safe load refuses ({first}). A checkpoint from this "
