@@ -67,6 +67,16 @@ def build_parser() -> argparse.ArgumentParser:
             description=train_tabletop.__doc__,
         )
     )
+    from nlgoals.data import calvin_export
+
+    calvin_export.add_arguments(
+        sub.add_parser(
+            "export-calvin",
+            help="write a tabletop dataset in CALVIN's on-disk layout (training/, validation/)",
+            description=calvin_export.__doc__,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+    )
     evaluate = sub.add_parser("eval", help="evaluate a trained policy").add_subparsers(dest="protocol", required=True)
     from nlgoals.eval import tabletop as eval_tabletop
 

@@ -3,10 +3,15 @@ CALVIN's 8-D proprio, relative actions, play windows for GCBC and language windo
 
 CPU training cannot afford decoding 200 x 200 frames for every window it draws, so a split is
 decoded once, resized (by area averaging, as evaluation resizes the env's frames) and kept in
-memory as arrays, cached as ``.npy`` beside the run. Windows are then index arithmetic."""
+memory as arrays, cached as ``.npy`` beside the run. Windows are then index arithmetic.
+
+Every reader here takes our shards or a CALVIN-format directory (``nlgoals.data.calvin``;
+``open_dataset`` picks by what the path holds): CALVIN's play episodes stand for a play dataset's
+and its language windows for a language dataset's."""
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 from dataclasses import dataclass
@@ -32,6 +37,31 @@ CAMERA = "rgb_static"
 SPLITS = {"train": 0, "val": 1}
 
 
+def open_dataset(path: str | os.PathLike, view: str = "play"):
+    """``nlgoals_rs.TabletopDataset`` of our shards, or for a CALVIN directory (``training/`` or
+    ``validation/`` with ``ep_start_end_ids.npy``, or such a split directory) a
+    ``nlgoals.data.calvin.CalvinDataset`` with the same surface, as its play episodes (``view="play"``)
+    or its language windows (``"lang"``). CALVIN directories are opened once per process and view
+    (opening lists every frame file) until the directory changes."""
+    from nlgoals.data.calvin import is_calvin_dir
+
+    if not is_calvin_dir(path):
+        return nlgoals_rs.TabletopDataset(path)
+    p = Path(path).resolve()
+    dirs = [p, p / "training", p / "validation"]
+    stamp = tuple(
+        (d.stat().st_mtime_ns, d.stat().st_size) for d in [*dirs, *(d / "lang_annotations" for d in dirs)] if d.exists()
+    )
+    return _open_calvin(str(p), view, stamp)
+
+
+@functools.lru_cache(maxsize=8)
+def _open_calvin(path: str, view: str, stamp: tuple):
+    from nlgoals.data.calvin import CalvinDataset
+
+    return CalvinDataset(path, view)
+
+
 def resize(frames, size: int) -> torch.Tensor:
     """uint8 (N, H, W, 3) -> uint8 (N, size, size, 3) by area averaging, rounded."""
     x = torch.as_tensor(frames)
@@ -55,8 +85,15 @@ class ProprioNormaliser:
 
     @classmethod
     def from_dataset(cls, path: str | os.PathLike) -> ProprioNormaliser:
-        """From ``manifest.json``'s ``statistics.robot_obs`` (written by ``gen-dataset``)."""
-        manifest = nlgoals_rs.TabletopDataset(path).manifest
+        """From ``manifest.json``'s ``statistics.robot_obs`` (written by ``gen-dataset``), or a CALVIN
+        directory's ``training/statistics.yaml``."""
+        ds = open_dataset(path)
+        if not isinstance(ds, nlgoals_rs.TabletopDataset):
+            stats = (ds.statistics or {}).get("robot_obs")
+            if stats is None:
+                raise ValueError(f"{ds.statistics_path}: no robot_obs NormalizeVector statistics (mean, std)")
+            return cls(stats["mean"], stats["std"])
+        manifest = ds.manifest
         try:
             stats = manifest["statistics"]["robot_obs"]
             return cls(stats["mean"], stats["std"])
@@ -73,7 +110,11 @@ class ProprioNormaliser:
         return {"mean": self.mean.tolist(), "std": self.std.tolist()}
 
 
-def _digest(path: str | os.PathLike) -> str:
+def _digest(path: str | os.PathLike, view: str = "play") -> str:
+    from nlgoals.data.calvin import is_calvin_dir
+
+    if is_calvin_dir(path):
+        return f"calvin-{open_dataset(path, view).digest()}"
     return hashlib.sha256((Path(path) / "manifest.json").read_bytes()).hexdigest()[:12]
 
 
@@ -87,14 +128,14 @@ def _cached_array(path: Path, compute) -> np.ndarray:
 
 
 class ShardFrames:
-    """A play split's frames at one size, decoded from the shards on demand (for datasets too big
-    to hold decoded, e.g. CALVIN-sized play at 224 px: ~100 GB). Indexed like the in-memory array
-    with row ids (B, T) of windows; windows are decoded in parallel threads (the decoder releases
-    the GIL)."""
+    """A play split's frames at one size, decoded from the shards (or a CALVIN directory's frame
+    files) on demand, for datasets too big to hold decoded, e.g. CALVIN-sized play at 224 px:
+    ~100 GB. Indexed like the in-memory array with row ids (B, T) of windows; windows are decoded
+    in parallel threads (the decoders release the GIL)."""
 
     def __init__(self, path: str | os.PathLike, ids: np.ndarray, starts: np.ndarray, counts: np.ndarray, size: int):
         self.ids, self.starts, self.counts, self.size = ids, starts, counts, size
-        self.ds = nlgoals_rs.TabletopDataset(path)
+        self.ds = open_dataset(path, "play")
         self.threads = os.cpu_count() or 1
 
     def _window(self, rows: np.ndarray) -> np.ndarray:
@@ -156,7 +197,7 @@ def load_play(
     ``cache_dir`` (``in_memory``), or read from the shards as windows are drawn."""
     if split not in SPLITS:
         raise ValueError(f"split must be one of {sorted(SPLITS)}, got {split!r}")
-    ds = nlgoals_rs.TabletopDataset(path)
+    ds = open_dataset(path, "play")
     if CAMERA not in ds.cameras:
         raise ValueError(f"{path}: the dataset stores no {CAMERA} frames (cameras: {ds.cameras})")
     info = ds.info()
@@ -237,7 +278,7 @@ def encode_windows(
     backbone, path: str | os.PathLike, *, frame_size: int, progress: bool = True
 ) -> dict[str, np.ndarray]:
     """Backbone features of every language episode's first frame, last frame and instruction."""
-    ds = nlgoals_rs.TabletopDataset(path)
+    ds = open_dataset(path, "lang")
     if CAMERA not in ds.cameras:
         raise ValueError(f"{path}: the dataset stores no {CAMERA} frames (cameras: {ds.cameras})")
     info = ds.info()
@@ -265,7 +306,7 @@ def window_features(backbone, path: str | os.PathLike, cache_dir: str | os.PathL
     """``encode_windows`` as ``nlgoals.features.Features``, cached under the dataset's and
     backbone's digests."""
     digest = backbone_digest(backbone)
-    file = Path(cache_dir) / f"windows-{_digest(path)}-{digest}-{frame_size}.npz"
+    file = Path(cache_dir) / f"windows-{_digest(path, 'lang')}-{digest}-{frame_size}.npz"
 
     def compute() -> Features:
         arrays = encode_windows(backbone, path, frame_size=frame_size, progress=progress)
@@ -277,7 +318,7 @@ def window_features(backbone, path: str | os.PathLike, cache_dir: str | os.PathL
 def goal_pairs(path: str | os.PathLike, split: str, frame_size: int) -> tuple[np.ndarray, list[str]]:
     """(last frames uint8 (N, S, S, 3), instructions) of a language dataset's ``split``: the
     backbone's pre-training pairs."""
-    ds = nlgoals_rs.TabletopDataset(path)
+    ds = open_dataset(path, "lang")
     info = ds.info()
     ids = np.flatnonzero(info["split"] == SPLITS[split])
     frames = np.empty((len(ids), frame_size, frame_size, 3), np.uint8)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from nlgoals.backbones import Backbone
 from nlgoals.data.babyai import episode_features
+from nlgoals.data.calvin import is_calvin_dir
 from nlgoals.data.tabletop import window_features
 from nlgoals.features import Features
 from nlgoals.reproducibility import pinned_threads
@@ -22,7 +23,10 @@ WORLDS = ("babyai", "tabletop")
 
 
 def world_of(data: str | os.PathLike) -> str:
-    """``"tabletop"`` when ``data``'s manifest config names the tabletop world, else ``"babyai"``."""
+    """``"tabletop"`` when ``data``'s manifest config names the tabletop world or ``data`` is a CALVIN
+    directory (``nlgoals.data.calvin``), else ``"babyai"``."""
+    if is_calvin_dir(data):
+        return "tabletop"
     manifest = Path(data) / "manifest.json"
     if not manifest.exists():
         return "babyai"

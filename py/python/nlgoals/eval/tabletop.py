@@ -28,7 +28,7 @@ import torch
 from tqdm import tqdm
 
 import nlgoals_rs
-from nlgoals.data.tabletop import CAMERA, SPLITS, ProprioNormaliser, resize
+from nlgoals.data.tabletop import CAMERA, SPLITS, ProprioNormaliser, open_dataset, resize
 
 MODALITIES = ("textual", "visual", "random")
 
@@ -58,7 +58,8 @@ class TabletopProtocol:
 class TabletopEvalConfig(TabletopProtocol):
     """One single-task evaluation: the protocol, the starts' dataset and what makes the goals."""
 
-    #: Language dataset (``gen-dataset --preset tabletop-lang``) whose windows give the starts.
+    #: Language dataset (``gen-dataset --preset tabletop-lang``, or a CALVIN directory: its
+    #: ``auto_lang_ann`` windows) whose windows give the starts.
     data: str
     modality: str = "textual"
     #: Another CLIPT checkpoint to make the goals (the thesis' CLIPT-1P textual row); None: the policy's.
@@ -250,7 +251,7 @@ def evaluate_tabletop(ckpt_path, config: TabletopEvalConfig, path=None, *, progr
         raise ValueError(f"split must be one of {sorted(SPLITS)}, got {config.split!r}")
     policy, pconfig, clipt, backbone, bb_size, normaliser = load_evaluation_models(ckpt_path, config.clipt)
     goals = Goals(clipt, backbone, config.modality, pconfig.policy.spec_dim, config.seed)
-    ds = nlgoals_rs.TabletopDataset(config.data)
+    ds = open_dataset(config.data, "lang")
     tasks = list(config.tasks or nlgoals_rs.tabletop_tasks())
     picked = start_windows(ds, tasks, config.num_rollouts, config.split)
     rows = [(task, i) for task in tasks for i in picked[task]]
@@ -408,7 +409,9 @@ def plot_per_task(results: dict[str, dict], path) -> None:
 def add_arguments(p) -> None:
     """``nlgoals eval tabletop`` flags."""
     p.add_argument("--policy", required=True, help="tabletop GCBC checkpoint.pt")
-    p.add_argument("--data", required=True, help="tabletop-lang dataset (held-out windows give the starts)")
+    p.add_argument(
+        "--data", required=True, help="tabletop-lang dataset or CALVIN directory (held-out windows give the starts)"
+    )
     p.add_argument("--modality", choices=MODALITIES, default="textual")
     p.add_argument("--num-rollouts", type=int, default=100, help="start states per task (thesis 100)")
     p.add_argument("--max-steps", type=int, default=240)

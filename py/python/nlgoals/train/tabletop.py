@@ -102,7 +102,8 @@ class TabletopGCBCHyperparams(LoopHyperparams):
 class TabletopGCBCConfig(TabletopGCBCHyperparams):
     """One GCBC run on tabletop play data: the hyperparameters, and what it reads and writes."""
 
-    #: Play dataset directory (``gen-dataset --preset tabletop-play`` with ``rgb_static``).
+    #: Play dataset directory (``gen-dataset --preset tabletop-play`` with ``rgb_static``), or a
+    #: CALVIN directory (``training/`` and ``validation/``; ``nlgoals.data.calvin``).
     data: str
     #: The CLIPT checkpoint whose visual head makes the goals (the thesis: CLIPT-2P).
     clipt: str
@@ -339,7 +340,7 @@ def evaluate_windows(
 
 def add_arguments(p) -> None:
     """``nlgoals train-tabletop`` flags."""
-    p.add_argument("--data", required=True, help="tabletop-play dataset directory (with rgb_static)")
+    p.add_argument("--data", required=True, help="tabletop-play dataset or CALVIN directory (with rgb_static)")
     p.add_argument("--clipt", required=True, help="CLIPT checkpoint for the visual goals (thesis: 2P)")
     p.add_argument("--out", required=True, help="run directory (checkpoint.pt, log.csv, config.json)")
     p.add_argument("--frame-size", type=int, default=224, help="policy frame size (thesis 224)")
