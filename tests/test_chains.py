@@ -295,16 +295,18 @@ def run_expert(env: nlgoals_rs.TabletopEnv, state: dict, task: str) -> str:
 
 
 def expert_on_first_tasks(sequences, n: int) -> collections.Counter:
+    """Run the expert on the first tasks of the first ``n`` chains; assert that at least 95% are solved."""
     env = nlgoals_rs.TabletopEnv()
     tally = collections.Counter()
     for state, seq in sequences[:n]:
-        tally[run_expert(env, state, seq[0]), seq[0].startswith("push_")] += 1
+        tally[run_expert(env, state, seq[0]), seq[0].split("_")[0]] += 1
     ok = sum(v for (r, _), v in tally.items() if r == "ok")
     refused = sum(v for (r, _), v in tally.items() if r == "refused")
-    print(f"expert solves {ok}/{n} first tasks, {refused} refused; by (result, is a push): {dict(tally)}")
-    assert ok > 0.75 * n
-    # Apart from pushes (whose expert needs room the fixed table spots may not leave), all succeed.
-    assert tally["refused", False] == 0 and tally["failed", False] <= 0.05 * n
+    print(f"expert solves {ok}/{n} first tasks, {refused} refused; by (result, verb): {dict(tally)}")
+    # CALVIN's fixed table spots are within the push expert's reach (it was not, before: 113 of
+    # the 1000 were pushes it refused), so nothing is refused and at most 5% fail.
+    assert ok >= 0.95 * n, f"{ok} of {n} first tasks solved"
+    assert refused == 0
     return tally
 
 
@@ -314,7 +316,7 @@ def test_the_expert_solves_the_first_tasks_from_physical_starts(sequences):
 
 @pytest.mark.slow
 def test_the_expert_solves_all_1000_first_tasks(sequences):
-    expert_on_first_tasks(sequences, 1000)
+    expert_on_first_tasks(sequences, 1000)  # at least 950
 
 
 def test_blocks_in_the_open_compartment_can_be_lifted():

@@ -10,8 +10,11 @@ use numpy::ndarray::{Array2, Array3, Array4};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{IntoPyDict, PyDict};
+use tabletop::oracle::{tasks_with, ContactSet, Part, Rules};
 use tabletop::render::RgbdImage;
+use tabletop::scene::Block;
+use tabletop::scene::Scene;
 use tabletop::vec_env::{CameraImages, EnvSlot, ImageBuffers, ObservationBuffers, VecEnv};
 use tabletop::{Action, SceneInfo, Task, ROBOT_OBS, SCENE_OBS};
 
@@ -20,6 +23,14 @@ use tabletop::{Action, SceneInfo, Task, ROBOT_OBS, SCENE_OBS};
 const MAX_ENVS: usize = gridworld::babyai::vec_env::MAX_ENVS;
 
 /// A task from its CALVIN name, or a ValueError naming it.
+fn parse_scene(name: &str) -> PyResult<Scene> {
+    Scene::from_name(name).ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "scene must be one of 'A', 'B', 'C', 'D' (CALVIN's scenes), got {name:?}"
+        ))
+    })
+}
+
 fn parse_task(name: &str) -> PyResult<Task> {
     Task::from_name(name).ok_or_else(|| {
         PyValueError::new_err(format!("task: unknown task {name:?}; see nlgoals_rs.tabletop_tasks()"))
@@ -57,19 +68,35 @@ impl Kind {
         }
     }
 
-    fn len(self) -> usize {
+    /// The lengths an action of this kind may have: absolute TCP actions take Euler angles (7)
+    /// or a quaternion (8), as CALVIN's `cartesian_abs`.
+    fn lens(self) -> &'static [usize] {
         match self {
-            Kind::Relative | Kind::Absolute => 7,
-            Kind::JointRelative | Kind::JointAbsolute => 8,
+            Kind::Relative => &[7],
+            Kind::Absolute => &[7, 8],
+            Kind::JointRelative | Kind::JointAbsolute => &[8],
         }
     }
 
-    /// The action; `values` must have [`Kind::len`] entries.
+    /// Checks that an action of `len` entries fits this kind.
+    fn check_len(self, len: usize) -> PyResult<()> {
+        if self.lens().contains(&len) {
+            return Ok(());
+        }
+        let expected = self.lens().iter().map(usize::to_string).collect::<Vec<_>>().join(" or ");
+        Err(PyValueError::new_err(format!(
+            "action has {len} entries; expected {expected} for kind '{}'",
+            self.name()
+        )))
+    }
+
+    /// The action; `values` must have one of [`Kind::lens`] entries.
     fn action(self, values: &[f64]) -> Action {
         let seven = || <[f64; 7]>::try_from(values).expect("length checked");
         let eight = || <[f64; 8]>::try_from(values).expect("length checked");
         match self {
             Kind::Relative => Action::Relative(seven()),
+            Kind::Absolute if values.len() == 8 => Action::AbsoluteQuaternion(eight()),
             Kind::Absolute => Action::Absolute(seven()),
             Kind::JointRelative => Action::JointRelative(eight()),
             Kind::JointAbsolute => Action::JointAbsolute(eight()),
@@ -92,6 +119,13 @@ fn vector(obj: &Bound<'_, PyAny>, field: &str) -> PyResult<Vec<f64>> {
         .cast::<PyArray1<f64>>()
         .map_err(|_| PyValueError::new_err(format!("{field} must be 1-D, got {}", describe_array(&arr))))?;
     Ok(read(arr, field)?.as_array().to_vec())
+}
+
+/// The second dimension of an array-like, if it has one.
+fn columns(obj: &Bound<'_, PyAny>) -> Option<usize> {
+    let arr = as_float_array(obj, "actions").ok()?;
+    let shape = arr.getattr("shape").ok()?.extract::<Vec<usize>>().ok()?;
+    (shape.len() == 2).then(|| shape[1])
 }
 
 /// A `(rows, cols)` float matrix (any array-like), row-major, or an error naming `field`.
@@ -145,8 +179,73 @@ pub struct PySnapshot {
     info: SceneInfo,
 }
 
+/// A contact partner as CALVIN's `(body, link)`: ("robot", link index), ("table", link name),
+/// ("block_red", "base_link"), ("plane", "base_link").
+fn part_pair(part: Part) -> (String, PyLinkName) {
+    match part {
+        Part::Ground => ("plane".into(), PyLinkName::Name("base_link")),
+        Part::Robot(link) => ("robot".into(), PyLinkName::Index(link)),
+        Part::Table(link) => ("table".into(), PyLinkName::Name(link.name())),
+        Part::Block(b) => (format!("block_{}", b.name()), PyLinkName::Name("base_link")),
+    }
+}
+
+/// A link as CALVIN names it: the robot's by PyBullet index, the others by name.
+#[derive(IntoPyObject)]
+enum PyLinkName {
+    Index(u8),
+    Name(&'static str),
+}
+
+fn contact_list(set: ContactSet) -> Vec<(String, PyLinkName)> {
+    set.parts().map(part_pair).collect()
+}
+
 #[pymethods]
 impl PySnapshot {
+    /// CALVIN's `scene_info` layout of this snapshot: `movable_objects` (each block's
+    /// `current_pos`, `current_orn` as quaternion x y z w, `current_lin_vel`, `current_ang_vel`,
+    /// `contacts` as (body, link) pairs), `doors`, `buttons`, `switches`, `lights`, and the
+    /// robot's `contacts`.
+    fn scene_info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let i = &self.info;
+        let d = PyDict::new(py);
+        let movable = PyDict::new(py);
+        for b in Block::ALL {
+            let o = i.block(b);
+            let q = o.orn.quaternion();
+            let m = PyDict::new(py);
+            m.set_item("current_pos", o.pos.as_slice().to_vec())?;
+            m.set_item("current_orn", vec![q.i, q.j, q.k, q.w])?;
+            m.set_item("current_lin_vel", o.lin_vel.as_slice().to_vec())?;
+            m.set_item("current_ang_vel", o.ang_vel.as_slice().to_vec())?;
+            m.set_item("contacts", contact_list(o.contacts))?;
+            movable.set_item(format!("block_{}", b.name()), m)?;
+        }
+        d.set_item("movable_objects", movable)?;
+        let state = |key: &str, value: f64| -> PyResult<Bound<'py, PyDict>> {
+            let s = PyDict::new(py);
+            s.set_item(key, value)?;
+            Ok(s)
+        };
+        let doors = PyDict::new(py);
+        doors.set_item("base__slide", state("current_state", i.slide)?)?;
+        doors.set_item("base__drawer", state("current_state", i.drawer)?)?;
+        d.set_item("doors", doors)?;
+        let button = state("joint_state", i.button)?;
+        button.set_item("logical_state", u8::from(i.led))?;
+        d.set_item("buttons", [("base__button", button)].into_py_dict(py)?)?;
+        let switch = state("joint_state", i.switch)?;
+        switch.set_item("logical_state", u8::from(i.lightbulb))?;
+        d.set_item("switches", [("base__switch", switch)].into_py_dict(py)?)?;
+        let lights = PyDict::new(py);
+        lights.set_item("lightbulb", state("logical_state", f64::from(u8::from(i.lightbulb)))?)?;
+        lights.set_item("led", state("logical_state", f64::from(u8::from(i.led)))?)?;
+        d.set_item("lights", lights)?;
+        d.set_item("robot_contacts", contact_list(i.robot_contacts))?;
+        Ok(d)
+    }
+
     fn __repr__(&self) -> String {
         let i = &self.info;
         format!(
@@ -162,11 +261,12 @@ impl PySnapshot {
 }
 
 /// CALVIN's names of the tasks done from `start` to `end`, in `tabletop_tasks()` order.
-fn task_names(start: &SceneInfo, end: &SceneInfo) -> Vec<&'static str> {
-    tabletop::tasks(start, end).iter().map(Task::name).collect()
+fn task_names(start: &SceneInfo, end: &SceneInfo, strict: bool) -> Vec<&'static str> {
+    let rules = if strict { Rules::STRICT } else { Rules::CALVIN };
+    tasks_with(start, end, &rules).iter().map(Task::name).collect()
 }
 
-/// CALVIN's 34 task names, in the oracle's fixed order.
+/// CALVIN's 34 task names, in the oracle's fixed order (CALVIN's `task_to_id`).
 #[pyfunction]
 pub fn tabletop_tasks() -> Vec<&'static str> {
     Task::ALL.iter().map(|t| t.name()).collect()
@@ -196,10 +296,19 @@ pub struct PyTabletopEnv {
 
 #[pymethods]
 impl PyTabletopEnv {
+    /// `scene`: one of CALVIN's scenes, "A", "B", "C" or "D" (the default; also
+    /// "calvin_scene_A" etc.).
     #[new]
-    #[pyo3(signature = (cameras=false))]
-    fn new(py: Python<'_>, cameras: bool) -> Self {
-        Self { slot: py.detach(|| EnvSlot::new(cameras)) }
+    #[pyo3(signature = (cameras=false, scene="D"))]
+    fn new(py: Python<'_>, cameras: bool, scene: &str) -> PyResult<Self> {
+        let scene = parse_scene(scene)?;
+        Ok(Self { slot: py.detach(|| EnvSlot::in_scene(cameras, scene)) })
+    }
+
+    /// CALVIN's name of the env's scene, e.g. "calvin_scene_D".
+    #[getter]
+    fn scene(&self) -> &'static str {
+        self.slot.env().scene().name()
     }
 
     /// A sampled start (CALVIN's §1.5: mechanisms closed, lights off, the arm at q0, each block on
@@ -253,8 +362,9 @@ impl PyTabletopEnv {
     }
 
     /// One control step (1/30 s). `kind`: `"relative"` (CALVIN's `rel_actions`: Δxyz, Δeuler in
-    /// [-1, 1], scaled by 2 cm / 0.05 rad, and the gripper, > 0 opens), `"absolute"` (TCP position,
-    /// Euler angles, gripper), both 7 entries; `"joint_relative"` / `"joint_absolute"` (seven joint
+    /// [-1, 1], scaled by 2 cm / 0.05 rad, and the gripper, > 0 opens; 7 entries), `"absolute"`
+    /// (TCP position, Euler angles, gripper: 7 entries; or position, quaternion x y z w, gripper:
+    /// 8, as CALVIN's `cartesian_abs`); `"joint_relative"` / `"joint_absolute"` (seven joint
     /// deltas or targets and the gripper, 8 entries, no IK). Returns the observation.
     #[pyo3(signature = (action, kind="relative"))]
     fn step<'py>(
@@ -265,14 +375,7 @@ impl PyTabletopEnv {
     ) -> PyResult<Bound<'py, PyDict>> {
         let kind = Kind::parse(kind)?;
         let values = vector(action, "action")?;
-        if values.len() != kind.len() {
-            return Err(PyValueError::new_err(format!(
-                "action has {} entries; expected {} for kind '{}'",
-                values.len(),
-                kind.len(),
-                kind.name()
-            )));
-        }
+        kind.check_len(values.len())?;
         let action = kind.action(&values);
         let slot = &mut self.slot;
         py.detach(|| slot.step(&action)).map_err(tabletop_err)?;
@@ -301,17 +404,18 @@ impl PyTabletopEnv {
 
     /// The tasks done from the snapshot `since` to `until` (default: now), CALVIN's names in
     /// `tabletop_tasks()` order (CALVIN's `get_task_info`).
-    #[pyo3(signature = (since, until=None))]
+    #[pyo3(signature = (since, until=None, strict=false))]
     fn completed_tasks(
         &self,
         since: PyRef<'_, PySnapshot>,
         until: Option<PyRef<'_, PySnapshot>>,
+        strict: bool,
     ) -> Vec<&'static str> {
         let end = match until {
             Some(u) => u.info,
             None => self.slot.env().scene_info(),
         };
-        task_names(&since.info, &end)
+        task_names(&since.info, &end, strict)
     }
 
     /// The scripted expert's next relative action for `task` (float64 (7,), for
@@ -332,7 +436,7 @@ impl PyTabletopEnv {
         Ok(action.map(|a| {
             let values: &[f64] = match &a {
                 Action::Relative(v) | Action::Absolute(v) => v,
-                Action::JointRelative(v) | Action::JointAbsolute(v) => v,
+                Action::AbsoluteQuaternion(v) | Action::JointRelative(v) | Action::JointAbsolute(v) => v,
             };
             PyArray1::from_slice(py, values)
         }))
@@ -493,14 +597,16 @@ fn env_seeds(
 #[pymethods]
 impl PyTabletopVecEnv {
     #[new]
-    #[pyo3(signature = (num_envs, cameras=false, seed=None, threads=Int::of(0)))]
+    #[pyo3(signature = (num_envs, cameras=false, seed=None, threads=Int::of(0), scene="D"))]
     fn new(
         py: Python<'_>,
         num_envs: Int,
         cameras: bool,
         seed: Option<&Bound<'_, PyAny>>,
         threads: Int,
+        scene: &str,
     ) -> PyResult<Self> {
+        let scene = parse_scene(scene)?;
         let num_envs: usize = num_envs.get("num_envs")?;
         let threads: usize = threads.get("threads")?;
         if !(1..=MAX_ENVS).contains(&num_envs) {
@@ -510,7 +616,7 @@ impl PyTabletopVecEnv {
         }
         let seeds = env_seeds(num_envs, seed, None)?;
         let pool = pool(threads)?;
-        let inner = py.detach(|| pool.install(|| VecEnv::new(num_envs, cameras)));
+        let inner = py.detach(|| pool.install(|| VecEnv::in_scene(num_envs, cameras, scene)));
         let mut this = Self { inner, threads };
         this.run(py, |vec, out| vec.reset(&seeds, out))?;
         Ok(this)
@@ -520,6 +626,12 @@ impl PyTabletopVecEnv {
     #[getter]
     fn num_envs(&self) -> usize {
         self.inner.len()
+    }
+
+    /// CALVIN's name of the envs' scene, e.g. "calvin_scene_D".
+    #[getter]
+    fn scene(&self) -> &'static str {
+        self.inner.slots()[0].env().scene().name()
     }
 
     fn __len__(&self) -> usize {
@@ -577,7 +689,12 @@ impl PyTabletopVecEnv {
         kind: &str,
     ) -> PyResult<Bound<'py, PyDict>> {
         let kind = Kind::parse(kind)?;
-        let (n, k) = (self.inner.len(), kind.len());
+        let n = self.inner.len();
+        let k = match kind.lens() {
+            [k] => *k,
+            // Absolute actions: the array's columns say Euler (7) or quaternion (8).
+            lens => columns(actions).filter(|c| lens.contains(c)).unwrap_or(lens[0]),
+        };
         let values = matrix(actions, "actions", n, k)?;
         if let Some(j) = values.iter().position(|v| !v.is_finite()) {
             let (i, c) = (j / k, j % k);
@@ -604,9 +721,15 @@ impl PyTabletopVecEnv {
     }
 
     /// For each env, the tasks done from `since[i]` (a `snapshots()` entry) to now.
-    fn completed_tasks(&self, since: Vec<PyRef<'_, PySnapshot>>) -> PyResult<Vec<Vec<&'static str>>> {
+    #[pyo3(signature = (since, strict=false))]
+    fn completed_tasks(
+        &self,
+        since: Vec<PyRef<'_, PySnapshot>>,
+        strict: bool,
+    ) -> PyResult<Vec<Vec<&'static str>>> {
         self.check_len("since", since.len())?;
-        Ok(self.inner.scene_infos().iter().zip(&since).map(|(now, s)| task_names(&s.info, now)).collect())
+        let infos = self.inner.scene_infos();
+        Ok(infos.iter().zip(&since).map(|(now, s)| task_names(&s.info, now, strict)).collect())
     }
 
     fn __repr__(&self) -> String {

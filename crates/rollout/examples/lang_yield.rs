@@ -17,6 +17,7 @@ fn main() {
         action_noise: 0.05,
         max_task_steps: 240,
         cameras: vec![],
+        scenes: vec!["D".to_string()],
     };
     let source = TabletopSource::new(&config).expect("valid");
     let rates: Vec<f64> = (0..levels.len())

@@ -55,6 +55,10 @@ pub struct GenerateArgs {
     /// Tabletop: standard deviation of the noise on the experts' motion commands.
     #[arg(long)]
     pub action_noise: Option<f64>,
+    /// Tabletop: CALVIN scenes to play in, e.g. `A,B,C` for the ABC→D split [default: D].
+    /// Episode seeds are spread over them in turn.
+    #[arg(long, value_name = "SCENES")]
+    pub scene: Option<String>,
     /// Attempts per episode before giving up [default: the preset's; BabyAI 100, tabletop 1000].
     #[arg(long)]
     pub max_attempts: Option<u32>,
@@ -138,6 +142,7 @@ impl GenerateArgs {
             ("--steps", self.steps.is_some()),
             ("--cameras", self.cameras.is_some()),
             ("--action-noise", self.action_noise.is_some()),
+            ("--scene", self.scene.is_some()),
         ];
         match &mut config.world {
             World::BabyAi(b) => {
@@ -158,6 +163,10 @@ impl GenerateArgs {
                 }
                 t.steps = self.steps.unwrap_or(t.steps);
                 t.action_noise = self.action_noise.unwrap_or(t.action_noise);
+                if let Some(spec) = &self.scene {
+                    t.scenes =
+                        spec.split(',').map(|c| c.trim().to_uppercase()).filter(|c| !c.is_empty()).collect();
+                }
                 if let Some(spec) = &self.cameras {
                     t.cameras = match spec.as_str() {
                         "none" => Vec::new(),

@@ -39,6 +39,7 @@ fn play_config(c: &GenConfig) -> PlayConfig {
         steps: t.steps as usize,
         action_noise: t.action_noise,
         max_task_steps: t.max_task_steps as usize,
+        scene: t.scene_of(0),
         ..PlayConfig::default()
     }
 }
@@ -84,8 +85,12 @@ fn play_dataset_is_deterministic_and_replays_from_its_seeds() {
             assert_eq!(ep.scene_obs(t), play.observations[t].scene_obs, "episode {i} state {t}");
         }
         for t in 0..120 {
-            assert_eq!(&ep.rel_actions[t * 7..t * 7 + 7], play.actions[t]);
             assert_eq!(&ep.actions[t * 7..t * 7 + 6], &play.observations[t + 1].robot_obs[..6]);
+            assert_eq!(ep.actions[t * 7 + 6], play.actions[t][6]);
+            // CALVIN's rel_actions: derived from the absolute action and the state, not the command.
+            let action: [f64; 7] = ep.actions[t * 7..t * 7 + 7].try_into().unwrap();
+            let rel = tabletop::env::to_relative_action(&action, &play.observations[t].robot_obs);
+            assert_eq!(&ep.rel_actions[t * 7..t * 7 + 7], rel);
         }
         let statics = shard.images(k, "/rgb_static", &mut buf).unwrap();
         let grippers = shard.images(k, "/rgb_gripper", &mut buf).unwrap();

@@ -1,11 +1,28 @@
-//! Each scripted expert's success rate, as judged by the oracle, over sampled start states where
-//! its precondition holds: `cargo run --release -p tabletop --example experts -- [SEEDS]`.
+//! Each scripted expert's success rate, as judged by the oracle.
+//!
+//! `cargo run --release -p tabletop --example experts -- [SEEDS]`: over sampled start states
+//! (seeds 0..SEEDS, made ready by `expert::prepare_start`) where its precondition holds.
+//!
+//! `cargo run --release -p tabletop --example experts -- calvin [CHAINS] [-v]`: from CALVIN's
+//! evaluation starts (`tests/data/calvin_eval_*.csv`), the first task of each of the first CHAINS
+//! (1000) of CALVIN's chains, as CALVIN's evaluation runs it (360 steps); `-v` lists every chain
+//! not solved with why.
 
+use tabletop::eval_starts::{parse_chains, parse_starts, run_first_task, Outcome};
 use tabletop::expert::{prepare_start, run_expert, ExpertError};
 use tabletop::{TabletopEnv, Task};
 
 fn main() {
-    let seeds: u64 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(50);
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().map(String::as_str) == Some("calvin") {
+        let chains = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1000);
+        calvin(chains, args.iter().any(|a| a == "-v"));
+    } else {
+        sampled(args.first().and_then(|s| s.parse().ok()).unwrap_or(50));
+    }
+}
+
+fn sampled(seeds: u64) {
     let mut env = TabletopEnv::new();
     println!("| task | valid starts | solved | success | mean steps |");
     println!("|---|---|---|---|---|");
@@ -39,4 +56,51 @@ fn main() {
         let mean = if solved > 0 { format!("{:.0}", steps as f64 / solved as f64) } else { "—".into() };
         println!("| {} | {valid} | {solved} | {:.0}% | {mean} |", task.name(), rate * 100.0);
     }
+}
+
+fn calvin(n: usize, verbose: bool) {
+    let starts = parse_starts(include_str!("../tests/data/calvin_eval_starts.csv")).expect("starts fixture");
+    let chains = parse_chains(include_str!("../tests/data/calvin_eval_chains.csv")).expect("chains fixture");
+    let mut env = TabletopEnv::new();
+    // Per task: chains starting with it, solved, refused, steps of the solved.
+    let mut rows = [(0usize, 0usize, 0usize, 0usize); 34];
+    for (i, chain) in chains.iter().take(n).enumerate() {
+        let task = chain.tasks[0];
+        let s = &starts[chain.start];
+        let row = &mut rows[Task::ALL.iter().position(|&t| t == task).expect("a task")];
+        row.0 += 1;
+        match run_first_task(&mut env, &s.robot_obs, &s.scene_obs, task) {
+            Outcome::Solved(k) => {
+                row.1 += 1;
+                row.3 += k;
+            }
+            Outcome::Failed => {
+                if verbose {
+                    eprintln!("chain {i} (start {}): {} failed", chain.start, task.name());
+                }
+            }
+            Outcome::Refused(e) => {
+                row.2 += 1;
+                if verbose {
+                    eprintln!("chain {i} (start {}): {e}", chain.start);
+                }
+            }
+        }
+    }
+    println!("| first task | chains | solved | refused | success | mean steps |");
+    println!("|---|---|---|---|---|---|");
+    let (mut total, mut solved, mut refused) = (0, 0, 0);
+    for (task, &(count, ok, no, steps)) in Task::ALL.iter().zip(&rows) {
+        if count == 0 {
+            continue;
+        }
+        total += count;
+        solved += ok;
+        refused += no;
+        let mean = if ok > 0 { format!("{:.0}", steps as f64 / ok as f64) } else { "—".into() };
+        let rate = 100.0 * ok as f64 / count as f64;
+        println!("| {} | {count} | {ok} | {no} | {rate:.0}% | {mean} |", task.name());
+    }
+    let rate = 100.0 * solved as f64 / total.max(1) as f64;
+    println!("| **total** | {total} | {solved} | {refused} | {rate:.1}% | |");
 }

@@ -5,9 +5,9 @@
 use crate::euler::{euler_from_quaternion, quaternion_from_euler, wrap_angle};
 use crate::oracle::SceneInfo;
 use crate::panda::Joints;
-use crate::scene::{Block, SURFACES, SURFACE_Z};
+use crate::scene::{Block, Scene, SURFACE_Z};
 use crate::world::World;
-use nalgebra::{Isometry3, Translation3, Vector3};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use nprandom::NpRandom;
 use std::f64::consts::PI;
 use std::fmt;
@@ -25,11 +25,15 @@ pub enum Action {
     /// CALVIN's `rel_actions`: (Δx, Δy, Δz, Δroll, Δpitch, Δyaw, gripper), each in [−1, 1],
     /// scaled by 2 cm / 0.05 rad and added to an internal target pose (not to the measured TCP).
     Relative([f64; 7]),
-    /// Absolute TCP position, Euler angles (CALVIN's convention) and gripper.
+    /// Absolute TCP position, Euler angles (CALVIN's convention) and gripper. As in CALVIN, it
+    /// leaves the relative actions' internal target where it was.
     Absolute([f64; 7]),
-    /// Joint deltas (7) and gripper; no IK.
+    /// Absolute TCP position, orientation as a quaternion (x, y, z, w; normalised here) and
+    /// gripper: CALVIN's 8-D `cartesian_abs`.
+    AbsoluteQuaternion([f64; 8]),
+    /// Joint deltas (7) and gripper; no IK. Leaves the relative target alone, as CALVIN does.
     JointRelative([f64; 8]),
-    /// Joint targets (7) and gripper; no IK.
+    /// Joint targets (7) and gripper; no IK. Leaves the relative target alone, as CALVIN does.
     JointAbsolute([f64; 8]),
 }
 
@@ -54,6 +58,8 @@ pub enum TabletopError {
         /// Its length.
         got: usize,
     },
+    /// A quaternion action's orientation has (near) zero norm.
+    ZeroQuaternion,
     /// Sampling found no start without touching blocks.
     SamplingFailed {
         /// The seed of the reset.
@@ -70,6 +76,7 @@ impl fmt::Display for TabletopError {
             Self::WrongLength { field, expected, got } => {
                 write!(f, "{field} has {got} entries; expected {expected}")
             }
+            Self::ZeroQuaternion => write!(f, "action[3..7] is not a rotation: its quaternion has zero norm"),
             Self::SamplingFailed { seed } => {
                 write!(f, "seed {seed}: no block placement without contact in {MAX_SAMPLING_TRIES} tries")
             }
@@ -84,6 +91,21 @@ fn check_finite(field: &'static str, values: &[f64]) -> Result<(), TabletopError
         Some(index) => Err(TabletopError::NotFinite { field, index, value: values[index] }),
         None => Ok(()),
     }
+}
+
+/// CALVIN's `rel_actions` for an absolute action (`actions`: the next TCP position, Euler angles
+/// and the gripper command) taken from proprioception `robot_obs` (calvin_env's
+/// `to_relative_action`): the position change clipped to ±2 cm and the wrapped Euler change to
+/// ±0.05 rad, each scaled to [−1, 1], then the gripper command.
+pub fn to_relative_action(actions: &[f64; 7], robot_obs: &[f64; ROBOT_OBS]) -> [f64; 7] {
+    let mut rel = [0.0; 7];
+    for i in 0..3 {
+        rel[i] = (actions[i] - robot_obs[i]).clamp(-MAX_REL_POS, MAX_REL_POS) / MAX_REL_POS;
+        let turn = wrap_angle(actions[3 + i] - robot_obs[3 + i]);
+        rel[3 + i] = turn.clamp(-MAX_REL_ORN, MAX_REL_ORN) / MAX_REL_ORN;
+    }
+    rel[6] = actions[6];
+    rel
 }
 
 /// Length of CALVIN's `robot_obs`.
@@ -116,10 +138,20 @@ impl Default for TabletopEnv {
 impl TabletopEnv {
     /// Scene D with the blocks at CALVIN's evaluation spots.
     pub fn new() -> Self {
-        let world = World::new(None);
+        Self::in_scene(Scene::D)
+    }
+
+    /// `scene` with the blocks at CALVIN's evaluation spots.
+    pub fn in_scene(scene: Scene) -> Self {
+        let world = World::in_scene(scene, None);
         let target = world.tcp();
         let target_euler = euler_from_quaternion(&target.rotation);
         Self { world, target, target_euler }
+    }
+
+    /// Which of CALVIN's scenes this is.
+    pub fn scene(&self) -> Scene {
+        self.world.layout().scene
     }
 
     /// The simulated world (for inspection).
@@ -137,15 +169,17 @@ impl TabletopEnv {
     /// blocks touch. The draws are numpy's (`np.random.default_rng(seed)`).
     pub fn reset(&mut self, seed: u64) -> Result<Observation, TabletopError> {
         let mut rng = NpRandom::from_seed(u128::from(seed));
+        let scene = self.scene();
+        let surfaces = &scene.layout().surfaces;
         for _ in 0..MAX_SAMPLING_TRIES {
             let spots = Block::ALL.map(|_| {
-                let s = SURFACES[rng.integers(0, SURFACES.len() as i64) as usize];
+                let s = surfaces[rng.integers(0, surfaces.len() as i64) as usize];
                 let x = rng.uniform(s.x[0], s.x[1]);
                 let y = rng.uniform(s.y[0], s.y[1]);
                 let yaw = rng.uniform(-PI, PI);
                 ([x, y, SURFACE_Z], yaw)
             });
-            let world = World::new(Some(spots));
+            let world = World::in_scene(scene, Some(spots));
             let info = world.scene_info();
             let touching = Block::ALL.iter().any(|&b| !info.block(b).contacts.bodies().blocks().is_empty());
             if !touching {
@@ -179,7 +213,7 @@ impl TabletopEnv {
         check_finite("scene_obs", &s)?;
         // A fresh world: the solver's warm starts and contact caches of the old one would make
         // the result depend on the env's history, not only on the two vectors.
-        self.world = World::new(None);
+        self.world = World::in_scene(self.scene(), None);
         self.world.set_state(&r, &s);
         self.sync_target();
         Ok(self.observation())
@@ -189,7 +223,7 @@ impl TabletopEnv {
     pub fn step(&mut self, action: &Action) -> Result<Observation, TabletopError> {
         let values: &[f64] = match action {
             Action::Relative(a) | Action::Absolute(a) => a,
-            Action::JointRelative(a) | Action::JointAbsolute(a) => a,
+            Action::AbsoluteQuaternion(a) | Action::JointRelative(a) | Action::JointAbsolute(a) => a,
         };
         check_finite("action", values)?;
         match *action {
@@ -203,24 +237,31 @@ impl TabletopEnv {
                 self.world.step_tcp(&target, a[6]);
             }
             Action::Absolute(a) => {
-                self.target_euler = Vector3::new(a[3], a[4], a[5]);
-                self.target = Isometry3::from_parts(
+                let target = Isometry3::from_parts(
                     Translation3::new(a[0], a[1], a[2]),
-                    quaternion_from_euler(&self.target_euler),
+                    quaternion_from_euler(&Vector3::new(a[3], a[4], a[5])),
                 );
-                let target = self.target;
                 self.world.step_tcp(&target, a[6]);
+            }
+            Action::AbsoluteQuaternion(a) => {
+                let q = Quaternion::new(a[6], a[3], a[4], a[5]);
+                if q.norm() < 1e-9 {
+                    return Err(TabletopError::ZeroQuaternion);
+                }
+                let target = Isometry3::from_parts(
+                    Translation3::new(a[0], a[1], a[2]),
+                    UnitQuaternion::from_quaternion(q),
+                );
+                self.world.step_tcp(&target, a[7]);
             }
             Action::JointRelative(a) => {
                 let q = self.world.joints() + Joints::from_column_slice(&a[..7]);
                 self.world.set_gripper(a[7]);
                 self.world.step_joints(&q);
-                self.sync_target();
             }
             Action::JointAbsolute(a) => {
                 self.world.set_gripper(a[7]);
                 self.world.step_joints(&Joints::from_column_slice(&a[..7]));
-                self.sync_target();
             }
         }
         Ok(self.observation())

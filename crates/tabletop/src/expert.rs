@@ -5,7 +5,7 @@
 use crate::env::{Action, Observation, TabletopEnv, TabletopError, MAX_REL_ORN, MAX_REL_POS};
 use crate::euler::{quaternion_from_euler, wrap_angle};
 use crate::oracle::{Part, Place, SceneInfo, Side, Task};
-use crate::scene::{Block, TableLink};
+use crate::scene::{Block, Layout, TableLink};
 use nalgebra::Vector3;
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::fmt;
@@ -109,9 +109,14 @@ fn wp(pos: Vector3<f64>, yaw: f64, gripper: f64, speed: f64, hold: usize) -> Way
     Waypoint { pos, yaw, tilt: 0.0, gripper, speed, hold }
 }
 
-/// Open above `at`, go down, close on it.
+/// Steps to wait with the gripper open after a fast move: the fingers open with only 2 N
+/// (CALVIN's hundredth of the grip) and the hand's stop swings them half shut, which let them
+/// land on a block's top edge and tip it over.
+const REOPEN_HOLD: usize = 6;
+
+/// Open above `at`, wait for the fingers to open, go down, close on it.
 fn grasp_from_above(plan: &mut Vec<Waypoint>, at: Vector3<f64>, yaw: f64) {
-    plan.push(wp(at + Vector3::new(0.0, 0.0, 0.1), yaw, OPEN, SPEED, 0));
+    plan.push(wp(at + Vector3::new(0.0, 0.0, 0.1), yaw, OPEN, SPEED, REOPEN_HOLD));
     plan.push(wp(at, yaw, OPEN, SLOW, 1));
     plan.push(wp(at, yaw, CLOSED, SLOW, GRASP_HOLD));
 }
@@ -202,14 +207,14 @@ fn tilted_pad_axes(tilt: f64) -> (Vector3<f64>, Vector3<f64>) {
     (rot * Vector3::z(), if hx.z > 0.0 { hx } else { -hx })
 }
 
-/// Handle of the drawer at joint value `d` (its bar's centre).
-fn drawer_handle(d: f64) -> Vector3<f64> {
-    Vector3::new(0.18, -0.2325 - d, 0.355)
+/// Handle of the drawer at joint value `d` (its bar's centre) in the scene of `l`.
+fn drawer_handle(l: &Layout, d: f64) -> Vector3<f64> {
+    Vector3::new(0.18 + l.drawer_dx(), -0.2325 - d, 0.355)
 }
 
-/// Handle of the sliding door at joint value `s`.
-fn slide_handle(s: f64) -> Vector3<f64> {
-    Vector3::new(0.11 - s, 0.035, 0.53)
+/// Handle of the sliding door at joint value `s` in the scene of `l`.
+fn slide_handle(l: &Layout, s: f64) -> Vector3<f64> {
+    Vector3::new(0.11 + l.slide_dx() - s, 0.035, 0.53)
 }
 
 impl Expert {
@@ -220,13 +225,15 @@ impl Expert {
         let name = task.name();
         let fail = |why| Err(ExpertError::Precondition { task: name, why });
         let above = |p: Vector3<f64>, dz: f64| Vector3::new(p.x, p.y, p.z + dz);
+        // Where this scene has its mechanisms (the constants below are scene D's).
+        let layout = info.scene.layout();
         let mut plan = Vec::new();
         match task {
             Task::TurnOnLed | Task::TurnOffLed => {
                 if info.led == (task == Task::TurnOnLed) {
                     return fail("the LED is already in that state");
                 }
-                let b = Vector3::new(-0.12, -0.12, 0.474);
+                let b = Vector3::new(layout.button_x, -0.12, 0.474);
                 plan.push(wp(above(b, 0.08), yaw0, CLOSED, SPEED, 0));
                 plan.push(wp(b, yaw0, CLOSED, SLOW, 2));
                 plan.push(wp(above(b, 0.08), yaw0, CLOSED, SLOW, 1));
@@ -242,8 +249,11 @@ impl Expert {
                 let axis = Vector3::new(0.0, 0.5, 0.866);
                 let (along, up) = tilted_pad_axes(SWITCH_TILT);
                 let tip = along * PAD_BELOW_TCP + up * PAD_HALF_X; // the pads' most forward edge
-                let contact =
-                    Vector3::new(0.30, 0.045 + 0.5 * info.switch - 0.003, 0.516 + 0.866 * info.switch);
+                let contact = Vector3::new(
+                    layout.switch_x,
+                    0.045 + 0.5 * info.switch - 0.003,
+                    0.516 + 0.866 * info.switch,
+                );
                 let start = contact - tip;
                 let end = start + axis * (0.075 - info.switch);
                 let tilted = |w: Waypoint| Waypoint { tilt: SWITCH_TILT, ..w };
@@ -267,8 +277,11 @@ impl Expert {
                 let yaw = FORWARD_YAW;
                 let (along, up) = tilted_pad_axes(tilt);
                 let edge = along * PAD_BELOW_TCP - up * PAD_HALF_X;
-                let contact =
-                    Vector3::new(0.30, 0.045 + 0.5 * info.switch + 0.006, 0.532 + 0.866 * info.switch);
+                let contact = Vector3::new(
+                    layout.switch_x,
+                    0.045 + 0.5 * info.switch + 0.006,
+                    0.532 + 0.866 * info.switch,
+                );
                 let start = contact - edge + Vector3::new(0.0, 0.0, 0.004);
                 let end = start - axis * (info.switch - 0.015);
                 let tilted = |w: Waypoint| Waypoint { tilt, ..w };
@@ -285,20 +298,20 @@ impl Expert {
                 if !open && info.drawer < 0.13 {
                     return fail("the drawer is not open far enough to close it by 12 cm");
                 }
-                let h = drawer_handle(info.drawer);
-                let to = drawer_handle(if open { 0.215 } else { 0.0 });
+                let h = drawer_handle(layout, info.drawer);
+                let to = drawer_handle(layout, if open { 0.215 } else { 0.0 });
                 haul(&mut plan, h, to, Vector3::new(0.0, 0.0, 0.1), yaw0);
             }
             Task::MoveSlider(side) => {
                 let left = side == Side::Left;
-                if left && info.slide > 0.12 {
+                if left && info.slide > layout.slide_range - 0.16 {
                     return fail("the door is too far left to move it 15 cm left");
                 }
                 if !left && info.slide < 0.16 {
                     return fail("the door is too far right to move it 15 cm right");
                 }
-                let h = slide_handle(info.slide);
-                let to = slide_handle(if left { 0.275 } else { 0.0 });
+                let h = slide_handle(layout, info.slide);
+                let to = slide_handle(layout, if left { layout.slide_range - 0.005 } else { 0.0 });
                 haul(&mut plan, h, to, Vector3::new(0.0, -0.07, 0.0), yaw0);
             }
             Task::Lift(b, place) => {
@@ -318,12 +331,15 @@ impl Expert {
                 let grasp = Vector3::new(p.x, p.y, p.z + GRASP_DZ);
                 if place == Place::Slider {
                     // Into the cabinet from the front, out the same way.
-                    let (lo, hi) = (-0.10 - info.slide, 0.18 - info.slide);
+                    let door = -0.10 + layout.slide_dx() - info.slide;
+                    let (lo, hi) = (door, door + 0.28);
                     if p.x + 0.045 > lo && p.x - 0.045 < hi {
                         return fail("the sliding door covers the block");
                     }
                     // The open fingers need room from the compartment's side walls.
-                    let (wall_lo, wall_hi) = if p.x < -0.105 { (-0.34, -0.115) } else { (-0.095, 0.14) };
+                    let c = layout.cabinet_dx;
+                    let (wall_lo, wall_hi) =
+                        if p.x < -0.105 + c { (-0.34 + c, -0.115 + c) } else { (-0.095 + c, 0.14 + c) };
                     if p.x - 0.06 < wall_lo || p.x + 0.06 > wall_hi {
                         return fail("the block is too close to a compartment wall for the open fingers");
                     }
@@ -333,10 +349,26 @@ impl Expert {
                             "the block's long side faces the front; it cannot be grasped from there",
                         );
                     }
-                    let front = Vector3::new(p.x, -0.07, grasp.z + 0.01);
+                    // A jolt of the hand shuts the weakly opening fingers ([`REOPEN_HOLD`]): wait
+                    // at the front until they are open, then go in slowly. Entering the cabinet at x ≈ −0.26..−0.22 (CALVIN's left-compartment
+                    // spot, −0.241) the IK's redundant joints swing over (the TCP strays by up to
+                    // 3 cm for a few steps, whatever the speed), which slams them shut onto the
+                    // block: there enter 4.5 cm to the right and cross over in front of it.
+                    let detour = (-0.262..=-0.218).contains(&p.x);
+                    let entry_x = if detour { p.x + 0.045 } else { p.x };
+                    let front = Vector3::new(entry_x, -0.07, grasp.z + 0.01);
                     plan.push(wp(above(front, 0.06), yaw, OPEN, SPEED, 0));
-                    plan.push(wp(front, yaw, OPEN, SPEED, 0));
-                    plan.push(wp(grasp, yaw, OPEN, SLOW, 1));
+                    plan.push(wp(front, yaw, OPEN, SPEED, REOPEN_HOLD));
+                    if detour {
+                        // Cross where the open fingers (4.6 cm off the TCP along the closing
+                        // axis, pads 1.1 cm wide) pass 5 mm in front of the block.
+                        let reach = 0.046 * wrap_angle(yaw).cos().abs() + 0.015;
+                        let cross = (p.y - half_y(b, block_yaw(info, b)) - reach - 0.005).min(0.025);
+                        // A turn jolts the fingers too: let them open again after each.
+                        plan.push(wp(Vector3::new(entry_x, cross, grasp.z + 0.005), yaw, OPEN, 0.005, 4));
+                        plan.push(wp(Vector3::new(p.x, cross, grasp.z + 0.005), yaw, OPEN, 0.005, 4));
+                    }
+                    plan.push(wp(grasp, yaw, OPEN, 0.005, 1));
                     plan.push(wp(grasp, yaw, CLOSED, SLOW, GRASP_HOLD));
                     // Off the back wall first: a block lifted along it still touches the desk.
                     let forward = Vector3::new(grasp.x, grasp.y - 0.03, grasp.z + 0.01);
@@ -353,39 +385,47 @@ impl Expert {
                 }
                 let p = info.block(b).pos;
                 let dir = if side == Side::Right { 1.0 } else { -1.0 };
-                if !(-0.30..=0.30).contains(&(p.x + dir * 0.14)) || p.y > 0.0 {
-                    return fail("the push would leave the free table area");
-                }
-                if b != Block::Blue && p.y < -0.12 {
-                    // A long block pushed off-centre turns; near the front edge it falls off.
+                let by = block_yaw(info, b);
+                let (hx, hy) = (half_x(b, by), half_y(b, by));
+                let size = layout.block_size(b);
+                // A block pushed off-centre turns; near the front edge a corner would go over.
+                if p.y - (size[0].hypot(size[1]) / 2.0) < -0.172 {
                     return fail("the block is too close to the table's front edge to push it");
                 }
-                let by = block_yaw(info, b);
-                let hx = half_x(b, by);
-                let hy = half_y(b, by);
-                // The block travels 0.138 (the stroke less the gap) unless the button's plate is
-                // in its way: then only up to the plate, if that still moves it over 0.1.
+                // The closed pads' flat side squares the block up against them as it goes: its
+                // half extent along x becomes that of the face they push, so it can go further
+                // before it meets the button's plate than its start yaw suggests (CALVIN's spot
+                // at x 0.05 leaves 0.107 to the plate: yawed blocks get there flush).
+                let hx_flush = if by.sin().abs() > by.cos().abs() { size[1] / 2.0 } else { size[0] / 2.0 };
+                // The block travels up to 0.138 (the stroke less the gap), less where the
+                // button's plate or the end of the free table is in its way; the oracle needs 0.1
+                // and ends the task as soon as it is past that.
                 let mut travel: f64 = 0.138;
-                let plate = crate::world::BUTTON_PLATE;
+                let plate = crate::world::BUTTON_PLATE.shifted(layout.button_dx());
                 if p.y - hy < plate.max[1] + 0.005 && p.y + hy > plate.min[1] - 0.005 {
                     let room = if dir < 0.0 && p.x > plate.max[0] {
-                        p.x - hx - plate.max[0] - 0.005
+                        p.x - hx_flush - plate.max[0] - 0.003
                     } else if dir > 0.0 && p.x < plate.min[0] {
-                        plate.min[0] - p.x - hx - 0.005
+                        plate.min[0] - p.x - hx_flush - 0.003
                     } else {
                         f64::INFINITY
                     };
                     travel = travel.min(room);
                 }
-                if travel < 0.112 {
+                if travel < 0.104 {
                     return fail("the button's plate is in the block's way");
+                }
+                // The table ends at x ±0.44; on the left the arm's base is near.
+                travel = travel.min(if dir > 0.0 { 0.42 - hx - p.x } else { p.x + 0.30 });
+                if travel < 0.104 {
+                    return fail("the push would leave the free table area");
                 }
                 let gap = 0.012;
                 let start = Vector3::new(p.x - dir * (hx + CLOSED_PAD_HALF + gap), p.y, p.z);
-                let end = start + Vector3::new(dir * (travel + gap), 0.0, 0.0);
+                let end = Vector3::new(p.x + dir * (travel - hx_flush - CLOSED_PAD_HALF), p.y, p.z);
                 // Far right the gripper cannot point straight down at the table's height (the
                 // arm is stretched and IK tracking fails): tip the fingers forward there.
-                let tilt = if start.x > 0.26 { -0.6 } else { 0.0 };
+                let tilt = if start.x.max(end.x) > 0.26 { -0.6 } else { 0.0 };
                 let yaw = if tilt != 0.0 { FORWARD_YAW } else { yaw0 };
                 let tilted = |w: Waypoint| Waypoint { tilt, ..w };
                 plan.push(tilted(wp(above(start, 0.08), yaw, CLOSED, SPEED, 0)));
@@ -419,11 +459,11 @@ impl Expert {
                         if info.drawer < 0.15 {
                             return fail("the drawer is not open");
                         }
-                        (Vector3::new(0.18, -0.27 - (info.drawer - 0.22), 0.342), false)
+                        (Vector3::new(0.18 + layout.drawer_dx(), -0.27 - (info.drawer - 0.22), 0.342), false)
                     }
                     Task::PlaceInSlider => {
                         // The compartment the door leaves free.
-                        let x = if info.slide > 0.14 { 0.04 } else { -0.24 };
+                        let x = layout.cabinet_dx + if info.slide > 0.14 { 0.04 } else { -0.24 };
                         (Vector3::new(x, 0.085, 0.463), true)
                     }
                     _ => {
@@ -571,6 +611,7 @@ impl Expert {
 pub fn prepare_start(env: &mut TabletopEnv, task: Task, seed: u64) -> Result<Observation, TabletopError> {
     let obs = env.reset(seed)?;
     let (robot, mut scene) = (obs.robot_obs, obs.scene_obs);
+    let layout = env.scene().layout();
     match task {
         Task::TurnOffLed => scene[5] = 1.0,
         Task::TurnOffLightbulb => {
@@ -603,7 +644,7 @@ pub fn prepare_start(env: &mut TabletopEnv, task: Task, seed: u64) -> Result<Obs
             scene[top..top + 6].copy_from_slice(&[x, -0.11, 0.5005, 0.0, 0.0, yaw_top]);
             let pink = 6 + 6 * Block::Pink.index();
             if scene[pink + 1] < 0.0 {
-                scene[pink..pink + 3].copy_from_slice(&[-0.24, 0.085, 0.4605]);
+                scene[pink..pink + 3].copy_from_slice(&[-0.24 + layout.cabinet_dx, 0.085, 0.4605]);
             }
         }
         Task::PushIntoDrawer => scene[1] = 0.22,
@@ -611,7 +652,7 @@ pub fn prepare_start(env: &mut TabletopEnv, task: Task, seed: u64) -> Result<Obs
             scene[1] = 0.22;
             let k = 6 + 6 * b.index();
             // A spot in the open drawer's cavity, varied by the seed.
-            let x = 0.04 + 0.28 * ((seed % 7) as f64 / 6.0);
+            let x = 0.04 + layout.drawer_dx() + 0.28 * ((seed % 7) as f64 / 6.0);
             let yaw = scene[k + 5];
             scene[k..k + 6].copy_from_slice(&[x, -0.29, 0.3402, 0.0, 0.0, yaw]);
             // Keep the other blocks out of the way of the drawer.

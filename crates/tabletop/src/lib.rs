@@ -15,6 +15,7 @@ pub mod annotate;
 pub mod camera;
 pub mod env;
 pub mod euler;
+pub mod eval_starts;
 pub mod expert;
 pub mod language;
 pub mod oracle;

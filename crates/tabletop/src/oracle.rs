@@ -5,7 +5,7 @@
 //! (ground, robot links, desk links, blocks), so checking every task each step allocates nothing.
 
 use crate::euler::euler_from_quaternion;
-use crate::scene::{Block, TableLink, ROBOT_LINKS};
+use crate::scene::{Block, Scene, TableLink, ROBOT_LINKS};
 use nalgebra::{UnitQuaternion, Vector3};
 
 /// A body, as CALVIN's oracle compares body uids.
@@ -146,6 +146,15 @@ impl ContactSet {
     pub fn is_subset(self, other: ContactSet) -> bool {
         self.0 & !other.0 == 0
     }
+    /// The parts in the set (robot links first, then desk links, then blocks; the ground first).
+    pub fn parts(self) -> impl Iterator<Item = Part> {
+        let robot = (0..ROBOT_LINKS).map(Part::Robot);
+        let all = std::iter::once(Part::Ground)
+            .chain(robot)
+            .chain(TableLink::ALL.map(Part::Table))
+            .chain(Block::ALL.map(Part::Block));
+        all.filter(move |&p| self.contains(p))
+    }
     /// The bodies of the parts (CALVIN's `uids`).
     pub fn bodies(self) -> BodySet {
         let mut b = 0u8;
@@ -218,6 +227,8 @@ pub struct SceneInfo {
     pub led: bool,
     /// Parts the robot touches.
     pub robot_contacts: ContactSet,
+    /// The scene (where its mechanisms are; the oracle itself does not look).
+    pub scene: Scene,
 }
 
 impl SceneInfo {
@@ -302,14 +313,15 @@ const fn all_tasks() -> [Task; 34] {
         Task::MoveSlider(Right),
         Task::OpenDrawer,
         Task::CloseDrawer,
+        // CALVIN's task table lists the lifts by colour, then place: its task ids follow it.
         Task::Lift(Red, Place::Table),
-        Task::Lift(Blue, Place::Table),
-        Task::Lift(Pink, Place::Table),
         Task::Lift(Red, Place::Slider),
-        Task::Lift(Blue, Place::Slider),
-        Task::Lift(Pink, Place::Slider),
         Task::Lift(Red, Place::Drawer),
+        Task::Lift(Blue, Place::Table),
+        Task::Lift(Blue, Place::Slider),
         Task::Lift(Blue, Place::Drawer),
+        Task::Lift(Pink, Place::Table),
+        Task::Lift(Pink, Place::Slider),
         Task::Lift(Pink, Place::Drawer),
         Task::PlaceInSlider,
         Task::PlaceInDrawer,
@@ -323,7 +335,8 @@ const fn all_tasks() -> [Task; 34] {
     ]
 }
 
-/// CALVIN's task names, in [`Task::ALL`] order.
+/// CALVIN's task names, in [`Task::ALL`] order: the order of CALVIN's task table
+/// (`new_playtable_tasks.yaml`), so that a task's index is CALVIN's `task_to_id`.
 pub const TASK_NAMES: [&str; 34] = [
     "rotate_red_block_right",
     "rotate_red_block_left",
@@ -342,13 +355,13 @@ pub const TASK_NAMES: [&str; 34] = [
     "open_drawer",
     "close_drawer",
     "lift_red_block_table",
-    "lift_blue_block_table",
-    "lift_pink_block_table",
     "lift_red_block_slider",
-    "lift_blue_block_slider",
-    "lift_pink_block_slider",
     "lift_red_block_drawer",
+    "lift_blue_block_table",
+    "lift_blue_block_slider",
     "lift_blue_block_drawer",
+    "lift_pink_block_table",
+    "lift_pink_block_slider",
     "lift_pink_block_drawer",
     "place_in_slider",
     "place_in_drawer",
@@ -380,8 +393,13 @@ impl Task {
         TASK_NAMES.iter().position(|&n| n == name).map(|i| Task::ALL[i])
     }
 
-    /// Whether going from `start` to `end` accomplishes the task.
+    /// Whether going from `start` to `end` accomplishes the task, by CALVIN's effective rules.
     pub fn check(self, start: &SceneInfo, end: &SceneInfo) -> bool {
+        self.check_with(start, end, &Rules::CALVIN)
+    }
+
+    /// Whether going from `start` to `end` accomplishes the task under `rules`.
+    pub fn check_with(self, start: &SceneInfo, end: &SceneInfo, rules: &Rules) -> bool {
         match self {
             Task::Rotate(b, side) => rotated(start.block(b), end.block(b), side),
             Task::Push(b, side) => pushed(start.block(b), end.block(b), side),
@@ -399,7 +417,7 @@ impl Task {
             Task::TurnOnLed => !start.led && end.led,
             Task::TurnOffLed => start.led && !end.led,
             Task::PushIntoDrawer => {
-                Block::ALL.iter().any(|&b| pushed_into_drawer(start.block(b), end.block(b)))
+                Block::ALL.iter().any(|&b| pushed_into_drawer(start.block(b), end.block(b), rules))
             }
         }
     }
@@ -466,9 +484,10 @@ fn unstacked(s: &ObjectInfo, e: &ObjectInfo) -> bool {
     !before.blocks().is_empty() && before.is_subset(BLOCK_BODIES) && after.blocks().is_empty() && s.still()
 }
 
-fn pushed_into_drawer(s: &ObjectInfo, e: &ObjectInfo) -> bool {
-    !s.contacts.bodies().contains(Body::Robot)
-        && !e.contacts.bodies().contains(Body::Robot)
+fn pushed_into_drawer(s: &ObjectInfo, e: &ObjectInfo, rules: &Rules) -> bool {
+    // The start clause below already excludes the robot at the start; CALVIN never checks the end.
+    let released = !rules.strict_push_into_drawer || !e.contacts.bodies().contains(Body::Robot);
+    released
         && s.contacts == ContactSet::of(&[Part::Table(TableLink::Base)])
         && e.contacts.contains(Part::Table(TableLink::Drawer))
 }
@@ -496,11 +515,32 @@ impl TaskSet {
     }
 }
 
+/// Which reading of CALVIN's task definitions the oracle applies.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Rules {
+    /// `push_into_drawer` also requires that the robot does not touch the block at the end, as
+    /// CALVIN's docstring says. CALVIN's code tests the robot's uid against a set of (uid, link)
+    /// pairs, which is never true, so there the robot may still hold the block (the default).
+    pub strict_push_into_drawer: bool,
+}
+
+impl Rules {
+    /// What CALVIN's code does.
+    pub const CALVIN: Rules = Rules { strict_push_into_drawer: false };
+    /// CALVIN's documented intent where its code differs.
+    pub const STRICT: Rules = Rules { strict_push_into_drawer: true };
+}
+
 /// Every task that going from `start` to `end` accomplishes (CALVIN's `get_task_info`).
 pub fn tasks(start: &SceneInfo, end: &SceneInfo) -> TaskSet {
+    tasks_with(start, end, &Rules::CALVIN)
+}
+
+/// Every task that going from `start` to `end` accomplishes under `rules`.
+pub fn tasks_with(start: &SceneInfo, end: &SceneInfo, rules: &Rules) -> TaskSet {
     let mut set = 0u64;
     for (i, t) in Task::ALL.iter().enumerate() {
-        if t.check(start, end) {
+        if t.check_with(start, end, rules) {
             set |= 1 << i;
         }
     }

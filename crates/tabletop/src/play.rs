@@ -1,11 +1,14 @@
 //! Play data: the scripted experts chained without resets, each choosing a task its precondition
 //! allows, with Gaussian noise on the motion (CALVIN's play was human teleoperation; this stands
-//! in for it). Everything comes from one seed: the start (`TabletopEnv::reset`) and a second
-//! numpy-compatible stream for task choice and noise.
+//! in for it). Everything comes from one seed: the start (`TabletopEnv::reset`, or with
+//! probability [`PlayConfig::eval_start`] a layout like CALVIN's evaluation starts, drawn on a
+//! stream of its own) and a second numpy-compatible stream for task choice and noise.
 
 use crate::env::{Action, Observation, TabletopEnv, TabletopError};
+use crate::eval_starts::sample_eval_start;
 use crate::expert::{prepare_start, Expert};
 use crate::oracle::{SceneInfo, Task};
+use crate::scene::Scene;
 use nprandom::NpRandom;
 
 /// How a play episode is generated.
@@ -25,11 +28,29 @@ pub struct PlayConfig {
     pub target: Option<Task>,
     /// Steps of holding still before the target.
     pub lead_in: usize,
+    /// Which of CALVIN's scenes to play in.
+    pub scene: Scene,
+    /// Probability that an episode without a `target` starts, in scene D, from a layout like
+    /// CALVIN's evaluation starts instead of the sampled reset
+    /// ([`crate::eval_starts::sample_eval_start`]: one of CALVIN's 192 symbolic start states,
+    /// uniformly, with its door, drawer and lights, the blocks at CALVIN's fixed table and slider
+    /// spots, yaw π/2 ± π/8). Drawn from the episode's seed on a stream of its own, so episodes
+    /// that start from the sampled reset are as before. Other scenes ignore it (CALVIN evaluates
+    /// in D, and its fixed spots are D's).
+    pub eval_start: f64,
 }
 
 impl Default for PlayConfig {
     fn default() -> Self {
-        Self { steps: 1000, action_noise: 0.05, max_task_steps: 240, target: None, lead_in: 0 }
+        Self {
+            steps: 1000,
+            action_noise: 0.05,
+            max_task_steps: 240,
+            target: None,
+            lead_in: 0,
+            scene: Scene::D,
+            eval_start: 0.5,
+        }
     }
 }
 
@@ -79,10 +100,19 @@ pub fn generate_play_observed(
     config: &PlayConfig,
     mut observe: impl FnMut(usize, &TabletopEnv),
 ) -> Result<PlayEpisode, TabletopError> {
-    let mut env = TabletopEnv::new();
+    let mut env = TabletopEnv::in_scene(config.scene);
     let mut obs = match config.target {
         Some(task) => prepare_start(&mut env, task, seed)?,
-        None => env.reset(seed)?,
+        None => {
+            let obs = env.reset(seed)?;
+            let mut starts = NpRandom::from_seed_words(&[seed as u32, (seed >> 32) as u32, 0x6576_616c]);
+            if config.scene == Scene::D && starts.uniform(0.0, 1.0) < config.eval_start {
+                let (_, scene_obs) = sample_eval_start(&mut starts);
+                env.reset_to_state(&obs.robot_obs, &scene_obs)?
+            } else {
+                obs
+            }
+        }
     };
     observe(0, &env);
     let mut rng = NpRandom::from_seed_words(&[seed as u32, (seed >> 32) as u32, 0x706c_6179]);

@@ -5,6 +5,7 @@
 
 use crate::expert::{prepare_start, Expert, ExpertError};
 use crate::render::{RgbdImage, Triangle};
+use crate::scene::Scene;
 use crate::{Action, SceneInfo, TabletopEnv, TabletopError, Task, ROBOT_OBS, SCENE_OBS};
 use nprandom::NpRandom;
 use rayon::prelude::*;
@@ -80,8 +81,13 @@ pub struct EnvSlot {
 impl EnvSlot {
     /// A new env (the blocks at CALVIN's evaluation spots), its seed stream seeded from the OS.
     pub fn new(cameras: bool) -> Self {
+        Self::in_scene(cameras, Scene::D)
+    }
+
+    /// [`EnvSlot::new`] in CALVIN's `scene`.
+    pub fn in_scene(cameras: bool, scene: Scene) -> Self {
         let mut slot = Self {
-            env: TabletopEnv::new(),
+            env: TabletopEnv::in_scene(scene),
             seeds: seed_stream(entropy()),
             seed: None,
             cameras,
@@ -291,7 +297,13 @@ pub struct VecEnv {
 impl VecEnv {
     /// `num_envs` new envs (see [`EnvSlot::new`]), built in parallel.
     pub fn new(num_envs: usize, cameras: bool) -> Self {
-        Self { slots: (0..num_envs).into_par_iter().map(|_| EnvSlot::new(cameras)).collect(), cameras }
+        Self::in_scene(num_envs, cameras, Scene::D)
+    }
+
+    /// [`VecEnv::new`] in CALVIN's `scene`.
+    pub fn in_scene(num_envs: usize, cameras: bool, scene: Scene) -> Self {
+        let slots = (0..num_envs).into_par_iter().map(|_| EnvSlot::in_scene(cameras, scene)).collect();
+        Self { slots, cameras }
     }
 
     /// Number of envs.

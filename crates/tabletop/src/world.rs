@@ -13,7 +13,7 @@ use crate::euler::{euler_from_quaternion, quaternion_from_euler};
 use crate::oracle::{ContactSet, ObjectInfo, Part, SceneInfo};
 use crate::panda::{self, IkConfig, IkSolution, Joints, Panda, FINGER_MAX};
 use crate::render::{push_box, render, render_over, Lighting, RgbdImage, StaticLayer, Triangle};
-use crate::scene::{self, Block, TableLink};
+use crate::scene::{self, Block, Layout, Scene, TableLink};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 use std::sync::OnceLock;
@@ -33,10 +33,20 @@ const FRICTION_DAMPING: f32 = 1.0e4;
 const FINGER_HALF: [f32; 3] = [0.011, 0.006, 0.03];
 /// Finger pads' centre below the hand (m): they span 0.095-0.155, around the TCP at 0.14.
 const FINGER_PAD_Z: f64 = 0.125;
-/// Closing force of each finger (N): CALVIN's 200 N needs stiffer contacts than this scene uses.
-pub const GRIP_FORCE: f32 = 40.0;
-/// Opening force of each finger (N).
-pub const OPEN_FORCE: f32 = 10.0;
+/// Closing force of each finger (N): CALVIN's `gripper_force`.
+pub const GRIP_FORCE: f32 = 200.0;
+/// Opening force of each finger (N): CALVIN opens with a hundredth of the closing force.
+pub const OPEN_FORCE: f32 = 2.0;
+/// Stiffness of the finger motors (N/m): high enough that a blocked finger saturates at its
+/// force cap, as PyBullet's position motors do, rather than pressing with stiffness × error.
+const FINGER_STIFFNESS: f32 = 1.0e5;
+/// Damping of the finger motors (N·s/m).
+const FINGER_DAMPING: f32 = 200.0;
+/// Mass of each finger body (kg; CALVIN's finger links weigh 0.1). Here a finger is a free body
+/// held to the kinematic hand by an impulse joint, not a link of a reduced-coordinate arm as in
+/// PyBullet: at 0.1 kg, squeezing with 200 N made the solver squirt held blocks out of the grasp
+/// (place, stack and rotate fell to 0-45%); at 1 kg they hold as at 40 N.
+const FINGER_MASS: f32 = 1.0;
 
 fn pose(iso: &Isometry3<f64>) -> Pose {
     let t = iso.translation.vector;
@@ -102,6 +112,10 @@ impl Slab {
     const fn new(min: [f64; 3], max: [f64; 3]) -> Self {
         Self { min, max }
     }
+    /// The box moved by `dx` along x.
+    pub fn shifted(&self, dx: f64) -> Slab {
+        Slab::new([self.min[0] + dx, self.min[1], self.min[2]], [self.max[0] + dx, self.max[1], self.max[2]])
+    }
     /// Centre.
     pub fn center(&self) -> Vector3<f64> {
         Vector3::new(self.min[0] + self.max[0], self.min[1] + self.max[1], self.min[2] + self.max[2]) / 2.0
@@ -112,7 +126,8 @@ impl Slab {
     }
 }
 
-/// The desk's fixed boxes and which link each belongs to (scene D, world frame, after scaling).
+/// The desk's fixed boxes and which link each belongs to (scene D, world frame, after scaling;
+/// [`desk_boxes`] places them for a scene).
 pub const DESK: [(Slab, TableLink); 17] = [
     // Work surface (around the cabinet floor) and legs.
     (Slab::new([-0.44, -0.18, 0.40], [0.44, 0.02, 0.44]), TableLink::Base),
@@ -138,13 +153,59 @@ pub const DESK: [(Slab, TableLink); 17] = [
     (Slab::new([0.272, 0.132, 0.648], [0.328, 0.188, 0.698]), TableLink::Light),
 ];
 
-/// The button's press plate (part of the desk).
+/// The button's press plate (part of the desk; scene D's place, [`Layout::button_dx`] moves it).
 pub const BUTTON_PLATE: Slab = Slab::new([-0.16, -0.16, 0.44], [-0.08, -0.08, 0.46]);
-/// The switch housing (part of the desk).
+/// The switch housing (part of the desk; scene D's place, [`Layout::switch_dx`] moves it).
 pub const SWITCH_HOUSING: Slab = Slab::new([0.24, 0.10, 0.495], [0.36, 0.113, 0.589]);
+
+/// The desk's fixed boxes in `layout`'s scene: [`DESK`] with the cabinet, LED and bulb moved
+/// where the scene has them, then the button plate and the switch housing.
+pub fn desk_boxes(layout: &Layout) -> Vec<(Slab, TableLink)> {
+    let dx = layout.cabinet_dx;
+    let mut out: Vec<(Slab, TableLink)> = DESK
+        .iter()
+        .enumerate()
+        .map(|(i, &(slab, link))| {
+            let slab = match (i, link) {
+                // The work surface left and right of the cabinet floor, and behind it.
+                (1, _) => Slab::new(slab.min, [slab.max[0] + dx, slab.max[1], slab.max[2]]),
+                (2, _) => Slab::new([slab.min[0] + dx, slab.min[1], slab.min[2]], slab.max),
+                (3, _) => slab.shifted(dx),
+                // The cabinet: floor, walls, divider, back and top.
+                (8..=13, _) => slab.shifted(dx),
+                (_, TableLink::Led) => slab.shifted(layout.button_dx()),
+                (_, TableLink::Light) => slab.shifted(layout.switch_dx()),
+                _ => slab,
+            };
+            (slab, link)
+        })
+        .collect();
+    out.push((BUTTON_PLATE.shifted(layout.button_dx()), TableLink::Base));
+    out.push((SWITCH_HOUSING.shifted(layout.switch_dx()), TableLink::Base));
+    out
+}
+
+/// Strips the work surface is drawn as (a procedural wood grain; the physics sees one box).
+const GRAIN_STRIPS: usize = 12;
+
+/// How many strips a desk box is drawn as: the wide boards of the desk in [`GRAIN_STRIPS`].
+fn grain_strips(part: Part, half: &Vector3<f64>) -> usize {
+    if part == Part::Table(TableLink::Base) && half.x > 0.2 {
+        GRAIN_STRIPS
+    } else {
+        1
+    }
+}
+
+/// The tone of grain strip `i` of `wood`: planks of slightly different shades.
+fn grain(wood: [f32; 3], i: usize) -> [f32; 3] {
+    const SHADES: [f32; 5] = [1.0, 0.9, 1.07, 0.94, 1.03];
+    wood.map(|c| (c * SHADES[i % SHADES.len()]).min(1.0))
+}
 
 /// The simulated tabletop.
 pub struct World {
+    layout: &'static Layout,
     physics: PhysicsWorld,
     arm: Panda,
     blocks: [RigidBodyHandle; 3],
@@ -162,6 +223,8 @@ pub struct World {
     led: bool,
     lightbulb: bool,
     button_was_pressed: bool,
+    /// The switch's own logical state (CALVIN's `Switch.state`): the bulb changes only when it does.
+    switch_on: bool,
     /// How many of [`World::push_triangles`]' triangles come first from the fixed desk body's
     /// colliders (inserted first, never moved): the static camera's [`StaticLayer`].
     desk_triangles: usize,
@@ -173,13 +236,19 @@ impl World {
     /// Scene D at rest: mechanisms closed, lights off, the arm at q0 with the gripper open, and
     /// the blocks at `blocks` (centre, yaw) or, if `None`, at CALVIN's evaluation spots.
     pub fn new(blocks: Option<[([f64; 3], f64); 3]>) -> Self {
+        Self::in_scene(Scene::D, blocks)
+    }
+
+    /// `scene` at rest, as [`World::new`] for scene D.
+    pub fn in_scene(scene: Scene, blocks: Option<[([f64; 3], f64); 3]>) -> Self {
+        let layout = scene.layout();
         let mut physics = PhysicsWorld::new();
         physics.gravity = Vector::new(0.0, 0.0, -9.8);
         let ip = &mut physics.integration_parameters;
         ip.dt = (CONTROL_DT / SUBSTEPS as f64) as f32;
         ip.num_solver_iterations = 8;
-        // Stiffer contacts than rapier's default: fingers would otherwise sink millimetres into
-        // a squeezed block (spec §6.2's grasp probe).
+        // Stiffer contacts than rapier's default: fingers closing with CALVIN's 200 N would
+        // otherwise sink millimetres into a squeezed block (spec §6.2's grasp probe).
         ip.contact_softness.natural_frequency = 120.0;
         // Recycled pairs keep stale contact distances (up to 5 cm off); the oracle needs them exact.
         ip.contact_recycling = false;
@@ -189,9 +258,7 @@ impl World {
         let desk = physics.insert_body(RigidBodyBuilder::fixed());
         let ground = ColliderBuilder::cuboid(5.0, 5.0, 0.05).translation(Vector::new(0.0, 0.0, -0.05));
         physics.insert_collider(table_friction(ground).user_data(part_code(Part::Ground)), Some(desk));
-        for (slab, link) in
-            DESK.iter().chain([(BUTTON_PLATE, TableLink::Base), (SWITCH_HOUSING, TableLink::Base)].iter())
-        {
+        for (slab, link) in &desk_boxes(layout) {
             let (c, h) = (slab.center(), slab.half());
             let b = ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32)
                 .translation(Vector::new(c.x as f32, c.y as f32, c.z as f32))
@@ -247,60 +314,65 @@ impl World {
             physics.impulse_joints.insert(desk, body, joint, true);
             Mechanism { body, origin: o, axis, range }
         };
+        let sdx = layout.slide_dx();
         let slide = mechanism(
             &mut physics,
             TableLink::Slide,
-            [-0.10, 0.075, 0.5353],
+            [layout.slide_x, 0.075, 0.5353],
             [-1.0, 0.0, 0.0],
-            scene::SLIDE_RANGE,
+            layout.slide_range,
             1.543,
             // A panel leaning back at 60°, covering the right compartment at 0; a handle at its front.
             &[
                 (
-                    Slab::new([-0.10, 0.065, 0.425], [0.18, 0.085, 0.645]),
+                    Slab::new([-0.10, 0.065, 0.425], [0.18, 0.085, 0.645]).shifted(sdx),
                     60f64.to_radians() - std::f64::consts::FRAC_PI_2,
                 ),
-                (Slab::new([0.10, 0.02, 0.50], [0.12, 0.05, 0.56]), 0.0),
+                (Slab::new([0.10, 0.02, 0.50], [0.12, 0.05, 0.56]).shifted(sdx), 0.0),
             ],
             false,
         );
+        let ddx = layout.drawer_dx();
         let drawer = mechanism(
             &mut physics,
             TableLink::Drawer,
-            [0.18, 0.0, 0.32],
+            [layout.drawer_x, 0.0, 0.32],
             [0.0, -1.0, 0.0],
             scene::DRAWER_RANGE,
             4.231,
             &[
-                (Slab::new([-0.04, -0.20, 0.30], [0.40, 0.06, 0.32]), 0.0),
-                (Slab::new([-0.04, -0.16, 0.32], [-0.02, 0.06, 0.395]), 0.0),
-                (Slab::new([0.38, -0.16, 0.32], [0.40, 0.06, 0.395]), 0.0),
-                (Slab::new([-0.02, 0.04, 0.32], [0.38, 0.06, 0.395]), 0.0),
-                (Slab::new([-0.04, -0.20, 0.30], [0.40, -0.16, 0.395]), 0.0),
+                (Slab::new([-0.04, -0.20, 0.30], [0.40, 0.06, 0.32]).shifted(ddx), 0.0),
+                (Slab::new([-0.04, -0.16, 0.32], [-0.02, 0.06, 0.395]).shifted(ddx), 0.0),
+                (Slab::new([0.38, -0.16, 0.32], [0.40, 0.06, 0.395]).shifted(ddx), 0.0),
+                (Slab::new([-0.02, 0.04, 0.32], [0.38, 0.06, 0.395]).shifted(ddx), 0.0),
+                (Slab::new([-0.04, -0.20, 0.30], [0.40, -0.16, 0.395]).shifted(ddx), 0.0),
                 // The handle: a 4 cm bar on a stem, graspable with the fingers closing along x.
-                (Slab::new([0.16, -0.25, 0.33], [0.20, -0.215, 0.37]), 0.0),
-                (Slab::new([0.17, -0.215, 0.345], [0.19, -0.20, 0.355]), 0.0),
+                (Slab::new([0.16, -0.25, 0.33], [0.20, -0.215, 0.37]).shifted(ddx), 0.0),
+                (Slab::new([0.17, -0.215, 0.345], [0.19, -0.20, 0.355]).shifted(ddx), 0.0),
             ],
             false,
         );
         let button = mechanism(
             &mut physics,
             TableLink::Button,
-            [-0.12, -0.12, 0.46],
+            [layout.button_x, -0.12, 0.46],
             [0.0, 0.0, -1.0],
             scene::BUTTON_RANGE,
             0.154,
-            &[(Slab::new([-0.145, -0.145, 0.4605], [-0.095, -0.095, 0.484]), 0.0)],
+            &[(
+                Slab::new([-0.145, -0.145, 0.4605], [-0.095, -0.095, 0.484]).shifted(layout.button_dx()),
+                0.0,
+            )],
             true,
         );
         let switch = mechanism(
             &mut physics,
             TableLink::Switch,
-            [0.30, 0.0609, 0.4949],
+            [layout.switch_x, 0.0609, 0.4949],
             [0.0, 0.5, 0.866],
             scene::SWITCH_RANGE,
             0.239,
-            &[(Slab::new([0.28, 0.045, 0.50], [0.32, 0.099, 0.532]), 0.0)],
+            &[(Slab::new([0.28, 0.045, 0.50], [0.32, 0.099, 0.532]).shifted(layout.switch_dx()), 0.0)],
             false,
         );
 
@@ -312,7 +384,7 @@ impl World {
         let mut block_bodies = Vec::with_capacity(3);
         let mut block_colliders = Vec::with_capacity(3);
         for (blk, (p, yaw)) in Block::ALL.iter().zip(spots) {
-            let s = blk.size();
+            let s = layout.block_size(*blk);
             let body = physics.insert_body(RigidBodyBuilder::dynamic().can_sleep(false).pose(pose(
                 &Isometry3::from_parts(
                     Translation3::new(p[0], p[1], p[2]),
@@ -348,7 +420,7 @@ impl World {
             let body = physics.insert_body(RigidBodyBuilder::dynamic().can_sleep(false).pose(pose(&base)));
             let pad = ColliderBuilder::cuboid(FINGER_HALF[0], FINGER_HALF[1], FINGER_HALF[2])
                 .translation(Vector::new(0.0, (side as f32) * FINGER_HALF[1], (FINGER_PAD_Z - 0.0584) as f32))
-                .mass(0.1)
+                .mass(FINGER_MASS)
                 .friction(1.0)
                 .friction_combine_rule(CoefficientCombineRule::Multiply)
                 .user_data(part_code(Part::Robot(if k == 0 { 9 } else { 11 })));
@@ -358,7 +430,7 @@ impl World {
                 .local_anchor2(Vector::ZERO)
                 .limits([0.0, FINGER_MAX as f32])
                 .motor_model(MotorModel::ForceBased)
-                .motor_position(FINGER_MAX as f32, 2000.0, 50.0)
+                .motor_position(FINGER_MAX as f32, FINGER_STIFFNESS, FINGER_DAMPING)
                 .motor_max_force(OPEN_FORCE)
                 .contacts_enabled(false);
             finger_joints.push(physics.impulse_joints.insert(hand, body, joint, true));
@@ -366,8 +438,18 @@ impl World {
         }
 
         // Every collider so far is the desk's: the first boxes `push_triangles` emits.
-        let desk_triangles = 12 * physics.colliders.iter().filter(|(_, c)| c.parent() == Some(desk)).count();
+        let desk_triangles: usize = physics
+            .colliders
+            .iter()
+            .filter(|(_, c)| c.parent() == Some(desk))
+            .filter_map(|(_, c)| {
+                let h = c.shape().as_cuboid()?.half_extents;
+                let half = Vector3::new(h.x as f64, h.y as f64, h.z as f64);
+                Some(12 * grain_strips(part_of(c.user_data)?, &half))
+            })
+            .sum();
         let mut world = Self {
+            layout,
             desk_triangles,
             static_layer: OnceLock::new(),
             physics,
@@ -387,6 +469,7 @@ impl World {
             led: false,
             lightbulb: false,
             button_was_pressed: false,
+            switch_on: false,
         };
         // One physics step so that contacts exist, as CALVIN's reset does.
         world.physics.step();
@@ -433,8 +516,16 @@ impl World {
         self.lightbulb = scene_obs[4] > 0.5;
         self.led = scene_obs[5] > 0.5;
         self.button_was_pressed = scene_obs[2] > scene::BUTTON_THRESHOLD;
+        // CALVIN resets the switch's logic to OFF whatever its joint; the next step re-syncs it
+        // (turning the bulb on if the lever is up), and a lit bulb with the lever down stays lit.
+        self.switch_on = false;
         self.set_gripper(robot_obs[14]);
         self.physics.step();
+    }
+
+    /// The scene's layout.
+    pub fn layout(&self) -> &'static Layout {
+        self.layout
     }
 
     /// Advance one physics substep (1/240 s) without control (for settling).
@@ -484,7 +575,7 @@ impl World {
             if self.gripper_action > 0.0 { (FINGER_MAX as f32, OPEN_FORCE) } else { (0.0, GRIP_FORCE) };
         for j in self.finger_joints {
             if let Some(joint) = self.physics.impulse_joints.get_mut(j, true) {
-                joint.data.set_motor_position(JointAxis::LinX, target, 2000.0, 50.0);
+                joint.data.set_motor_position(JointAxis::LinX, target, FINGER_STIFFNESS, FINGER_DAMPING);
                 joint.data.set_motor_max_force(JointAxis::LinX, force);
             }
         }
@@ -522,7 +613,13 @@ impl World {
             self.led = !self.led;
         }
         self.button_was_pressed = pressed;
-        self.lightbulb = self.joint(&self.switch) > scene::SWITCH_THRESHOLD;
+        // CALVIN's switch: its state follows the lever, and the bulb changes only on a change of
+        // that state (so an inconsistent start, bulb on with the lever down, stays lit).
+        let up = self.joint(&self.switch) > scene::SWITCH_THRESHOLD;
+        if up != self.switch_on {
+            self.switch_on = up;
+            self.lightbulb = up;
+        }
     }
 
     fn joint(&self, m: &Mechanism) -> f64 {
@@ -578,10 +675,10 @@ impl World {
                 Part::Ground => [0.55, 0.55, 0.55],
                 Part::Robot(_) => [0.85, 0.85, 0.85],
                 Part::Block(b) => b.color().map(|v| v as f32),
-                Part::Table(TableLink::Base) => [0.62, 0.45, 0.30],
-                Part::Table(TableLink::Plank) => [0.55, 0.40, 0.26],
-                Part::Table(TableLink::Slide) => [0.78, 0.62, 0.44],
-                Part::Table(TableLink::Drawer) => [0.70, 0.53, 0.36],
+                Part::Table(TableLink::Base) => self.layout.wood,
+                Part::Table(TableLink::Plank) => self.layout.wood.map(|v| v * 0.88),
+                Part::Table(TableLink::Slide) => self.layout.front_wood.map(|v| (v * 1.15).min(1.0)),
+                Part::Table(TableLink::Drawer) => self.layout.front_wood.map(|v| (v * 1.05).min(1.0)),
                 Part::Table(TableLink::Button) | Part::Table(TableLink::Switch) => [0.15, 0.15, 0.15],
                 Part::Table(TableLink::Led) => {
                     if self.led {
@@ -599,7 +696,18 @@ impl World {
                 }
             };
             let half = Vector3::new(h.x as f64, h.y as f64, h.z as f64);
-            push_box(out, &isometry(c.position()), &half, color);
+            let pose = isometry(c.position());
+            let strips = grain_strips(part, &half);
+            if strips == 1 {
+                push_box(out, &pose, &half, color);
+                continue;
+            }
+            // The wide desk boards as planks along x, each its own shade: together the same box.
+            let w = half.x / strips as f64;
+            for i in 0..strips {
+                let centre = pose * Translation3::new(-half.x + w * (2 * i + 1) as f64, 0.0, 0.0);
+                push_box(out, &centre, &Vector3::new(w, half.y, half.z), grain(color, i));
+            }
         }
         let frames = self.arm.frames(&self.q);
         let mut prev = self.arm.base;
@@ -704,6 +812,7 @@ impl World {
             lightbulb: self.lightbulb,
             led: self.led,
             robot_contacts,
+            scene: self.layout.scene,
         }
     }
 }

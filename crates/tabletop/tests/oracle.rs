@@ -3,8 +3,8 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 use std::collections::HashSet;
-use tabletop::oracle::{tasks, ContactSet, ObjectInfo, Part, SceneInfo, Task};
-use tabletop::scene::{Block, TableLink};
+use tabletop::oracle::{tasks, tasks_with, ContactSet, ObjectInfo, Part, Rules, SceneInfo, Task};
+use tabletop::scene::{Block, Scene, TableLink};
 
 const BASE: Part = Part::Table(TableLink::Base);
 const PLANK: Part = Part::Table(TableLink::Plank);
@@ -26,6 +26,7 @@ fn scene() -> SceneInfo {
         lightbulb: false,
         led: false,
         robot_contacts: ContactSet::EMPTY,
+        scene: Scene::D,
     }
 }
 
@@ -52,6 +53,54 @@ fn held(s: &mut SceneInfo, b: Block, dz: f64) {
     o.pos.z += dz;
     o.contacts = ContactSet::of(&FINGERS);
     s.robot_contacts = ContactSet::of(&[Part::Block(b)]);
+}
+
+/// `calvin_models/conf/callbacks/rollout/tasks/new_playtable_tasks.yaml`'s keys, in file order:
+/// CALVIN's `task_to_id` numbers the tasks so.
+const CALVIN_TASK_TABLE: [&str; 34] = [
+    "rotate_red_block_right",
+    "rotate_red_block_left",
+    "rotate_blue_block_right",
+    "rotate_blue_block_left",
+    "rotate_pink_block_right",
+    "rotate_pink_block_left",
+    "push_red_block_right",
+    "push_red_block_left",
+    "push_blue_block_right",
+    "push_blue_block_left",
+    "push_pink_block_right",
+    "push_pink_block_left",
+    "move_slider_left",
+    "move_slider_right",
+    "open_drawer",
+    "close_drawer",
+    "lift_red_block_table",
+    "lift_red_block_slider",
+    "lift_red_block_drawer",
+    "lift_blue_block_table",
+    "lift_blue_block_slider",
+    "lift_blue_block_drawer",
+    "lift_pink_block_table",
+    "lift_pink_block_slider",
+    "lift_pink_block_drawer",
+    "place_in_slider",
+    "place_in_drawer",
+    "stack_block",
+    "unstack_block",
+    "turn_on_lightbulb",
+    "turn_off_lightbulb",
+    "turn_on_led",
+    "turn_off_led",
+    "push_into_drawer",
+];
+
+#[test]
+fn task_ids_are_calvins_task_to_id() {
+    for (id, name) in CALVIN_TASK_TABLE.iter().enumerate() {
+        let task = Task::from_name(name).unwrap();
+        assert_eq!(task.index(), id, "{name}");
+        assert_eq!(task.name(), *name);
+    }
 }
 
 #[test]
@@ -245,7 +294,7 @@ fn lights_fire_on_their_logical_state_changing() {
 }
 
 #[test]
-fn push_into_drawer_needs_a_table_start_and_no_robot_contact() {
+fn push_into_drawer_needs_a_table_start_and_ignores_the_robot_at_the_end_as_calvin_does() {
     let mut s = scene();
     s.drawer = 0.22;
     let mut e = s;
@@ -253,9 +302,16 @@ fn push_into_drawer_needs_a_table_start_and_no_robot_contact() {
     o.pos = Vector3::new(0.1, -0.12, 0.34);
     o.contacts = ContactSet::of(&[DRAWER]);
     assert_eq!(names(&s, &e), vec!["push_into_drawer"]);
+    // CALVIN's code tests the robot's uid against (uid, link) pairs, so a hand still on the
+    // block at the end does not matter there; the strict reading (its docstring's) refuses it.
     let mut pushed_by_hand = e;
     block(&mut pushed_by_hand, Block::Red).contacts.insert(FINGERS[0]);
-    assert!(tasks(&s, &pushed_by_hand).is_empty());
+    assert_eq!(names(&s, &pushed_by_hand), vec!["push_into_drawer"]);
+    assert!(tasks_with(&s, &pushed_by_hand, &Rules::STRICT).is_empty());
+    assert_eq!(tasks_with(&s, &e, &Rules::STRICT), tasks(&s, &e));
+    let mut held_at_start = s;
+    block(&mut held_at_start, Block::Red).contacts.insert(FINGERS[0]);
+    assert!(tasks(&held_at_start, &e).is_empty(), "the start clause excludes the robot in both readings");
     let mut s2 = s;
     block(&mut s2, Block::Red).contacts.insert(Part::Block(Block::Blue));
     assert!(tasks(&s2, &e).is_empty(), "the start must touch the table only");

@@ -52,3 +52,43 @@ fn annotation_labels_windows_whose_end_completes_exactly_one_task() {
     }
     assert!(per_task.values().all(|&n| n == 1));
 }
+
+#[test]
+fn play_from_calvin_evaluation_like_starts_runs_and_mostly_succeeds() {
+    use tabletop::eval_starts::{SLIDER_LEFT_SPOT, SLIDER_RIGHT_SPOT, TABLE_SPOTS};
+    let spots = [TABLE_SPOTS[0], TABLE_SPOTS[1], SLIDER_LEFT_SPOT, SLIDER_RIGHT_SPOT];
+    let at_spot = |o: &[f64]| spots.iter().any(|p| (0..2).all(|i| (o[i] - p[i]).abs() < 2e-3));
+    let config = PlayConfig { steps: 400, eval_start: 1.0, ..PlayConfig::default() };
+    let (mut attempts, mut solved) = (0, 0);
+    for seed in [3, 11] {
+        let a = generate_play(seed, &config).unwrap();
+        assert_eq!(a, generate_play(seed, &config).unwrap(), "deterministic");
+        assert_eq!(a.actions.len(), 400);
+        // Every block starts on one of CALVIN's spots, upright, yawed π/2 ± π/8.
+        let s = &a.observations[0].scene_obs;
+        for k in [6, 12, 18] {
+            assert!(at_spot(&s[k..k + 2]), "seed {seed}: {:?}", &s[k..k + 6]);
+            assert!((s[k + 5] - std::f64::consts::FRAC_PI_2).abs() <= std::f64::consts::PI / 8.0 + 0.01);
+        }
+        let either = |v: f64, a: f64, b: f64| (v - a).abs() < 1e-3 || (v - b).abs() < 1e-3;
+        assert!(either(s[0], 0.0, 0.28) && either(s[1], 0.0, 0.22), "door, drawer {:?}", &s[..2]);
+        attempts += a.segments.len();
+        solved += a.segments.iter().filter(|s| s.solved).count();
+    }
+    assert!(attempts >= 8 && solved * 10 >= attempts * 6, "{solved} of {attempts}");
+    // With probability 0 no episode starts there, and an episode that draws the sampled reset is
+    // the same whatever the probability.
+    let sampled = PlayConfig { steps: 0, eval_start: 0.0, ..PlayConfig::default() };
+    let half = PlayConfig { steps: 0, ..PlayConfig::default() };
+    let (mut same, mut eval) = (0, 0);
+    for seed in 0..40 {
+        let (a, b) = (generate_play(seed, &sampled).unwrap(), generate_play(seed, &half).unwrap());
+        if a == b {
+            same += 1;
+        } else {
+            eval += 1;
+            assert!([6, 12, 18].iter().all(|&k| at_spot(&b.observations[0].scene_obs[k..k + 2])));
+        }
+    }
+    assert!(same >= 10 && eval >= 10, "{same} sampled, {eval} evaluation-like starts of 40");
+}

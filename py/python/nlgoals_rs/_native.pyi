@@ -295,6 +295,10 @@ def part_shards(config: str, part: int, num_parts: int) -> list[str]:
 class TabletopSnapshot:
     """The oracle's view of the tabletop at one moment (opaque; pass it to ``completed_tasks``)."""
 
+    def scene_info(self) -> dict[str, Any]:
+        """CALVIN's ``scene_info`` layout: ``movable_objects`` (pos, orn xyzw, velocities, contacts as
+        (body, link) pairs), ``doors``, ``buttons``, ``switches``, ``lights``, ``robot_contacts``."""
+
 def tabletop_tasks() -> list[str]:
     """CALVIN's 34 task names, in the oracle's fixed order."""
 
@@ -322,13 +326,18 @@ class TabletopDataset:
         """``split`` (0 train, 1 val), ``task``, ``length`` per episode, from the index."""
 
 class TabletopEnv:
-    """The CALVIN-like tabletop (scene D) on rapier3d, with CALVIN's state vectors and actions.
+    """The CALVIN-like tabletop (one of CALVIN's scenes A-D; D by default) on rapier3d, with
+    CALVIN's state vectors and actions (``nlgoals_rs.calvin.CalvinEnv`` wraps it in CALVIN's
+    nested observation and ``info`` layout).
 
     Observations are dicts of fresh arrays: ``robot_obs`` float64 (15,), ``scene_obs`` float64 (24,),
     and with ``cameras=True`` ``rgb_static`` uint8 (200, 200, 3), ``depth_static`` float32 (200, 200),
     ``rgb_gripper`` uint8 (84, 84, 3), ``depth_gripper`` float32 (84, 84) (eye-space depth, metres)."""
 
-    def __init__(self, cameras: bool = False) -> None: ...
+    def __init__(self, cameras: bool = False, scene: str = "D") -> None: ...
+    @property
+    def scene(self) -> str:
+        """CALVIN's name of the scene, e.g. ``calvin_scene_D``."""
     def reset(self, seed: int | None = None) -> dict[str, npt.NDArray[Any]]:
         """A sampled start (CALVIN §1.5); without ``seed`` the next seed of the env's stream."""
     def reset_for_task(self, task: str, seed: int | None = None) -> dict[str, npt.NDArray[Any]]:
@@ -336,16 +345,20 @@ class TabletopEnv:
     def reset_to_state(self, robot_obs: npt.ArrayLike, scene_obs: npt.ArrayLike) -> dict[str, npt.NDArray[Any]]:
         """Reset to CALVIN state vectors (15,) and (24,): velocities zero, one physics step."""
     def step(self, action: npt.ArrayLike, kind: str = "relative") -> dict[str, npt.NDArray[Any]]:
-        """One control step; ``kind`` in {"relative", "absolute"} (7 entries) or
-        {"joint_relative", "joint_absolute"} (8 entries)."""
+        """One control step; ``kind`` "relative" (7 entries), "absolute" (7: position, Euler,
+        gripper; or 8: position, quaternion xyzw, gripper) or {"joint_relative", "joint_absolute"}
+        (8 entries)."""
     def observation(self) -> dict[str, npt.NDArray[Any]]:
         """The current observation."""
     def render_cameras(self) -> dict[str, npt.NDArray[Any]]:
         """Both cameras' RGB and depth images now, whether or not observations include them."""
     def snapshot(self) -> TabletopSnapshot:
         """The oracle's snapshot now."""
-    def completed_tasks(self, since: TabletopSnapshot, until: TabletopSnapshot | None = None) -> list[str]:
-        """Tasks done from ``since`` to ``until`` (default: now), in ``tabletop_tasks()`` order."""
+    def completed_tasks(
+        self, since: TabletopSnapshot, until: TabletopSnapshot | None = None, strict: bool = False
+    ) -> list[str]:
+        """Tasks done from ``since`` to ``until`` (default: now), in ``tabletop_tasks()`` order, by
+        CALVIN's code; ``strict``: ``push_into_drawer`` also needs the robot off the block at the end."""
     def expert_action(self, task: str, replan: bool = False) -> npt.NDArray[np.float64] | None:
         """The scripted expert's next relative action (7,) for ``task``, or None once its plan is done;
         ValueError if it cannot start here."""
@@ -359,9 +372,14 @@ class TabletopVecEnv:
     """``num_envs`` tabletops stepped in parallel on a pool of ``threads`` threads (0: one per core);
     env ``i`` equals a ``TabletopEnv`` given the same calls, bit for bit. No auto-reset."""
 
-    def __init__(self, num_envs: int, cameras: bool = False, seed: int | None = None, threads: int = 0) -> None: ...
+    def __init__(
+        self, num_envs: int, cameras: bool = False, seed: int | None = None, threads: int = 0, scene: str = "D"
+    ) -> None: ...
     @property
     def num_envs(self) -> int: ...
+    @property
+    def scene(self) -> str:
+        """CALVIN's name of the envs' scene."""
     @property
     def cameras(self) -> bool: ...
     @property
@@ -375,10 +393,10 @@ class TabletopVecEnv:
     ) -> dict[str, npt.NDArray[Any]]:
         """Reset env ``i`` to ``robot_obs[i]`` (N, 15) and ``scene_obs[i]`` (N, 24)."""
     def step(self, actions: npt.NDArray[np.float64], kind: str = "relative") -> dict[str, npt.NDArray[Any]]:
-        """Step every env: actions (N, 7) for the TCP kinds, (N, 8) for the joint kinds."""
+        """Step every env: actions (N, 7) relative, (N, 7) or (N, 8) absolute, (N, 8) joint kinds."""
     def observation(self) -> dict[str, npt.NDArray[Any]]:
         """The current observations."""
     def snapshots(self) -> list[TabletopSnapshot]:
         """Every env's oracle snapshot now."""
-    def completed_tasks(self, since: Sequence[TabletopSnapshot]) -> list[list[str]]:
+    def completed_tasks(self, since: Sequence[TabletopSnapshot], strict: bool = False) -> list[list[str]]:
         """For each env, the tasks done from ``since[i]`` to now."""

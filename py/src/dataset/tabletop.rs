@@ -105,6 +105,8 @@ impl PyTabletopDataset {
         d.set_item("task", ep.task)?;
         d.set_item("level", &ep.level)?;
         d.set_item("seed", ep.seed)?;
+        // Datasets from before scenes existed are all scene D.
+        d.set_item("scene", if ep.scene.is_empty() { "calvin_scene_D" } else { ep.scene.as_str() })?;
         d.set_item("retries", ep.retries)?;
         d.set_item("instruction", &ep.instruction)?;
         d.set_item("window_start", ep.window_start)?;

@@ -108,6 +108,7 @@ impl GenConfig {
                     action_noise: 0.05,
                     max_task_steps: 240,
                     cameras: t.cameras.iter().map(|c| c.to_string()).collect(),
+                    scenes: vec!["D".to_string()],
                 }),
                 ..base
             },

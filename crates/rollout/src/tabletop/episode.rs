@@ -52,7 +52,8 @@ pub struct TabletopEpisode {
     /// and the gripper command.
     #[prost(double, repeated, tag = "12")]
     pub actions: Vec<f64>,
-    /// `k` relative actions as commanded (CALVIN's `rel_actions`, in [−1, 1]).
+    /// `k` relative actions as CALVIN defines `rel_actions` (`tabletop::env::to_relative_action`
+    /// of `actions` and `robot_obs`, in [−1, 1]); not the noisy commands play applied.
     #[prost(double, repeated, tag = "13")]
     pub rel_actions: Vec<f64>,
     /// Frame of the play episode of `seed` that is this episode's state 0 (0 for play).
@@ -82,6 +83,10 @@ pub struct TabletopEpisode {
     /// ...and whether the oracle saw it done.
     #[prost(bool, repeated, tag = "22")]
     pub seg_solved: Vec<bool>,
+    /// CALVIN's name of the scene played in (`calvin_scene_D`; empty in datasets written before
+    /// scenes existed, which are all scene D).
+    #[prost(string, tag = "23")]
+    pub scene: String,
 }
 
 /// The `FileDescriptorSet` of `nlgoals.TabletopEpisode` (mirrors [`TabletopEpisode`]).
@@ -105,6 +110,7 @@ pub fn tabletop_descriptor() -> Vec<u8> {
         repeated("seg_start", 20, Uint32),
         repeated("seg_end", 21, Uint32),
         repeated("seg_solved", 22, Bool),
+        scalar("scene", 23, String),
     ]);
     let message =
         DescriptorProto { name: Some("TabletopEpisode".into()), field: fields, ..Default::default() };

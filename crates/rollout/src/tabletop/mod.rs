@@ -16,6 +16,7 @@ use tabletop::annotate::{annotate, AnnotateConfig};
 use tabletop::camera::Camera;
 use tabletop::play::{generate_play, generate_play_observed, PlayConfig, PlayEpisode};
 use tabletop::render::{RgbdImage, Triangle};
+use tabletop::scene::Scene;
 use tabletop::{TabletopEnv, TabletopError, Task};
 
 /// Schema name of tabletop episode messages.
@@ -64,6 +65,18 @@ pub struct TabletopGen {
     pub max_task_steps: u32,
     /// Cameras stored, a subset of [`CAMERAS`]' names.
     pub cameras: Vec<String>,
+    /// CALVIN scenes played in (letters, e.g. `["A", "B", "C"]`): the episode of seed `s` is in
+    /// `scenes[s % len]`. Absent (scene D alone) in configurations written before scenes existed.
+    #[serde(default = "scene_d", skip_serializing_if = "is_scene_d")]
+    pub scenes: Vec<String>,
+}
+
+fn scene_d() -> Vec<String> {
+    vec!["D".to_string()]
+}
+
+fn is_scene_d(scenes: &Vec<String>) -> bool {
+    *scenes == scene_d()
 }
 
 impl TabletopGen {
@@ -102,6 +115,17 @@ impl TabletopGen {
         if self.max_task_steps == 0 {
             return Err("tabletop.max_task_steps: must be at least 1".into());
         }
+        if self.scenes.is_empty() {
+            return Err("tabletop.scenes: give at least one of A, B, C, D".into());
+        }
+        for (k, name) in self.scenes.iter().enumerate() {
+            if Scene::from_name(name).is_none() {
+                return Err(format!("tabletop.scenes: unknown scene {name:?} (known: A, B, C, D)"));
+            }
+            if self.scenes[..k].contains(name) {
+                return Err(format!("tabletop.scenes: {name:?} given twice"));
+            }
+        }
         for (k, c) in self.cameras.iter().enumerate() {
             if !CAMERAS.iter().any(|cam| cam.0 == c) {
                 let names: Vec<_> = CAMERAS.iter().map(|c| c.0).collect();
@@ -119,13 +143,22 @@ impl TabletopGen {
         CAMERAS.iter().filter(|c| self.cameras.iter().any(|n| n == c.0)).map(|c| c.1.to_string()).collect()
     }
 
-    fn play_config(&self, target: Option<Task>) -> PlayConfig {
+    /// The scene the episode of `seed` is played in.
+    pub fn scene_of(&self, seed: u64) -> Scene {
+        let name = &self.scenes[(seed % self.scenes.len() as u64) as usize];
+        Scene::from_name(name).expect("scenes are validated")
+    }
+
+    /// How the play of the episode of `seed` is generated.
+    pub fn play_config(&self, target: Option<Task>, seed: u64) -> PlayConfig {
         PlayConfig {
             steps: self.steps as usize,
             action_noise: self.action_noise,
             max_task_steps: self.max_task_steps as usize,
             target,
             lead_in: LEAD_IN,
+            scene: self.scene_of(seed),
+            ..PlayConfig::default()
         }
     }
 }
@@ -217,10 +250,15 @@ impl TabletopSource {
             out.scene_obs.extend_from_slice(&play.observations[t].scene_obs);
         }
         for t in start..end {
+            // CALVIN's `actions` are the next frame's TCP and the gripper command; its
+            // `rel_actions` are derived from them and this frame's proprioception.
             let next = &play.observations[t + 1].robot_obs;
-            out.actions.extend_from_slice(&next[..6]);
-            out.actions.push(play.actions[t][6]);
-            out.rel_actions.extend_from_slice(&play.actions[t]);
+            let mut action = [0.0; 7];
+            action[..6].copy_from_slice(&next[..6]);
+            action[6] = play.actions[t][6];
+            out.actions.extend_from_slice(&action);
+            let rel = tabletop::env::to_relative_action(&action, &play.observations[t].robot_obs);
+            out.rel_actions.extend_from_slice(&rel);
         }
         out.length = (end - start) as u32;
         out.window_start = start as u32;
@@ -237,6 +275,7 @@ impl EpisodeSource for TabletopSource {
     fn attempt(&mut self, task: usize, seed: u64, out: &mut TabletopRecord) -> Result<(), SourceError> {
         let ep = &mut out.episode;
         ep.clear();
+        ep.scene = self.config.scene_of(seed).name().to_string();
         ep.task = task as u32;
         ep.level.clone_from(&self.names[task]);
         ep.seed = seed;
@@ -250,12 +289,13 @@ impl EpisodeSource for TabletopSource {
         let annotation = AnnotateConfig::default();
         match self.tasks[task] {
             None => {
-                let play = match generate_play_observed(seed, &self.config.play_config(None), |_, env| {
-                    recorder.record(env, &mut out.images)
-                }) {
-                    Err(TabletopError::SamplingFailed { .. }) => return Ok(()),
-                    other => other.map_err(err)?,
-                };
+                let play =
+                    match generate_play_observed(seed, &self.config.play_config(None, seed), |_, env| {
+                        recorder.record(env, &mut out.images)
+                    }) {
+                        Err(TabletopError::SamplingFailed { .. }) => return Ok(()),
+                        other => other.map_err(err)?,
+                    };
                 let ep = &mut out.episode;
                 ep.success = play.actions.len() == self.config.steps as usize;
                 for (_, a) in annotate(&[&play.infos], &annotation, seed) {
@@ -275,7 +315,7 @@ impl EpisodeSource for TabletopSource {
             Some(target) => {
                 // Direct play at the task, label it as usual (without a quota: the plan balances
                 // tasks), keep the first window of the task.
-                let config = self.config.play_config(Some(target));
+                let config = self.config.play_config(Some(target), seed);
                 let play = match generate_play(seed, &config) {
                     Err(TabletopError::SamplingFailed { .. }) => return Ok(()),
                     other => other.map_err(err)?,
