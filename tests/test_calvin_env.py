@@ -31,7 +31,7 @@ def test_observations_and_info_are_nested_as_calvins():
 def test_calvins_action_forms_agree():
     a, b = CalvinEnv(cameras=False), CalvinEnv(cameras=False)
     r = a.get_obs()["robot_obs"]
-    pos, euler = r[:3] + [0.02, 0.0, -0.02], r[3:6]
+    pos, euler = r[:3] + np.array([0.02, 0.0, -0.02]), r[3:6]
     for _ in range(4):
         oa = a.step((pos, euler, 1))[0]
         ob = b.step({"type": "cartesian_abs", "action": np.concatenate([pos, quaternion_from_euler(euler), [1]])})[0]
