@@ -1,6 +1,7 @@
 """Tabletop datasets: shards the official ``mcap`` reader decodes with the embedded schemas, camera
 frames that are valid Foxglove images equal to the Python env's, episodes that start where
-``TabletopEnv.reset(seed)`` starts, and manifest statistics equal to the stored episodes'."""
+``TabletopEnv.reset(seed)`` starts (or, as play does for half of them, from a layout like CALVIN's
+evaluation starts), and manifest statistics equal to the stored episodes'."""
 
 from __future__ import annotations
 
@@ -40,11 +41,35 @@ def decoded_shards(ds: Path):
             yield meta, episodes, images
 
 
+def starts_from_its_reset(env: nlgoals_rs.TabletopEnv, seed: int, robot0: np.ndarray, scene0: np.ndarray) -> bool:
+    """Whether a play episode starts where ``env.reset(seed)`` does (then ``env`` is there).
+
+    Otherwise it must start from a layout like CALVIN's evaluation starts (``PlayConfig::eval_start``,
+    half the episodes by default): the arm at rest, each block on one of CALVIN's fixed spots, upright,
+    yaw in pi/2 +- pi/8, the door and drawer at either end.
+    """
+    from nlgoals.eval import chains
+
+    obs = env.reset(seed=seed)
+    if np.array_equal(obs["scene_obs"], scene0):
+        np.testing.assert_array_equal(obs["robot_obs"], robot0)
+        return True
+    np.testing.assert_allclose(np.delete(robot0, 6), np.delete(chains.NEUTRAL_ROBOT_OBS, 6), atol=1e-6)
+    spots = [*chains.TABLE_SPOTS, *chains.SLIDER_SPOTS.values()]
+    for k in chains.BLOCK_OFFSET.values():
+        assert any(np.abs(scene0[k : k + 2] - np.array(p[:2])).max() < 2e-3 for p in spots), scene0[k : k + 6]
+        assert abs(scene0[k + 3]) < 0.01 and abs(scene0[k + 4]) < 0.01
+        assert chains.YAW_RANGE[0] - 0.01 < scene0[k + 5] < chains.YAW_RANGE[1] + 0.01
+    assert min(abs(scene0[0]), abs(scene0[0] - chains.SLIDE_LEFT)) < 1e-3
+    assert min(abs(scene0[1]), abs(scene0[1] - chains.DRAWER_OPEN)) < 1e-3
+    return False
+
+
 def test_the_official_reader_decodes_tabletop_shards(play):
     from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 
     env = nlgoals_rs.TabletopEnv(cameras=True)
-    seen = 0
+    seen = from_reset = 0
     for meta, episodes, images in decoded_shards(play):
         assert json.loads(meta["image_topics"]) == ["/rgb_static", "/depth_static"]
         assert set(images) == {"/rgb_static", "/depth_static"}
@@ -56,22 +81,24 @@ def test_the_official_reader_decodes_tabletop_shards(play):
             # Absolute actions are the next state's TCP pose and the gripper command.
             actions = np.array(ep.actions).reshape(k, 7)
             np.testing.assert_array_equal(actions[:, :6], robot[1:, :6])
-            # The episode starts where the env's reset from its seed does, frames included.
-            obs = env.reset(seed=ep.seed)
-            np.testing.assert_array_equal(obs["robot_obs"], robot[0])
-            np.testing.assert_array_equal(obs["scene_obs"], scene[0])
+            # The episode starts where the env's reset from its seed does, frames included, or from an
+            # evaluation-like layout (whose frames the env cannot redraw without the play's draws).
             t0 = ep.index * 10_000_000_000
             rgb = [d for t, d in images["/rgb_static"] if t0 <= t < t0 + 10_000_000_000]
             depth = [d for t, d in images["/depth_static"] if t0 <= t < t0 + 10_000_000_000]
             assert len(rgb) == len(depth) == k + 1
             official = RawImage.FromString(rgb[0].SerializeToString())
             assert (official.width, official.height, official.encoding, official.step) == (200, 200, "rgb8", 600)
+            assert depth[0].encoding == "32FC1"
+            seen += 1
+            if not starts_from_its_reset(env, ep.seed, robot[0], scene[0]):
+                continue
+            obs = env.observation()
             frame = np.frombuffer(rgb[0].data, np.uint8).reshape(200, 200, 3)
             np.testing.assert_array_equal(frame, obs["rgb_static"])
-            assert depth[0].encoding == "32FC1"
             np.testing.assert_array_equal(np.frombuffer(depth[0].data, "<f4").reshape(200, 200), obs["depth_static"])
-            seen += 1
-    assert seen == 3
+            from_reset += 1
+    assert seen == 3 and from_reset >= 1
 
 
 def test_manifest_statistics_are_the_training_episodes(play):
@@ -113,11 +140,15 @@ def test_tabletop_dataset_reads_what_the_official_reader_decodes(play):
         assert [w["task"] for w in ep["windows"]] == list(official.ann_task)
         assert [a["task"] for a in ep["attempts"]] == list(official.seg_task)
     env = nlgoals_rs.TabletopEnv(cameras=True)
-    obs = env.reset(seed=ds[1]["seed"])
-    frames = ds.frames(1)
+    # An episode that starts from its seed's reset (the others start from evaluation-like layouts).
+    i = next(
+        i for i in range(3) if starts_from_its_reset(env, ds[i]["seed"], ds[i]["robot_obs"][0], ds[i]["scene_obs"][0])
+    )
+    obs = env.observation()
+    frames = ds.frames(i)
     assert frames.shape == (61, 200, 200, 3) and frames.dtype == np.uint8
     np.testing.assert_array_equal(frames[0], obs["rgb_static"])
-    depth = ds.frames(1, "depth_static", 0, 2)
+    depth = ds.frames(i, "depth_static", 0, 2)
     assert depth.shape == (2, 200, 200) and depth.dtype == np.float32
     np.testing.assert_array_equal(depth[0], obs["depth_static"])
     assert len(pickle.loads(pickle.dumps(ds))) == 3

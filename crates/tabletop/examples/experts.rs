@@ -3,10 +3,12 @@
 //! `cargo run --release -p tabletop --example experts -- [SEEDS]`: over sampled start states
 //! (seeds 0..SEEDS, made ready by `expert::prepare_start`) where its precondition holds.
 //!
-//! `cargo run --release -p tabletop --example experts -- calvin [CHAINS] [-v]`: from CALVIN's
-//! evaluation starts (`tests/data/calvin_eval_*.csv`), the first task of each of the first CHAINS
-//! (1000) of CALVIN's chains, as CALVIN's evaluation runs it (360 steps); `-v` lists every chain
-//! not solved with why.
+//! `cargo run --release -p tabletop --example experts -- calvin [CHAINS] [-v] [--resample SEED]`:
+//! from CALVIN's evaluation starts (`tests/data/calvin_eval_*.csv`), the first task of each of the
+//! first CHAINS (1000) of CALVIN's chains, as CALVIN's evaluation runs it (360 steps); `-v` lists
+//! every chain not solved with why; `--resample SEED` lays each chain's start state out anew with
+//! `eval_starts::sample_scene_obs` (other table-spot orders and yaws, as play's starts) instead of
+//! CALVIN's draws.
 
 use tabletop::eval_starts::{parse_chains, parse_starts, run_first_task, Outcome};
 use tabletop::expert::{prepare_start, run_expert, ExpertError};
@@ -16,7 +18,11 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     if args.first().map(String::as_str) == Some("calvin") {
         let chains = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1000);
-        calvin(chains, args.iter().any(|a| a == "-v"));
+        let resample = args
+            .iter()
+            .position(|a| a == "--resample")
+            .map(|k| args.get(k + 1).and_then(|s| s.parse().ok()).expect("--resample takes a seed"));
+        calvin(chains, args.iter().any(|a| a == "-v"), resample);
     } else {
         sampled(args.first().and_then(|s| s.parse().ok()).unwrap_or(50));
     }
@@ -58,10 +64,11 @@ fn sampled(seeds: u64) {
     }
 }
 
-fn calvin(n: usize, verbose: bool) {
+fn calvin(n: usize, verbose: bool, resample: Option<u64>) {
     let starts = parse_starts(include_str!("../tests/data/calvin_eval_starts.csv")).expect("starts fixture");
     let chains = parse_chains(include_str!("../tests/data/calvin_eval_chains.csv")).expect("chains fixture");
     let mut env = TabletopEnv::new();
+    let mut rng = resample.map(|seed| nprandom::NpRandom::from_seed(u128::from(seed)));
     // Per task: chains starting with it, solved, refused, steps of the solved.
     let mut rows = [(0usize, 0usize, 0usize, 0usize); 34];
     for (i, chain) in chains.iter().take(n).enumerate() {
@@ -69,7 +76,11 @@ fn calvin(n: usize, verbose: bool) {
         let s = &starts[chain.start];
         let row = &mut rows[Task::ALL.iter().position(|&t| t == task).expect("a task")];
         row.0 += 1;
-        match run_first_task(&mut env, &s.robot_obs, &s.scene_obs, task) {
+        let scene = match &mut rng {
+            Some(rng) => tabletop::eval_starts::sample_scene_obs(&s.state, rng),
+            None => s.scene_obs,
+        };
+        match run_first_task(&mut env, &s.robot_obs, &scene, task) {
             Outcome::Solved(k) => {
                 row.1 += 1;
                 row.3 += k;

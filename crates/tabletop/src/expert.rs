@@ -343,17 +343,25 @@ impl Expert {
                     if p.x - 0.06 < wall_lo || p.x + 0.06 > wall_hi {
                         return fail("the block is too close to a compartment wall for the open fingers");
                     }
-                    // From the front the fingers close along x: the block's 4 cm side must face so.
-                    if b != Block::Blue && wrap_angle(yaw - yaw0).abs() > 0.45 {
+                    // From the front the fingers close along x: the block's 4 cm side must face so
+                    // (within 0.47 rad: CALVIN's starts yaw blocks π/2 ± π/8 from a gripper at
+                    // 1.50). The cube turns a quarter for any side, but yawed past 0.7 (40°) a pad
+                    // sliding in along y catches its corner.
+                    let off = wrap_angle(yaw - yaw0).abs();
+                    if b != Block::Blue && off > 0.47 {
                         return fail(
                             "the block's long side faces the front; it cannot be grasped from there",
                         );
                     }
+                    if b == Block::Blue && off > 0.7 {
+                        return fail("the cube is yawed too far from the front for the fingers to slide in");
+                    }
                     // A jolt of the hand shuts the weakly opening fingers ([`REOPEN_HOLD`]): wait
-                    // at the front until they are open, then go in slowly. Entering the cabinet at x ≈ −0.26..−0.22 (CALVIN's left-compartment
-                    // spot, −0.241) the IK's redundant joints swing over (the TCP strays by up to
-                    // 3 cm for a few steps, whatever the speed), which slams them shut onto the
-                    // block: there enter 4.5 cm to the right and cross over in front of it.
+                    // at the front until they are open, then go in slowly. Entering the cabinet
+                    // at world x ≈ −0.26..−0.22 (CALVIN's left-compartment spot is −0.241) the
+                    // IK's redundant joints swing over (the TCP strays by up to 3 cm for a few
+                    // steps, whatever the speed), which slams them shut onto the block: there
+                    // enter 4.5 cm to the right and cross over in front of it.
                     let detour = (-0.262..=-0.218).contains(&p.x);
                     let entry_x = if detour { p.x + 0.045 } else { p.x };
                     let front = Vector3::new(entry_x, -0.07, grasp.z + 0.01);

@@ -78,7 +78,7 @@ fn experts_solve_calvins_evaluation_first_tasks() {
 }
 
 #[test]
-#[ignore = "all 1000 chains: about a minute in release; docs/tabletop.md quotes its result"]
+#[ignore = "all 1000 chains: about 35 s in release; docs/tabletop.md quotes its result"]
 fn experts_solve_all_1000_calvin_first_tasks() {
     let solved = calvin_first_tasks(1000, 1);
     assert!(solved >= 950, "{solved} of 1000");
