@@ -55,7 +55,7 @@ def assert_rel_actions_follow_calvin(split_dir: Path) -> None:
 @pytest.fixture(scope="module")
 def play(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("calvin") / "play"
-    flags = ["--preset", "tabletop-play", "--episodes", "2", "--val-episodes", "1", "--steps", "300"]
+    flags = ["--preset", "tabletop-play", "--episodes", "3", "--val-episodes", "1", "--steps", "300"]
     nlgoals_rs.gen_dataset_main([*flags, "--cameras", ",".join(CAMERAS), "--out", str(out), "--quiet"])
     return out
 
@@ -75,7 +75,7 @@ def exported(play) -> Path:
 def test_the_export_reads_back_equal_to_the_mcap_reader(play, exported):
     src = nlgoals_rs.TabletopDataset(play)
     ds = CalvinDataset(exported, "play")
-    assert len(ds) == len(src) == 3 and ds.cameras == list(CAMERAS)
+    assert len(ds) == len(src) == 4 and ds.cameras == list(CAMERAS)
     np.testing.assert_array_equal(ds.info()["split"], src.info()["split"])
     np.testing.assert_array_equal(ds.info()["length"], src.info()["length"])
     windows = 0
@@ -205,7 +205,7 @@ def test_an_interrupted_export_resumes_and_other_settings_are_refused(play, tmp_
     export_calvin(play, out, embeddings=none, splits=("val",), first_frame=358482, progress=False)
     d = out / "validation"
     files = sorted(d.glob("episode_*.npz"))
-    assert files[0].name == f"episode_{358482 + 602:07d}.npz"  # after the 2 x 301 training frames
+    assert files[0].name == f"episode_{358482 + 903:07d}.npz"  # after the 3 x 301 training frames
     before = {f.name: f.read_bytes() for f in files}
     for f in files[3:7]:
         f.unlink()
@@ -548,12 +548,12 @@ def test_the_tabletop_pipeline_trains_and_evaluates_from_a_calvin_directory(expo
     data = str(exported)
     bb, c1 = tmp_path / "backbone.pt", tmp_path / "clipt-1p"
     assert main(["pretrain-backbone", "--data", data, "--out", str(bb), "--epochs", "1", "--emb-dim", "16"]) == 0
-    # CLIPT on the directory's language windows (a quarter of the training windows held out, so
+    # CLIPT on the directory's language windows (a third of the training windows held out, so
     # its validation loss has the two pairs a contrastive loss needs).
     backbone = load_backbone_file(bb)
     feats = cached_features(backbone, data, tmp_path / "features", frame_size=64, progress=False)
-    assert len(feats.ids("train")) >= 8 and len(feats.ids("val")) >= 1
-    config = CLIPTTrainConfig(out=str(c1), phase="1p", max_epochs=1, batch_size=4, val_fraction=0.25)
+    assert len(feats.ids("train")) >= 6 and len(feats.ids("val")) >= 2
+    config = CLIPTTrainConfig(out=str(c1), phase="1p", max_epochs=1, batch_size=4, val_fraction=0.34)
     clipt = train_clipt(config, feats, backbone.reference(), progress=False)
     # GCBC through its entry point, reading the play episodes (and their frames) from the directory.
     gcbc = tmp_path / "gcbc"
