@@ -100,8 +100,9 @@ def test_reset_to_state_round_trip():
     scene[LED] = 1.0
     other = TabletopEnv()
     got = other.reset_to_state(robot.tolist(), scene)  # any array-like
-    np.testing.assert_array_equal(got["robot_obs"][7:14], robot[7:14])
-    np.testing.assert_allclose(got["robot_obs"][:6], robot[:6], atol=1e-9)
+    # The joints are set, then reset's one physics step lets the motors take the arm's weight.
+    np.testing.assert_allclose(got["robot_obs"][7:14], robot[7:14], atol=1e-4)
+    np.testing.assert_allclose(got["robot_obs"][:6], robot[:6], atol=1e-4)
     assert abs(got["scene_obs"][1] - 0.15) < 1e-3 and got["scene_obs"][LED] == 1.0
     np.testing.assert_allclose(got["scene_obs"][6:], scene[6:], atol=5e-3)
 
@@ -123,13 +124,20 @@ def test_joint_and_absolute_actions():
     env = TabletopEnv()
     q = env.reset(seed=2)["robot_obs"][7:14]
     target = q + 0.01
+    # The position motors close about half the gap per step (CALVIN's PyBullet motors lag so).
     obs = env.step(np.append(target, 1.0), kind="joint_absolute")
-    np.testing.assert_allclose(obs["robot_obs"][7:14], target, atol=1e-12)
+    moved = obs["robot_obs"][7:14] - q
+    assert np.all(moved > 0.003) and np.all(moved < 0.009), moved
+    for _ in range(12):
+        obs = env.step(np.append(target, 1.0), kind="joint_absolute")
+    np.testing.assert_allclose(obs["robot_obs"][7:14], target, atol=5e-4)
+    # A zero relative joint action holds the joints where they are.
+    held = obs["robot_obs"][7:14]
     obs = env.step(np.append(np.zeros(7), 1.0), kind="joint_relative")
-    np.testing.assert_allclose(obs["robot_obs"][7:14], target, atol=1e-12)
+    np.testing.assert_allclose(obs["robot_obs"][7:14], held, atol=5e-4)
     tcp = obs["robot_obs"][:6]
     goal = tcp + np.array([0.01, 0.0, -0.01, 0.0, 0.0, 0.0])
-    for _ in range(3):
+    for _ in range(12):
         obs = env.step(np.append(goal, 1.0), kind="absolute")
     np.testing.assert_allclose(obs["robot_obs"][:3], goal[:3], atol=2e-3)
 

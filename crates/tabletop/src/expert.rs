@@ -77,6 +77,18 @@ const SPEED: f64 = 0.015;
 const SLOW: f64 = 0.01;
 const OPEN: f64 = 1.0;
 const CLOSED: f64 = -1.0;
+/// Half the hand's span across the fingers (m): its collider.
+const HAND_HALF_SPAN: f64 = 0.104;
+/// The sliding door's handle in scene D at joint value 0 (world.rs): x range, front, top (m).
+const SLIDE_HANDLE_X: [f64; 2] = [0.019, 0.061];
+const SLIDE_HANDLE_FRONT: f64 = -0.033;
+const SLIDE_HANDLE_TOP: f64 = 0.55;
+/// Height (m) of the TCP crossing over the sliding door (its panel reaches 0.65 at the back).
+const CABINET_TRANSIT_Z: f64 = 0.64;
+/// Extra height when carrying a block over it (the block hangs below the pads).
+const SLIDER_CARRY_DZ: f64 = 0.04;
+/// The furthest back the TCP goes in the cabinet (m): link 7 and the hand clear the shelf.
+const SLIDER_REACH_Y: f64 = 0.08;
 /// Grasp closing time (steps).
 const GRASP_HOLD: usize = 8;
 /// Height of the TCP above the block centre for a grasp (m).
@@ -115,6 +127,51 @@ fn wp(pos: Vector3<f64>, yaw: f64, gripper: f64, speed: f64, hold: usize) -> Way
 const REOPEN_HOLD: usize = 6;
 
 /// Open above `at`, wait for the fingers to open, go down, close on it.
+/// The hand's underside above the TCP (m), gripper down: its collider reaches 6.6 cm below
+/// the hand frame, which is 14 cm above the TCP.
+const HAND_UNDERSIDE: f64 = 0.074;
+/// Half the hand's depth along its x axis (m).
+const HAND_HALF_DEPTH: f64 = 0.032;
+
+/// Whether the hand, gripper down at yaw `yaw` with the TCP at `at`, would overlap the sliding
+/// door's handle (it stands out in front of the cabinet up to 0.55 m, where table blocks lie).
+fn hits_handle(layout: &Layout, slide: f64, at: Vector3<f64>, yaw: f64) -> bool {
+    if at.z + HAND_UNDERSIDE > SLIDE_HANDLE_TOP + 0.005 {
+        return false;
+    }
+    let x0 = SLIDE_HANDLE_X[0] + layout.slide_dx() - slide - 0.005;
+    let x1 = SLIDE_HANDLE_X[1] + layout.slide_dx() - slide + 0.005;
+    let (y0, y1) = (SLIDE_HANDLE_FRONT - 0.005, 0.05);
+    // Separating axes: world x and y, the hand's x (cos, sin) and y (sin, −cos).
+    let (c, sn) = (yaw.cos().abs(), yaw.sin().abs());
+    let ex = HAND_HALF_DEPTH * c + HAND_HALF_SPAN * sn;
+    let ey = HAND_HALF_DEPTH * sn + HAND_HALF_SPAN * c;
+    if at.x + ex < x0 || at.x - ex > x1 || at.y + ey < y0 || at.y - ey > y1 {
+        return false;
+    }
+    let corners = [(x0, y0), (x0, y1), (x1, y0), (x1, y1)];
+    for (axis, half) in [((yaw.cos(), yaw.sin()), HAND_HALF_DEPTH), ((yaw.sin(), -yaw.cos()), HAND_HALF_SPAN)]
+    {
+        let proj = |(x, y): (f64, f64)| (x - at.x) * axis.0 + (y - at.y) * axis.1;
+        let (lo, hi) = corners
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &q| (l.min(proj(q)), h.max(proj(q))));
+        if hi < -half || lo > half {
+            return false;
+        }
+    }
+    true
+}
+
+/// Into the cabinet from `from` (the TCP) toward `to` over the sliding door and the shelf's
+/// edge: up to [`CABINET_TRANSIT_Z`] where it stands, across at that height, then the rest of the
+/// plan goes down. A straight line would sweep the fingers through the door's panel.
+fn over_the_cabinet(plan: &mut Vec<Waypoint>, from: Vector3<f64>, to: Vector3<f64>, yaw: f64, gripper: f64) {
+    let z = CABINET_TRANSIT_Z.max(from.z).max(to.z);
+    plan.push(wp(Vector3::new(from.x, from.y.min(0.0), z), yaw, gripper, SPEED, 0));
+    plan.push(wp(Vector3::new(to.x, to.y, z), yaw, gripper, SPEED, 0));
+}
+
 fn grasp_from_above(plan: &mut Vec<Waypoint>, at: Vector3<f64>, yaw: f64) {
     plan.push(wp(at + Vector3::new(0.0, 0.0, 0.1), yaw, OPEN, SPEED, REOPEN_HOLD));
     plan.push(wp(at, yaw, OPEN, SLOW, 1));
@@ -212,9 +269,10 @@ fn drawer_handle(l: &Layout, d: f64) -> Vector3<f64> {
     Vector3::new(0.18 + l.drawer_dx(), -0.2325 - d, 0.355)
 }
 
-/// Handle of the sliding door at joint value `s` in the scene of `l`.
+/// Where the TCP grasps the sliding door's handle at joint value `s` in the scene of `l`: the
+/// grip's part in front of the panel, the pads over its lower 5 cm.
 fn slide_handle(l: &Layout, s: f64) -> Vector3<f64> {
-    Vector3::new(0.11 + l.slide_dx() - s, 0.035, 0.53)
+    Vector3::new(0.04 + l.slide_dx() - s, -0.015, 0.51)
 }
 
 impl Expert {
@@ -222,6 +280,7 @@ impl Expert {
     pub fn new(task: Task, obs: &Observation, info: &SceneInfo) -> Result<Expert, ExpertError> {
         let r = &obs.robot_obs;
         let yaw0 = r[5];
+        let tcp = Vector3::new(r[0], r[1], r[2]);
         let name = task.name();
         let fail = |why| Err(ExpertError::Precondition { task: name, why });
         let above = |p: Vector3<f64>, dz: f64| Vector3::new(p.x, p.y, p.z + dz);
@@ -330,59 +389,48 @@ impl Expert {
                 let yaw = grasp_yaw(b, block_yaw(info, b), yaw0);
                 let grasp = Vector3::new(p.x, p.y, p.z + GRASP_DZ);
                 if place == Place::Slider {
-                    // Into the cabinet from the front, out the same way.
-                    let door = -0.10 + layout.slide_dx() - info.slide;
-                    let (lo, hi) = (door, door + 0.28);
-                    if p.x + 0.045 > lo && p.x - 0.045 < hi {
-                        return fail("the sliding door covers the block");
-                    }
-                    // The open fingers need room from the compartment's side walls.
-                    let c = layout.cabinet_dx;
-                    let (wall_lo, wall_hi) =
-                        if p.x < -0.105 + c { (-0.34 + c, -0.115 + c) } else { (-0.095 + c, 0.14 + c) };
-                    if p.x - 0.06 < wall_lo || p.x + 0.06 > wall_hi {
-                        return fail("the block is too close to a compartment wall for the open fingers");
-                    }
-                    // From the front the fingers close along x: the block's 4 cm side must face so
-                    // (within 0.47 rad: CALVIN's starts yaw blocks π/2 ± π/8 from a gripper at
-                    // 1.50). The cube turns a quarter for any side, but yawed past 0.7 (40°) a pad
-                    // sliding in along y catches its corner.
-                    let off = wrap_angle(yaw - yaw0).abs();
-                    if b != Block::Blue && off > 0.47 {
+                    // The cabinet is open above (CALVIN's desk): down onto the block unless the
+                    // sliding door is over the hand's footprint (20 cm across the fingers).
+                    // The shelf overhangs the cabinet's back from y 0.128 at 0.628-0.648 m, below
+                    // the hand's top: the hand must stay in front of it, so it comes down with the
+                    // fingers closing along x (its thin side toward the shelf) and no further back
+                    // than y 0.08 (link 7 reaches 4.4 cm behind the TCP). Blocks yawed up to 0.5
+                    // rad off square up between the closing pads.
+                    let yaw_x = wrap_angle(FRAC_PI_2 + PI * ((yaw0 - FRAC_PI_2) / PI).round());
+                    let off = wrap_angle(yaw - yaw_x).abs();
+                    if off > 0.5 {
                         return fail(
-                            "the block's long side faces the front; it cannot be grasped from there",
+                            "the block's long side faces the front; the fingers cannot close across it there",
                         );
                     }
-                    if b == Block::Blue && off > 0.7 {
-                        return fail("the cube is yawed too far from the front for the fingers to slide in");
+                    let door = -0.10 + layout.slide_dx() - info.slide;
+                    let reach = HAND_HALF_SPAN + 0.01;
+                    if p.x + reach > door && p.x - reach < door + 0.28 {
+                        return fail("the sliding door is over the block or the hand's way to it");
                     }
-                    // A jolt of the hand shuts the weakly opening fingers ([`REOPEN_HOLD`]): wait
-                    // at the front until they are open, then go in slowly. Entering the cabinet
-                    // at world x ≈ −0.26..−0.22 (CALVIN's left-compartment spot is −0.241) the
-                    // IK's redundant joints swing over (the TCP strays by up to 3 cm for a few
-                    // steps, whatever the speed), which slams them shut onto the block: there
-                    // enter 4.5 cm to the right and cross over in front of it.
-                    let detour = (-0.262..=-0.218).contains(&p.x);
-                    let entry_x = if detour { p.x + 0.045 } else { p.x };
-                    let front = Vector3::new(entry_x, -0.07, grasp.z + 0.01);
-                    plan.push(wp(above(front, 0.06), yaw, OPEN, SPEED, 0));
-                    plan.push(wp(front, yaw, OPEN, SPEED, REOPEN_HOLD));
-                    if detour {
-                        // Cross where the open fingers (4.6 cm off the TCP along the closing
-                        // axis, pads 1.1 cm wide) pass 5 mm in front of the block.
-                        let reach = 0.046 * wrap_angle(yaw).cos().abs() + 0.015;
-                        let cross = (p.y - half_y(b, block_yaw(info, b)) - reach - 0.005).min(0.025);
-                        // A turn jolts the fingers too: let them open again after each.
-                        plan.push(wp(Vector3::new(entry_x, cross, grasp.z + 0.005), yaw, OPEN, 0.005, 4));
-                        plan.push(wp(Vector3::new(p.x, cross, grasp.z + 0.005), yaw, OPEN, 0.005, 4));
+                    // The cabinet's sides (the sloped blocks beside it) bound the hand's span; a
+                    // block near one is grasped up to 1.3 cm off-centre (the first pad to touch
+                    // slides it over).
+                    let (side_lo, side_hi) = (-0.36 + layout.cabinet_dx, 0.16 + layout.cabinet_dx);
+                    // (The hand reaches 10.4 cm to its -y side, 10 cm to its +y side.)
+                    let (to_lo, to_hi) =
+                        if yaw_x > 0.0 { (HAND_HALF_SPAN, 0.100) } else { (0.100, HAND_HALF_SPAN) };
+                    let x = p.x.clamp(side_lo + to_lo + 0.002, side_hi - to_hi - 0.002);
+                    if (x - p.x).abs() > 0.013 {
+                        return fail("the block is too close to the cabinet's side for the hand");
                     }
-                    plan.push(wp(grasp, yaw, OPEN, 0.005, 1));
-                    plan.push(wp(grasp, yaw, CLOSED, SLOW, GRASP_HOLD));
-                    // Off the back wall first: a block lifted along it still touches the desk.
+                    let grasp = Vector3::new(x, grasp.y.min(SLIDER_REACH_Y), grasp.z);
+                    let yaw = yaw_x;
+                    over_the_cabinet(&mut plan, tcp, grasp, yaw, OPEN);
+                    grasp_from_above(&mut plan, grasp, yaw);
+                    // Out forward first, then up: the shelf overhangs the cabinet's back.
                     let forward = Vector3::new(grasp.x, grasp.y - 0.03, grasp.z + 0.01);
                     plan.push(wp(forward, yaw, CLOSED, SLOW, 0));
-                    plan.push(wp(above(forward, 0.04), yaw, CLOSED, SLOW, 2));
+                    plan.push(wp(above(forward, 0.08), yaw, CLOSED, SLOW, 2));
                 } else {
+                    if hits_handle(layout, info.slide, grasp, yaw) {
+                        return fail("the sliding door's handle is in the hand's way");
+                    }
                     grasp_from_above(&mut plan, grasp, yaw);
                     plan.push(wp(above(grasp, 0.12), yaw, CLOSED, SLOW, 2));
                 }
@@ -436,6 +484,13 @@ impl Expert {
                 let tilt = if start.x.max(end.x) > 0.26 { -0.6 } else { 0.0 };
                 let yaw = if tilt != 0.0 { FORWARD_YAW } else { yaw0 };
                 let tilted = |w: Waypoint| Waypoint { tilt, ..w };
+                if tilt == 0.0
+                    && (0..=20).any(|k| {
+                        hits_handle(layout, info.slide, start + (end - start) * (k as f64 / 20.0), yaw)
+                    })
+                {
+                    return fail("the sliding door's handle is in the hand's way");
+                }
                 plan.push(tilted(wp(above(start, 0.08), yaw, CLOSED, SPEED, 0)));
                 plan.push(tilted(wp(start, yaw, CLOSED, SLOW, 0)));
                 plan.push(tilted(wp(end, yaw, CLOSED, SLOW, 0)));
@@ -449,6 +504,11 @@ impl Expert {
                 let turn = if side == Side::Left { 1.65 } else { -1.65 };
                 let yaw = turning_grasp_yaw(b, block_yaw(info, b), yaw0, r[13], turn);
                 let grasp = Vector3::new(p.x, p.y, p.z + GRASP_DZ);
+                // Down at the grasp yaw; the turn is 3 cm up, above the handle, and a hand that
+                // sets the block down on the handle's top lets go of it a centimetre high.
+                if hits_handle(layout, info.slide, grasp, yaw) {
+                    return fail("the sliding door's handle is in the hand's way");
+                }
                 grasp_from_above(&mut plan, grasp, yaw);
                 plan.push(wp(above(grasp, 0.03), yaw, CLOSED, SLOW, 0));
                 plan.push(wp(above(grasp, 0.03), wrap_angle(yaw + turn), CLOSED, SLOW, 0));
@@ -470,9 +530,10 @@ impl Expert {
                         (Vector3::new(0.18 + layout.drawer_dx(), -0.27 - (info.drawer - 0.22), 0.342), false)
                     }
                     Task::PlaceInSlider => {
-                        // The compartment the door leaves free.
+                        // The half of the cabinet the door leaves free, the hand in front of
+                        // the shelf (as for lifts from there).
                         let x = layout.cabinet_dx + if info.slide > 0.14 { 0.04 } else { -0.24 };
-                        (Vector3::new(x, 0.085, 0.463), true)
+                        (Vector3::new(x, SLIDER_REACH_Y - 0.005, 0.463), true)
                     }
                     _ => {
                         let Some(base) = Block::ALL
@@ -494,13 +555,14 @@ impl Expert {
                 let at = |p: Vector3<f64>| Vector3::new(p.x, p.y, p.z + tcp_dz);
                 let yaw = r[5];
                 if via_front {
-                    let front = Vector3::new(dest.x, -0.07, dest.z + 0.02);
-                    plan.push(wp(at(above(front, 0.04)), yaw, CLOSED, SLOW, 0));
-                    plan.push(wp(at(front), yaw, CLOSED, SLOW, 0));
+                    // Over the door and down into the open half, fingers closing along x.
+                    let yaw = wrap_angle(FRAC_PI_2 + PI * ((yaw - FRAC_PI_2) / PI).round());
+                    let carry = Vector3::new(0.0, 0.0, SLIDER_CARRY_DZ);
+                    over_the_cabinet(&mut plan, tcp + carry, at(dest) + carry, yaw, CLOSED);
                     plan.push(wp(at(above(dest, 0.02)), yaw, CLOSED, SLOW, 0));
                     plan.push(wp(at(dest), yaw, CLOSED, SLOW, 1));
                     plan.push(wp(at(dest), yaw, OPEN, SLOW, 5));
-                    plan.push(wp(at(front), yaw, OPEN, SPEED, 0));
+                    plan.push(wp(at(above(dest, 0.1)), yaw, OPEN, SLOW, 0));
                 } else {
                     // Far right, as for pushes, the arm cannot hold the gripper down above the
                     // base: carry lower and tip the fingers forward (the block turns with them
@@ -548,7 +610,15 @@ impl Expert {
                 let hy = (by.sin().abs() * s[0] + by.cos().abs() * s[1]) / 2.0;
                 // Behind the block (+y), pads at its height; sweep it over the front edge.
                 let start = Vector3::new(p.x, p.y + hy + CLOSED_PAD_HALF + 0.012, p.z);
-                let yaw = wrap_angle(yaw0 + FRAC_PI_2); // pads' wide side across the sweep
+                // Fingers closing along x: the hand's thin side (3.2 cm) toward the cabinet
+                // behind the block, whose sloped sides and door handle a 20 cm span would hit.
+                let yaw = yaw0;
+                let end = Vector3::new(p.x, -0.20 + hy, p.z);
+                if (0..=10)
+                    .any(|k| hits_handle(layout, info.slide, start + (end - start) * (k as f64 / 10.0), yaw))
+                {
+                    return fail("the sliding door's handle is in the hand's way");
+                }
                 plan.push(wp(above(start, 0.08), yaw, CLOSED, SPEED, 0));
                 plan.push(wp(start, yaw, CLOSED, SLOW, 0));
                 plan.push(wp(Vector3::new(p.x, -0.20 + hy, p.z), yaw, CLOSED, SLOW, 0));

@@ -23,6 +23,7 @@ pub mod oracle;
 pub mod panda;
 pub mod play;
 pub mod render;
+pub mod robot;
 pub mod scene;
 pub mod vec_env;
 pub mod world;

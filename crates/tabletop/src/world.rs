@@ -1,18 +1,17 @@
-//! The physical tabletop on rapier3d (f32): scene D's desk, mechanisms and blocks, and the robot
-//! as a kinematic hand with two dynamic, force-limited fingers (spec §6.3 option 2).
+//! The physical tabletop on rapier3d (f32): a scene's desk (boxes after CALVIN's desk meshes),
+//! mechanisms and blocks, and the robot as CALVIN's PyBullet runs it: a dynamic Panda whose
+//! position motors lag, give way at 200 N·m and collide with everything ([`crate::robot`]).
 //!
-//! Why a kinematic hand: it tracks the IK solution exactly (joint states for proprioception and
-//! rendering come from the same IK), needs no gain tuning, and is fast; the fingers stay dynamic
-//! so grasps hold by friction alone, and the oracle's contact sets are physical. The price is
-//! unlimited pushing force of the hand itself: the desk's mechanisms are force-limited joints and
-//! yield to it, as they do in CALVIN, but a block squeezed against the desk by the hand is not
-//! resisted. The arm links have no colliders (only the hand and fingers touch things).
+//! The arm follows IK solutions only as far as its motors and the scene let it: the joints and
+//! the TCP in observations are measured, the targets are [`World::joint_targets`]. The oracle's
+//! contact sets are physical for every link, as CALVIN's are.
 
 use crate::camera::Camera;
 use crate::euler::{euler_from_quaternion, quaternion_from_euler};
 use crate::oracle::{ContactSet, ObjectInfo, Part, SceneInfo};
 use crate::panda::{self, IkConfig, IkSolution, Joints, Panda, FINGER_MAX};
 use crate::render::{push_box, render, render_over, Lighting, RgbdImage, StaticLayer, Triangle};
+use crate::robot::{self, RobotBody};
 use crate::scene::{self, Block, Layout, Scene, TableLink};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
@@ -25,29 +24,8 @@ pub const CONTROL_DT: f64 = 1.0 / 30.0;
 /// A collider pair counts as touching when a contact point is this close (m); rapier also keeps
 /// speculative contacts further out, which PyBullet's "touching" does not count.
 pub const CONTACT_DISTANCE: f32 = 1e-3;
-/// Joint speed cap of CALVIN's position motors (rad/s).
-pub const MAX_JOINT_SPEED: f64 = 2.0;
 /// Damping factor of the mechanisms' friction motors (N·s/m; capped at their 4 N).
 const FRICTION_DAMPING: f32 = 1.0e4;
-/// Finger pad half extents (x along the hand's x, y across the grasp, z along the fingers).
-const FINGER_HALF: [f32; 3] = [0.011, 0.006, 0.03];
-/// Finger pads' centre below the hand (m): they span 0.095-0.155, around the TCP at 0.14.
-const FINGER_PAD_Z: f64 = 0.125;
-/// Closing force of each finger (N): CALVIN's `gripper_force`.
-pub const GRIP_FORCE: f32 = 200.0;
-/// Opening force of each finger (N): CALVIN opens with a hundredth of the closing force.
-pub const OPEN_FORCE: f32 = 2.0;
-/// Stiffness of the finger motors (N/m): high enough that a blocked finger saturates at its
-/// force cap, as PyBullet's position motors do, rather than pressing with stiffness × error.
-const FINGER_STIFFNESS: f32 = 1.0e5;
-/// Damping of the finger motors (N·s/m).
-const FINGER_DAMPING: f32 = 200.0;
-/// Mass of each finger body (kg; CALVIN's finger links weigh 0.1). Here a finger is a free body
-/// held to the kinematic hand by an impulse joint, not a link of a reduced-coordinate arm as in
-/// PyBullet: at 0.1 kg, squeezing with 200 N made the solver squirt held blocks out of the grasp
-/// (place, stack and rotate fell to 0-45%); at 1 kg they hold as at 40 N.
-const FINGER_MASS: f32 = 1.0;
-
 fn pose(iso: &Isometry3<f64>) -> Pose {
     let t = iso.translation.vector;
     let q = iso.rotation.quaternion();
@@ -128,29 +106,38 @@ impl Slab {
 
 /// The desk's fixed boxes and which link each belongs to (scene D, world frame, after scaling;
 /// [`desk_boxes`] places them for a scene).
-pub const DESK: [(Slab, TableLink); 17] = [
-    // Work surface (around the cabinet floor) and legs.
+pub const DESK: [(Slab, TableLink); 14] = [
+    // Work surface (in front of and beside the cabinet floor) and legs.
     (Slab::new([-0.44, -0.18, 0.40], [0.44, 0.02, 0.44]), TableLink::Base),
-    (Slab::new([-0.44, 0.02, 0.40], [-0.36, 0.18, 0.44]), TableLink::Base),
-    (Slab::new([0.16, 0.02, 0.40], [0.44, 0.18, 0.44]), TableLink::Base),
-    (Slab::new([-0.36, 0.16, 0.40], [0.16, 0.18, 0.44]), TableLink::Base),
+    (Slab::new([-0.44, 0.02, 0.40], [-0.36, 0.16, 0.44]), TableLink::Base),
+    (Slab::new([0.16, 0.02, 0.40], [0.44, 0.16, 0.44]), TableLink::Base),
+    // The back wall behind the cabinet, full width.
+    (Slab::new([-0.44, 0.16, 0.40], [0.44, 0.18, 0.628]), TableLink::Base),
     (Slab::new([-0.44, -0.18, 0.0], [-0.40, -0.148, 0.40]), TableLink::Base),
     (Slab::new([0.40, -0.18, 0.0], [0.44, -0.148, 0.40]), TableLink::Base),
     (Slab::new([-0.44, 0.148, 0.0], [-0.40, 0.18, 0.40]), TableLink::Base),
     (Slab::new([0.40, 0.148, 0.0], [0.44, 0.18, 0.40]), TableLink::Base),
-    // The cabinet floor holding the slider compartments.
+    // The cabinet floor under the sliding door, open above (CALVIN's desk has no cabinet top).
     // Its top is 1 mm above the work surface: blocks inside rest at 0.461 as in CALVIN.
     (Slab::new([-0.36, 0.02, 0.40], [0.16, 0.16, 0.441]), TableLink::Plank),
-    // Cabinet: side walls, divider, back wall, top.
-    (Slab::new([-0.36, 0.02, 0.44], [-0.34, 0.16, 0.608]), TableLink::Base),
-    (Slab::new([0.14, 0.02, 0.44], [0.16, 0.16, 0.608]), TableLink::Base),
-    (Slab::new([-0.115, 0.06, 0.44], [-0.095, 0.16, 0.608]), TableLink::Base),
-    (Slab::new([-0.36, 0.14, 0.44], [0.16, 0.16, 0.608]), TableLink::Base),
-    (Slab::new([-0.36, 0.02, 0.608], [0.16, 0.16, 0.628]), TableLink::Base),
-    // The back shelf, with the LED bar and the bulb on it.
-    (Slab::new([-0.44, 0.14, 0.628], [0.44, 0.18, 0.648]), TableLink::Base),
+    // The solid blocks left and right of the cabinet, behind their sloped fronts ([`SLOPES`]).
+    (Slab::new([-0.44, 0.14, 0.44], [-0.36, 0.16, 0.628]), TableLink::Base),
+    (Slab::new([0.16, 0.14, 0.44], [0.44, 0.16, 0.628]), TableLink::Base),
+    // The back shelf over the cabinet's back edge, with the LED bar and the bulb on it.
+    (Slab::new([-0.44, 0.128, 0.628], [0.44, 0.18, 0.648]), TableLink::Base),
     (Slab::new([-0.20, 0.14, 0.648], [-0.04, 0.18, 0.664]), TableLink::Led),
     (Slab::new([0.272, 0.132, 0.648], [0.328, 0.188, 0.698]), TableLink::Light),
+];
+
+/// Tilt (about x, rad) of the sloped fronts of the blocks beside the cabinet: 60° from the
+/// horizontal, as the sliding door that runs in front of them.
+pub const SLOPE_TILT: f64 = -std::f64::consts::FRAC_PI_6;
+
+/// The sloped fronts left and right of the cabinet (CALVIN's desk mesh: from y 0.02 at the work
+/// surface up to y 0.14 at the shelf): 5 cm slabs, given untilted about their centres.
+pub const SLOPES: [Slab; 2] = [
+    Slab::new([-0.44, 0.07665, 0.4114], [-0.36, 0.12665, 0.6514]),
+    Slab::new([0.16, 0.07665, 0.4114], [0.44, 0.12665, 0.6514]),
 ];
 
 /// The button's press plate (part of the desk; scene D's place, [`Layout::button_dx`] moves it).
@@ -158,30 +145,33 @@ pub const BUTTON_PLATE: Slab = Slab::new([-0.16, -0.16, 0.44], [-0.08, -0.08, 0.
 /// The switch housing (part of the desk; scene D's place, [`Layout::switch_dx`] moves it).
 pub const SWITCH_HOUSING: Slab = Slab::new([0.24, 0.10, 0.495], [0.36, 0.113, 0.589]);
 
-/// The desk's fixed boxes in `layout`'s scene: [`DESK`] with the cabinet, LED and bulb moved
-/// where the scene has them, then the button plate and the switch housing.
-pub fn desk_boxes(layout: &Layout) -> Vec<(Slab, TableLink)> {
+/// The desk's fixed boxes in `layout`'s scene, each with its tilt about x: [`DESK`] with the
+/// cabinet, LED and bulb moved where the scene has them, the [`SLOPES`] beside the cabinet, then
+/// the button plate and the switch housing.
+pub fn desk_boxes(layout: &Layout) -> Vec<(Slab, f64, TableLink)> {
     let dx = layout.cabinet_dx;
-    let mut out: Vec<(Slab, TableLink)> = DESK
+    // What lies left of the cabinet ends at its left side, what lies right starts at its right.
+    let left = |s: Slab| Slab::new(s.min, [s.max[0] + dx, s.max[1], s.max[2]]);
+    let right = |s: Slab| Slab::new([s.min[0] + dx, s.min[1], s.min[2]], s.max);
+    let mut out: Vec<(Slab, f64, TableLink)> = DESK
         .iter()
         .enumerate()
         .map(|(i, &(slab, link))| {
             let slab = match (i, link) {
-                // The work surface left and right of the cabinet floor, and behind it.
-                (1, _) => Slab::new(slab.min, [slab.max[0] + dx, slab.max[1], slab.max[2]]),
-                (2, _) => Slab::new([slab.min[0] + dx, slab.min[1], slab.min[2]], slab.max),
-                (3, _) => slab.shifted(dx),
-                // The cabinet: floor, walls, divider, back and top.
-                (8..=13, _) => slab.shifted(dx),
+                (1 | 9, _) => left(slab),
+                (2 | 10, _) => right(slab),
+                (8, _) => slab.shifted(dx),
                 (_, TableLink::Led) => slab.shifted(layout.button_dx()),
                 (_, TableLink::Light) => slab.shifted(layout.switch_dx()),
                 _ => slab,
             };
-            (slab, link)
+            (slab, 0.0, link)
         })
         .collect();
-    out.push((BUTTON_PLATE.shifted(layout.button_dx()), TableLink::Base));
-    out.push((SWITCH_HOUSING.shifted(layout.switch_dx()), TableLink::Base));
+    out.push((left(SLOPES[0]), SLOPE_TILT, TableLink::Base));
+    out.push((right(SLOPES[1]), SLOPE_TILT, TableLink::Base));
+    out.push((BUTTON_PLATE.shifted(layout.button_dx()), 0.0, TableLink::Base));
+    out.push((SWITCH_HOUSING.shifted(layout.switch_dx()), 0.0, TableLink::Base));
     out
 }
 
@@ -210,15 +200,11 @@ pub struct World {
     arm: Panda,
     blocks: [RigidBodyHandle; 3],
     block_colliders: [ColliderHandle; 3],
-    robot_colliders: [ColliderHandle; 3],
-    hand: RigidBodyHandle,
-    fingers: [RigidBodyHandle; 2],
-    finger_joints: [ImpulseJointHandle; 2],
+    robot: RobotBody,
     slide: Mechanism,
     drawer: Mechanism,
     button: Mechanism,
     switch: Mechanism,
-    q: Joints,
     gripper_action: f64,
     led: bool,
     lightbulb: bool,
@@ -258,10 +244,13 @@ impl World {
         let desk = physics.insert_body(RigidBodyBuilder::fixed());
         let ground = ColliderBuilder::cuboid(5.0, 5.0, 0.05).translation(Vector::new(0.0, 0.0, -0.05));
         physics.insert_collider(table_friction(ground).user_data(part_code(Part::Ground)), Some(desk));
-        for (slab, link) in &desk_boxes(layout) {
+        for (slab, tilt, link) in &desk_boxes(layout) {
             let (c, h) = (slab.center(), slab.half());
             let b = ColliderBuilder::cuboid(h.x as f32, h.y as f32, h.z as f32)
-                .translation(Vector::new(c.x as f32, c.y as f32, c.z as f32))
+                .position(pose(&Isometry3::from_parts(
+                    Translation3::from(c),
+                    UnitQuaternion::from_axis_angle(&Vector3::x_axis(), *tilt),
+                )))
                 .user_data(part_code(Part::Table(*link)));
             physics.insert_collider(table_friction(b), Some(desk));
         }
@@ -328,7 +317,9 @@ impl World {
                     Slab::new([-0.10, 0.065, 0.425], [0.18, 0.085, 0.645]).shifted(sdx),
                     60f64.to_radians() - std::f64::consts::FRAC_PI_2,
                 ),
-                (Slab::new([0.10, 0.02, 0.50], [0.12, 0.05, 0.56]).shifted(sdx), 0.0),
+                // The handle: a 4.2 cm grip standing out in front of the panel's foot (CALVIN's
+                // mesh: x 0.019-0.061, down to y -0.033 at z 0.48-0.55).
+                (Slab::new([0.019, -0.033, 0.477], [0.061, 0.05, 0.55]).shifted(sdx), 0.0),
             ],
             false,
         );
@@ -401,41 +392,11 @@ impl World {
         }
 
         let arm = Panda::default();
-        let q = panda::q0();
-        let hand_pose = arm.frames(&q).hand;
-        let hand = physics.insert_body(RigidBodyBuilder::kinematic_position_based().pose(pose(&hand_pose)));
-        let hand_collider = physics.insert_collider(
-            ColliderBuilder::cuboid(0.03, 0.1, 0.03)
-                .translation(Vector::new(0.0, 0.0, 0.03))
-                .friction(0.5)
-                .friction_combine_rule(CoefficientCombineRule::Multiply)
-                .user_data(part_code(Part::Robot(8))),
-            Some(hand),
-        );
-        let mut fingers = [hand; 2];
-        let mut finger_joints = Vec::with_capacity(2);
-        let mut finger_colliders = [hand_collider; 2];
-        for (k, side) in [1.0f64, -1.0].into_iter().enumerate() {
-            let base = hand_pose * Isometry3::translation(0.0, side * FINGER_MAX, 0.0584);
-            let body = physics.insert_body(RigidBodyBuilder::dynamic().can_sleep(false).pose(pose(&base)));
-            let pad = ColliderBuilder::cuboid(FINGER_HALF[0], FINGER_HALF[1], FINGER_HALF[2])
-                .translation(Vector::new(0.0, (side as f32) * FINGER_HALF[1], (FINGER_PAD_Z - 0.0584) as f32))
-                .mass(FINGER_MASS)
-                .friction(1.0)
-                .friction_combine_rule(CoefficientCombineRule::Multiply)
-                .user_data(part_code(Part::Robot(if k == 0 { 9 } else { 11 })));
-            finger_colliders[k] = physics.insert_collider(pad, Some(body));
-            let joint = PrismaticJointBuilder::new(Vector::new(0.0, side as f32, 0.0))
-                .local_anchor1(Vector::new(0.0, 0.0, 0.0584))
-                .local_anchor2(Vector::ZERO)
-                .limits([0.0, FINGER_MAX as f32])
-                .motor_model(MotorModel::ForceBased)
-                .motor_position(FINGER_MAX as f32, FINGER_STIFFNESS, FINGER_DAMPING)
-                .motor_max_force(OPEN_FORCE)
-                .contacts_enabled(false);
-            finger_joints.push(physics.impulse_joints.insert(hand, body, joint, true));
-            fingers[k] = body;
-        }
+        let robot = RobotBody::insert(&mut physics, &arm, &panda::q0(), part_code, |b, part| {
+            // CALVIN's URDF: fingers µ 1.0, the rest of the robot 0.5; PyBullet multiplies.
+            let mu = if matches!(part, Part::Robot(9) | Part::Robot(11)) { 1.0 } else { 0.5 };
+            b.friction(mu).friction_combine_rule(CoefficientCombineRule::Multiply)
+        });
 
         // Every collider so far is the desk's: the first boxes `push_triangles` emits.
         let desk_triangles: usize = physics
@@ -456,15 +417,11 @@ impl World {
             arm,
             blocks: [block_bodies[0], block_bodies[1], block_bodies[2]],
             block_colliders: [block_colliders[0], block_colliders[1], block_colliders[2]],
-            robot_colliders: [hand_collider, finger_colliders[0], finger_colliders[1]],
-            hand,
-            fingers,
-            finger_joints: [finger_joints[0], finger_joints[1]],
+            robot,
             slide,
             drawer,
             button,
             switch,
-            q,
             gripper_action: 1.0,
             led: false,
             lightbulb: false,
@@ -481,19 +438,9 @@ impl World {
     /// width and `robot_obs[14]` the gripper command; the TCP entries are implied by the joints.
     /// The LED's button logic takes the LED's state, so the next press toggles it.
     pub fn set_state(&mut self, robot_obs: &[f64; 15], scene_obs: &[f64; 24]) {
-        self.q = panda::clamp_to_limits(&Joints::from_column_slice(&robot_obs[7..14]));
-        let hand = self.arm.frames(&self.q).hand;
-        let half_width = (robot_obs[6] / 2.0).clamp(0.0, FINGER_MAX);
+        let q = Joints::from_column_slice(&robot_obs[7..14]);
+        self.robot.teleport(&mut self.physics, &q, robot_obs[6] / 2.0);
         let bodies = &mut self.physics.bodies;
-        bodies[self.hand].set_position(pose(&hand), true);
-        bodies[self.hand].set_next_kinematic_position(pose(&hand));
-        for (k, side) in [1.0, -1.0].into_iter().enumerate() {
-            let p = hand * Isometry3::translation(0.0, side * half_width, 0.0584);
-            let f = &mut bodies[self.fingers[k]];
-            f.set_position(pose(&p), true);
-            f.set_linvel(Vector::ZERO, true);
-            f.set_angvel(Vector::ZERO, true);
-        }
         for (m, value) in [self.slide, self.drawer, self.button, self.switch].iter().zip(&scene_obs[..4]) {
             let p = m.origin + m.axis * value.clamp(0.0, m.range);
             let b = &mut bodies[m.body];
@@ -533,9 +480,19 @@ impl World {
         self.physics.step();
     }
 
-    /// Current arm joint angles.
+    /// Current arm joint angles (measured, as PyBullet's `getJointState` reads them).
     pub fn joints(&self) -> Joints {
-        self.q
+        self.robot.joints(&self.physics)
+    }
+
+    /// World poses of the arm's link bodies (links 1-7) in the physics.
+    pub fn link_poses(&self) -> [Isometry3<f64>; 7] {
+        self.robot.link_poses(&self.physics)
+    }
+
+    /// The arm's motor targets: where the position motors are driving the joints.
+    pub fn joint_targets(&self) -> Joints {
+        self.robot.target()
     }
 
     /// The arm's kinematics.
@@ -543,19 +500,14 @@ impl World {
         &self.arm
     }
 
-    /// Current TCP pose (from the joints, as CALVIN reads it off the `tcp` link).
+    /// Current TCP pose (from the measured joints, as CALVIN reads it off the `tcp` link).
     pub fn tcp(&self) -> Isometry3<f64> {
-        self.arm.tcp(&self.q)
+        self.arm.tcp(&self.joints())
     }
 
     /// Each finger's joint value (m, 0 closed to 0.04 open).
     pub fn finger_positions(&self) -> [f64; 2] {
-        let hand = isometry(self.physics.bodies[self.hand].position());
-        self.fingers.map(|f| {
-            let p = isometry(self.physics.bodies[f].position()).translation.vector;
-            let local = hand.inverse_transform_vector(&(p - hand.translation.vector));
-            local.y.abs()
-        })
+        self.robot.finger_positions(&self.physics)
     }
 
     /// Gripper opening width (m): the sum of the finger joints.
@@ -571,39 +523,32 @@ impl World {
     /// Command the gripper: > 0 opens (weakly), otherwise closes (strongly), as CALVIN binarises.
     pub fn set_gripper(&mut self, action: f64) {
         self.gripper_action = if action > 0.0 { 1.0 } else { -1.0 };
-        let (target, force) =
-            if self.gripper_action > 0.0 { (FINGER_MAX as f32, OPEN_FORCE) } else { (0.0, GRIP_FORCE) };
-        for j in self.finger_joints {
-            if let Some(joint) = self.physics.impulse_joints.get_mut(j, true) {
-                joint.data.set_motor_position(JointAxis::LinX, target, FINGER_STIFFNESS, FINGER_DAMPING);
-                joint.data.set_motor_max_force(JointAxis::LinX, force);
-            }
+        if self.gripper_action > 0.0 {
+            self.robot.set_fingers(FINGER_MAX, robot::OPEN_FORCE);
+        } else {
+            self.robot.set_fingers(0.0, robot::GRIP_FORCE);
         }
     }
 
-    /// Move the arm to joint angles `q_next` over one control step (the hand follows the joint
-    /// interpolation substep by substep), then run the button/switch logic.
-    pub fn step_joints(&mut self, q_next: &Joints) {
-        let q_next = panda::clamp_to_limits(q_next);
-        let q_prev = self.q;
-        for k in 1..=SUBSTEPS {
-            let qk = q_prev + (q_next - q_prev) * (k as f64 / SUBSTEPS as f64);
-            let hand = self.arm.frames(&qk).hand;
-            self.physics.bodies[self.hand].set_next_kinematic_position(pose(&hand));
+    /// Aim the arm's position motors at joint angles `q_target` (clamped to CALVIN's limits) and
+    /// run one control step: 8 substeps of PyBullet-style position control, then the
+    /// button/switch logic.
+    pub fn step_joints(&mut self, q_target: &Joints) {
+        self.robot.set_target(q_target);
+        for _ in 0..SUBSTEPS {
+            self.robot.servo(&mut self.physics);
             self.physics.step();
         }
-        self.q = q_next;
         self.update_lights();
     }
 
-    /// One control step toward the TCP pose `target` with gripper command `gripper`: IK warm-started
-    /// from the current joints, each joint's change capped at CALVIN's 2 rad/s.
+    /// One control step toward the TCP pose `target` with gripper command `gripper`: IK
+    /// warm-started from the measured joints, its solution the motors' target (CALVIN's
+    /// `control_motors`; the motors cap each joint at 2 rad/s).
     pub fn step_tcp(&mut self, target: &Isometry3<f64>, gripper: f64) -> IkSolution {
-        let sol = self.arm.solve_ik(target, &self.q, &IkConfig::default());
-        let cap = MAX_JOINT_SPEED * CONTROL_DT;
-        let dq = (sol.q - self.q).map(|d| d.clamp(-cap, cap));
+        let sol = self.arm.solve_ik(target, &self.joints(), &IkConfig::default());
         self.set_gripper(gripper);
-        self.step_joints(&(self.q + dq));
+        self.step_joints(&sol.q);
         sol
     }
 
@@ -663,9 +608,26 @@ impl World {
         }
     }
 
+    /// Which robot link touches which other part now, as (robot part, other part) pairs: CALVIN's
+    /// `robot_info["contacts"]` by link (allocates; for inspection, not for the hot path).
+    pub fn robot_contact_pairs(&self) -> Vec<(Part, Part)> {
+        let mut out = Vec::new();
+        for &c in &self.robot.colliders {
+            let Some(mine) = self.physics.colliders.get(c).and_then(|o| part_of(o.user_data)) else {
+                continue;
+            };
+            let mut touching = ContactSet::EMPTY;
+            self.contacts_of(c, &mut touching);
+            for other in touching.without_robot().parts() {
+                out.push((mine, other));
+            }
+        }
+        out
+    }
+
     /// Every visible surface as flat-coloured triangles, into `out` (cleared first; its capacity
-    /// is reused): the colliders' boxes coloured by part, lights lit by their state, and the arm's
-    /// links as white boxes along the kinematic chain (they have no colliders).
+    /// is reused): the colliders' boxes (the arm's links among them) coloured by part, lights lit
+    /// by their state, and the robot's pedestal.
     pub fn push_triangles(&self, out: &mut Vec<Triangle>) {
         out.clear();
         for (_, c) in self.physics.colliders.iter() {
@@ -673,6 +635,7 @@ impl World {
             let h = cuboid.half_extents;
             let color = match part {
                 Part::Ground => [0.55, 0.55, 0.55],
+                Part::Robot(link) if link < 8 => [0.92, 0.92, 0.92],
                 Part::Robot(_) => [0.85, 0.85, 0.85],
                 Part::Block(b) => b.color().map(|v| v as f32),
                 Part::Table(TableLink::Base) => self.layout.wood,
@@ -709,19 +672,6 @@ impl World {
                 push_box(out, &centre, &Vector3::new(w, half.y, half.z), grain(color, i));
             }
         }
-        let frames = self.arm.frames(&self.q);
-        let mut prev = self.arm.base;
-        for link in frames.links.iter().chain(std::iter::once(&frames.flange)) {
-            let (a, b) = (prev.translation.vector, link.translation.vector);
-            let d = b - a;
-            if d.norm() > 1e-6 {
-                let rot = UnitQuaternion::rotation_between(&Vector3::z(), &d)
-                    .unwrap_or_else(UnitQuaternion::identity);
-                let mid = Isometry3::from_parts(Translation3::from((a + b) / 2.0), rot);
-                push_box(out, &mid, &Vector3::new(0.045, 0.045, d.norm() / 2.0 + 0.03), [0.92, 0.92, 0.92]);
-            }
-            prev = *link;
-        }
         // The pedestal under the base (visual only in CALVIN too).
         push_box(
             out,
@@ -746,7 +696,7 @@ impl World {
         let desk = &triangles[..self.desk_triangles];
         let layer = self.static_layer.get_or_init(|| StaticLayer::new(&Camera::static_camera(), desk));
         render_over(layer, triangles, &lighting, static_image);
-        let hand = self.arm.frames(&self.q).hand;
+        let hand = self.arm.frames(&self.joints()).hand;
         render(&Camera::gripper_camera(&hand), triangles, &lighting, gripper_image);
     }
 
@@ -760,7 +710,7 @@ impl World {
         o[..3].copy_from_slice(p.as_slice());
         o[3..6].copy_from_slice(e.as_slice());
         o[6] = self.gripper_width();
-        o[7..14].copy_from_slice(self.q.as_slice());
+        o[7..14].copy_from_slice(self.joints().as_slice());
         o[14] = self.gripper_action;
         o
     }
@@ -797,7 +747,7 @@ impl World {
             }
         });
         let mut robot_contacts = ContactSet::EMPTY;
-        for c in self.robot_colliders {
+        for &c in &self.robot.colliders {
             self.contacts_of(c, &mut robot_contacts);
         }
         // The robot's own parts touching each other are not contacts with something else.

@@ -6,7 +6,7 @@
 use nalgebra::Vector3;
 use tabletop::env::{to_relative_action, MAX_REL_ORN, MAX_REL_POS};
 use tabletop::euler::quaternion_from_euler;
-use tabletop::world::{GRIP_FORCE, OPEN_FORCE};
+use tabletop::robot::{GRIP_FORCE, OPEN_FORCE};
 use tabletop::{Action, TabletopEnv};
 
 fn rest_state(env: &mut TabletopEnv) -> ([f64; 15], [f64; 24]) {

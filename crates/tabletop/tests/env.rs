@@ -5,8 +5,19 @@ use tabletop::env::{Action, TabletopEnv, TabletopError, MAX_REL_POS};
 use tabletop::panda::Q0;
 use tabletop::scene::{Block, SURFACES};
 
+/// Step `action`, then hold (zero relative motion, same gripper) until the arm's position motors
+/// have caught up with the target: CALVIN's arm lags its target by about half the error per step.
+fn step_and_settle(env: &mut TabletopEnv, action: [f64; 7]) -> [f64; 15] {
+    env.step(&Action::Relative(action)).unwrap();
+    let hold = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, action[6]];
+    for _ in 0..15 {
+        env.step(&Action::Relative(hold)).unwrap();
+    }
+    env.observation().robot_obs
+}
+
 #[test]
-fn a_unit_relative_action_moves_the_tcp_two_centimetres() {
+fn a_unit_relative_action_moves_the_target_two_centimetres_and_the_tcp_follows() {
     let mut env = TabletopEnv::new();
     let before = env.observation().robot_obs;
     for axis in 0..3 {
@@ -14,11 +25,24 @@ fn a_unit_relative_action_moves_the_tcp_two_centimetres() {
         a[axis] = 1.0;
         a[6] = 1.0;
         let start = env.observation().robot_obs;
-        let after = env.step(&Action::Relative(a)).unwrap().robot_obs;
+        // One step covers part of the way (the motors lag, as PyBullet's do)...
+        let first = env.step(&Action::Relative(a)).unwrap().robot_obs;
+        let moved = first[axis] - start[axis];
+        assert!(
+            moved > 0.3 * MAX_REL_POS && moved < 0.9 * MAX_REL_POS,
+            "axis {axis}: {moved} after one step"
+        );
+        // ...and holding brings the TCP to the target, 2 cm on.
+        let mut hold = [0.0; 7];
+        hold[6] = 1.0;
+        for _ in 0..15 {
+            env.step(&Action::Relative(hold)).unwrap();
+        }
+        let after = env.observation().robot_obs;
         for k in 0..3 {
             let want = if k == axis { MAX_REL_POS } else { 0.0 };
             assert!(
-                (after[k] - start[k] - want).abs() < 1e-4,
+                (after[k] - start[k] - want).abs() < 1e-3,
                 "axis {axis}: {:?} -> {:?}",
                 &start[..3],
                 &after[..3]
@@ -27,10 +51,10 @@ fn a_unit_relative_action_moves_the_tcp_two_centimetres() {
     }
     // The orientation target is kept.
     let after = env.observation().robot_obs;
-    assert!((after[5] - before[5]).abs() < 1e-4);
-    // A yaw action turns by 0.05 rad.
-    let after_yaw = env.step(&Action::Relative([0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0])).unwrap().robot_obs;
-    assert!((after_yaw[5] - after[5] - 0.05).abs() < 1e-4);
+    assert!((after[5] - before[5]).abs() < 2e-3);
+    // A yaw action turns the target by 0.05 rad.
+    let after_yaw = step_and_settle(&mut env, [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0]);
+    assert!((after_yaw[5] - after[5] - 0.05).abs() < 2e-3, "{} -> {}", after[5], after_yaw[5]);
 }
 
 #[test]
@@ -41,9 +65,17 @@ fn joint_actions_skip_ik() {
     a[0] += 0.05;
     a[7] = -1.0;
     let obs = env.step(&Action::JointAbsolute(a)).unwrap().robot_obs;
-    assert!((obs[7] - a[0]).abs() < 1e-12 && obs[14] == -1.0);
-    let obs = env.step(&Action::JointRelative([0.0, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0])).unwrap().robot_obs;
-    assert!((obs[8] - Q0[1] - 0.01).abs() < 1e-12);
+    assert_eq!(env.world().joint_targets()[0], a[0], "the motors aim at the joints given");
+    assert!(obs[14] == -1.0);
+    for _ in 0..10 {
+        env.step(&Action::JointAbsolute(a)).unwrap();
+    }
+    let obs = env.observation().robot_obs;
+    assert!((obs[7] - a[0]).abs() < 1e-3, "{} vs {}", obs[7], a[0]);
+    // Relative joint actions add to the measured joints (CALVIN's `joint_rel`).
+    let q1 = obs[8];
+    env.step(&Action::JointRelative([0.0, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0])).unwrap();
+    assert!((env.world().joint_targets()[1] - q1 - 0.01).abs() < 1e-12);
 }
 
 #[test]
@@ -109,9 +141,12 @@ fn a_state_round_trips_through_reset_to_state() {
     state.scene_obs[5] = 1.0; // LED on
     let mut other = TabletopEnv::new();
     let got = other.reset_to_state(&state.robot_obs, &state.scene_obs).unwrap();
-    assert_eq!(&got.robot_obs[7..14], &state.robot_obs[7..14], "joints are set exactly");
+    // Joints are set, then CALVIN's one physics step at reset lets them sag a hair under gravity.
+    for k in 7..14 {
+        assert!((got.robot_obs[k] - state.robot_obs[k]).abs() < 1e-4, "joint {}", k - 7);
+    }
     for k in 0..6 {
-        assert!((got.robot_obs[k] - state.robot_obs[k]).abs() < 1e-9, "the TCP follows the joints");
+        assert!((got.robot_obs[k] - state.robot_obs[k]).abs() < 1e-4, "the TCP follows the joints");
     }
     assert!((got.scene_obs[1] - 0.15).abs() < 1e-3 && got.scene_obs[5] == 1.0);
     for k in 6..24 {

@@ -43,10 +43,11 @@ fn the_fixture_holds_calvins_192_starts_and_1000_chains() {
             "turn_off_lightbulb"
         ]
     );
-    // The arm starts at rest, as the env's own reset puts it.
+    // The arm starts at rest, as the env's own reset puts it (there the motors hold it against
+    // gravity after reset's physics step, a few 1e-5 rad off q0).
     let rest = TabletopEnv::new().observation().robot_obs;
     for s in &starts {
-        assert!(s.robot_obs.iter().zip(&rest).enumerate().all(|(i, (a, b))| i == 6 || (a - b).abs() < 1e-7));
+        assert!(s.robot_obs.iter().zip(&rest).enumerate().all(|(i, (a, b))| i == 6 || (a - b).abs() < 1e-4));
     }
 }
 

@@ -84,7 +84,8 @@ fn observations_have_calvins_layout() {
     assert!((r[0] - 0.02587).abs() < 1e-4 && (r[1] + 0.23131).abs() < 1e-4 && (r[2] - 0.57128).abs() < 1e-4);
     assert!((r[3] - 3.09045).abs() < 1e-4 && (r[5] - 1.50014).abs() < 1e-4);
     assert!((r[6] - 0.08).abs() < 2e-3, "open gripper width {}", r[6]);
-    assert_eq!(&r[7..14], tabletop::panda::Q0.as_slice());
+    // q0, less what the motors give to gravity in the reset's physics step.
+    assert!(r[7..14].iter().zip(tabletop::panda::Q0).all(|(a, b)| (a - b).abs() < 1e-4), "{:?}", &r[7..14]);
     assert_eq!(r[14], 1.0);
     let s = world.scene_obs();
     assert!(s[..6].iter().all(|&v| v.abs() < 1e-3), "closed, off: {:?}", &s[..6]);
