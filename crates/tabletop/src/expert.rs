@@ -79,6 +79,9 @@ const OPEN: f64 = 1.0;
 const CLOSED: f64 = -1.0;
 /// Half the hand's span across the fingers (m): its collider.
 const HAND_HALF_SPAN: f64 = 0.104;
+/// The work surface's top (m) and its front edge (y, m), above the drawer.
+const SURFACE_TOP: f64 = 0.44;
+const DESK_FRONT_Y: f64 = -0.18;
 /// The sliding door's handle in scene D at joint value 0 (world.rs): x range, front, top (m).
 const SLIDE_HANDLE_X: [f64; 2] = [0.019, 0.061];
 const SLIDE_HANDLE_FRONT: f64 = -0.033;
@@ -161,6 +164,34 @@ fn hits_handle(layout: &Layout, slide: f64, at: Vector3<f64>, yaw: f64) -> bool 
         }
     }
     true
+}
+
+/// Whether `p` is within `r` (in x-y) of the sliding door's handle.
+fn near_handle(layout: &Layout, slide: f64, p: Vector3<f64>, r: f64) -> bool {
+    let x0 = SLIDE_HANDLE_X[0] + layout.slide_dx() - slide;
+    let x1 = SLIDE_HANDLE_X[1] + layout.slide_dx() - slide;
+    let dx = (x0 - p.x).max(p.x - x1).max(0.0);
+    let dy = (SLIDE_HANDLE_FRONT - p.y).max(0.0);
+    dx.hypot(dy) < r
+}
+
+/// Whether an open finger coming down at `grasp` (yaw `yaw`) onto `block` would land on another
+/// block: the pads hang 4.6 cm either side of the TCP along the fingers' axis.
+fn pad_lands_on_another(
+    layout: &Layout,
+    info: &SceneInfo,
+    block: Block,
+    grasp: Vector3<f64>,
+    yaw: f64,
+) -> bool {
+    let axis = Vector3::new(yaw.sin(), -yaw.cos(), 0.0);
+    Block::ALL.into_iter().filter(|&o| o != block).any(|o| {
+        let s = layout.block_size(o);
+        let reach = s[0].hypot(s[1]) / 2.0 + 0.015;
+        let c = info.block(o).pos;
+        (c.z - grasp.z).abs() < 0.05
+            && [1.0, -1.0].iter().any(|side| (grasp + axis * (0.046 * side) - c).xy().norm() < reach)
+    })
 }
 
 /// Into the cabinet from `from` (the TCP) toward `to` over the sliding door and the shelf's
@@ -387,7 +418,26 @@ impl Expert {
                 }
                 let p = info.block(b).pos;
                 let yaw = grasp_yaw(b, block_yaw(info, b), yaw0);
-                let grasp = Vector3::new(p.x, p.y, p.z + GRASP_DZ);
+                let mut grasp = Vector3::new(p.x, p.y, p.z + GRASP_DZ);
+                if place == Place::Drawer {
+                    // Down in the drawer the hand is below the work surface (top 0.44), whose
+                    // front edge is at y −0.18: the hand's span must stay in front of it, the
+                    // TCP sliding up to 1.3 cm along the fingers' axis to make room.
+                    let (c, sn) = (yaw.cos(), yaw.sin());
+                    let reach = HAND_HALF_SPAN * c.abs() + HAND_HALF_DEPTH * sn.abs();
+                    // (1.2 cm margin: CALVIN's gripper rolls 0.05 rad off vertical, which moves
+                    // the hand's top 8 mm toward the desk.)
+                    let over = grasp.y + reach - (DESK_FRONT_Y - 0.012);
+                    if grasp.z + HAND_UNDERSIDE < SURFACE_TOP && over > 0.0 {
+                        let along = over / c.abs().max(1e-6);
+                        if along > 0.013 {
+                            return fail("the desk's front edge is in the hand's way");
+                        }
+                        // The fingers' axis is (sin yaw, −cos yaw): move along it toward −y.
+                        let dir = if c > 0.0 { 1.0 } else { -1.0 };
+                        grasp += Vector3::new(sn, -c, 0.0) * (dir * along);
+                    }
+                }
                 if place == Place::Slider {
                     // The cabinet is open above (CALVIN's desk): down onto the block unless the
                     // sliding door is over the hand's footprint (20 cm across the fingers).
@@ -430,6 +480,9 @@ impl Expert {
                 } else {
                     if hits_handle(layout, info.slide, grasp, yaw) {
                         return fail("the sliding door's handle is in the hand's way");
+                    }
+                    if pad_lands_on_another(layout, info, b, grasp, yaw) {
+                        return fail("a finger would come down on another block");
                     }
                     grasp_from_above(&mut plan, grasp, yaw);
                     plan.push(wp(above(grasp, 0.12), yaw, CLOSED, SLOW, 2));
@@ -509,6 +562,9 @@ impl Expert {
                 if hits_handle(layout, info.slide, grasp, yaw) {
                     return fail("the sliding door's handle is in the hand's way");
                 }
+                if pad_lands_on_another(layout, info, b, grasp, yaw) {
+                    return fail("a finger would come down on another block");
+                }
                 grasp_from_above(&mut plan, grasp, yaw);
                 plan.push(wp(above(grasp, 0.03), yaw, CLOSED, SLOW, 0));
                 plan.push(wp(above(grasp, 0.03), wrap_angle(yaw + turn), CLOSED, SLOW, 0));
@@ -530,9 +586,28 @@ impl Expert {
                         (Vector3::new(0.18 + layout.drawer_dx(), -0.27 - (info.drawer - 0.22), 0.342), false)
                     }
                     Task::PlaceInSlider => {
-                        // The half of the cabinet the door leaves free, the hand in front of
-                        // the shelf (as for lifts from there).
-                        let x = layout.cabinet_dx + if info.slide > 0.14 { 0.04 } else { -0.24 };
+                        // Where the hand fits in the cabinet (its sides, the door), the TCP in
+                        // front of the shelf (as for lifts from there), the spot farthest from
+                        // the blocks already inside.
+                        let (side_lo, side_hi) = (-0.36 + layout.cabinet_dx, 0.16 + layout.cabinet_dx);
+                        let door = -0.10 + layout.slide_dx() - info.slide;
+                        let reach = HAND_HALF_SPAN + 0.01;
+                        let inside: Vec<f64> = Block::ALL
+                            .into_iter()
+                            .filter(|&o| o != held && info.block(o).pos.y > 0.02)
+                            .map(|o| info.block(o).pos.x)
+                            .collect();
+                        let clearance =
+                            |x: f64| inside.iter().map(|&o| (o - x).abs()).fold(f64::INFINITY, f64::min);
+                        let best = (0..=60)
+                            .map(|k| side_lo + HAND_HALF_SPAN + 0.004 + k as f64 * 0.005)
+                            .filter(|&x| {
+                                x <= side_hi - 0.104 && (x + reach < door || x - reach > door + 0.28)
+                            })
+                            .max_by(|&a, &b| clearance(a).total_cmp(&clearance(b)));
+                        let Some(x) = best.filter(|&x| clearance(x) > 0.075) else {
+                            return fail("no room in the cabinet beside the door and the blocks there");
+                        };
                         (Vector3::new(x, SLIDER_REACH_Y - 0.005, 0.463), true)
                     }
                     _ => {
@@ -572,6 +647,15 @@ impl Expert {
                     let (lift, hover) = if far { (0.02, 0.03) } else { (0.05, 0.06) };
                     let yaw = if far { FORWARD_YAW } else { yaw };
                     let tilted = |w: Waypoint| Waypoint { tilt, ..w };
+                    // The held block hangs at the handle's height over the base block: keep
+                    // its footprint (and the hand's) clear of the handle.
+                    let hs = layout.block_size(held);
+                    if !far
+                        && (hits_handle(layout, info.slide, at(dest), yaw)
+                            || near_handle(layout, info.slide, dest, hs[0].hypot(hs[1]) / 2.0 + 0.01))
+                    {
+                        return fail("the sliding door's handle is in the way");
+                    }
                     plan.push(wp(at(above(hp, lift)), yaw, CLOSED, SLOW, 0));
                     plan.push(tilted(wp(at(above(dest, hover)), yaw, CLOSED, SLOW, 0)));
                     plan.push(tilted(wp(at(dest), yaw, CLOSED, SLOW, 1)));

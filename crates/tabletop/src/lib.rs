@@ -4,7 +4,8 @@
 //!
 //! Layout: [`euler`] (CALVIN's angle convention) → [`panda`] (FK, Jacobian, IK) and [`scene`]
 //! (scene-D constants) → [`oracle`] (task checks on start/end snapshots); [`camera`] (CALVIN's
-//! pinhole cameras) → [`render`] (the CPU RGB-D rasteriser); [`world`] (the physics) → [`env`](mod@env)
+//! pinhole cameras) → [`render`] (the CPU RGB-D rasteriser); [`robot`] (the Panda's dynamic body)
+//! → [`world`] (the physics) → [`env`](mod@env)
 //! (actions, resets, observations) → [`expert`] (scripted experts), [`eval_starts`] (CALVIN's
 //! evaluation starts) → [`play`] (play episodes) →
 //! [`annotate`] (labelled windows, with [`language`]'s instructions); [`vec_env`] (envs with their

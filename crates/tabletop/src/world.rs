@@ -232,7 +232,12 @@ impl World {
         physics.gravity = Vector::new(0.0, 0.0, -9.8);
         let ip = &mut physics.integration_parameters;
         ip.dt = (CONTROL_DT / SUBSTEPS as f64) as f32;
-        ip.num_solver_iterations = 8;
+        // Rapier integrates the arm's multibody and rebuilds its mass matrix once per solver
+        // iteration (about half of a step's time): 4 iterations of 2 PGS sweeps each solve the
+        // contacts as well as 8 of 1 (the same expert success over 20 sampled seeds of every
+        // task and 300 CALVIN chains) at 0.6 of the cost.
+        ip.num_solver_iterations = 4;
+        ip.num_internal_pgs_iterations = 2;
         // Stiffer contacts than rapier's default: fingers closing with CALVIN's 200 N would
         // otherwise sink millimetres into a squeezed block (spec §6.2's grasp probe).
         ip.contact_softness.natural_frequency = 120.0;
