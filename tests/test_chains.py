@@ -207,15 +207,17 @@ def test_the_neutral_robot_obs_is_the_envs_rest_pose():
     env = nlgoals_rs.TabletopEnv()
     neutral = chains.NEUTRAL_ROBOT_OBS
     assert neutral.shape == (15,) and neutral[6] == 0.08 and neutral[14] == 1.0
+    # The arm is set there, then reset's physics step lets the position motors take its weight
+    # (a few 1e-5 rad, as PyBullet's arm after its reset).
     for obs in [env.observation()] + [env.reset(seed=s) for s in (0, 1, 17, 12345)]:
         r = obs["robot_obs"]
-        np.testing.assert_allclose(r[:6], neutral[:6], atol=1e-9)
-        np.testing.assert_allclose(r[7:], neutral[7:], atol=1e-9)
+        np.testing.assert_allclose(r[:6], neutral[:6], atol=1e-4)
+        np.testing.assert_allclose(r[7:], neutral[7:], atol=1e-4)
         assert abs(r[6] - 0.08) < 1e-4  # the fingers' width after one physics step
     # Resetting to it from elsewhere gives the same pose.
     env.step(np.array([1.0, 1.0, -1.0, 0.5, 0.0, 0.0, -1.0]))
     r = env.reset_to_state(neutral, env.observation()["scene_obs"])["robot_obs"]
-    np.testing.assert_allclose(r[:6], neutral[:6], atol=1e-9)
+    np.testing.assert_allclose(r[:6], neutral[:6], atol=1e-4)
 
 
 def test_physical_starts_follow_the_symbolic_state():

@@ -54,7 +54,8 @@ def starts_from_its_reset(env: nlgoals_rs.TabletopEnv, seed: int, robot0: np.nda
     if np.array_equal(obs["scene_obs"], scene0):
         np.testing.assert_array_equal(obs["robot_obs"], robot0)
         return True
-    np.testing.assert_allclose(np.delete(robot0, 6), np.delete(chains.NEUTRAL_ROBOT_OBS, 6), atol=1e-6)
+    # (The arm at rest sags a few 1e-5 rad onto its motors in reset's physics step.)
+    np.testing.assert_allclose(np.delete(robot0, 6), np.delete(chains.NEUTRAL_ROBOT_OBS, 6), atol=1e-4)
     spots = [*chains.TABLE_SPOTS, *chains.SLIDER_SPOTS.values()]
     for k in chains.BLOCK_OFFSET.values():
         assert any(np.abs(scene0[k : k + 2] - np.array(p[:2])).max() < 2e-3 for p in spots), scene0[k : k + 6]

@@ -462,10 +462,14 @@ impl Expert {
                     // block near one is grasped up to 1.3 cm off-centre (the first pad to touch
                     // slides it over).
                     let (side_lo, side_hi) = (-0.36 + layout.cabinet_dx, 0.16 + layout.cabinet_dx);
-                    // (The hand reaches 10.4 cm to its -y side, 10 cm to its +y side.)
-                    let (to_lo, to_hi) =
-                        if yaw_x > 0.0 { (HAND_HALF_SPAN, 0.100) } else { (0.100, HAND_HALF_SPAN) };
-                    let x = p.x.clamp(side_lo + to_lo + 0.002, side_hi - to_hi - 0.002);
+                    // (The hand reaches 10.4 cm to its -y side, 10 cm to its +y side; the gripper's
+                    // 0.05 rad roll leans its top 4 mm further to the -y side.)
+                    let (to_lo, to_hi) = if yaw_x > 0.0 {
+                        (HAND_HALF_SPAN + 0.006, 0.102)
+                    } else {
+                        (0.102, HAND_HALF_SPAN + 0.006)
+                    };
+                    let x = p.x.clamp(side_lo + to_lo, side_hi - to_hi);
                     if (x - p.x).abs() > 0.013 {
                         return fail("the block is too close to the cabinet's side for the hand");
                     }

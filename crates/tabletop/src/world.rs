@@ -233,11 +233,13 @@ impl World {
         let ip = &mut physics.integration_parameters;
         ip.dt = (CONTROL_DT / SUBSTEPS as f64) as f32;
         // Rapier integrates the arm's multibody and rebuilds its mass matrix once per solver
-        // iteration (about half of a step's time): 4 iterations of 2 PGS sweeps each solve the
-        // contacts as well as 8 of 1 (the same expert success over 20 sampled seeds of every
-        // task and 300 CALVIN chains) at 0.6 of the cost.
-        ip.num_solver_iterations = 4;
-        ip.num_internal_pgs_iterations = 2;
+        // iteration, about half of a step's time at 8 iterations. One iteration of 8 PGS sweeps
+        // (Bullet's own scheme: projected Gauss-Seidel, no substepping) solves the contacts as
+        // well (the same expert success over 20 sampled seeds of every task and 300 CALVIN
+        // chains as 8 x 1 and 4 x 2, and play attempts 59/63 against 4 x 2's 56/60 over 16
+        // episodes) at 0.4 of 8 x 1's cost.
+        ip.num_solver_iterations = 1;
+        ip.num_internal_pgs_iterations = 8;
         // Stiffer contacts than rapier's default: fingers closing with CALVIN's 200 N would
         // otherwise sink millimetres into a squeezed block (spec §6.2's grasp probe).
         ip.contact_softness.natural_frequency = 120.0;

@@ -286,7 +286,8 @@ def sample_sequences(num_sequences: int = NUM_SEQUENCES) -> list[tuple[dict, lis
 
 #: The neutral arm: TCP at q0 (our FK; CALVIN's hard-coded values agree to 1e-8), width 0.08, the
 #: seven q0 joints (spec §2.1; CALVIN's literal array differs from q0 by < 1e-5 rad) and gripper +1.
-#: ``TabletopEnv`` puts the arm here on construction and on every sampled ``reset``.
+#: ``TabletopEnv`` puts the arm here on construction and on every sampled ``reset`` (then its
+#: physics step lets the position motors take the arm's weight: a few 1e-5 rad).
 NEUTRAL_ROBOT_OBS = np.array(
     [
         *(0.025868893158166893, -0.2313128971259907, 0.5712807961255069),
