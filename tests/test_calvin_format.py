@@ -55,7 +55,7 @@ def assert_rel_actions_follow_calvin(split_dir: Path) -> None:
 @pytest.fixture(scope="module")
 def play(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("calvin") / "play"
-    flags = ["--preset", "tabletop-play", "--episodes", "3", "--val-episodes", "1", "--steps", "300"]
+    flags = ["--preset", "tabletop-play", "--episodes", "3", "--val-episodes", "1", "--steps", "400"]
     nlgoals_rs.gen_dataset_main([*flags, "--cameras", ",".join(CAMERAS), "--out", str(out), "--quiet"])
     return out
 
@@ -205,7 +205,7 @@ def test_an_interrupted_export_resumes_and_other_settings_are_refused(play, tmp_
     export_calvin(play, out, embeddings=none, splits=("val",), first_frame=358482, progress=False)
     d = out / "validation"
     files = sorted(d.glob("episode_*.npz"))
-    assert files[0].name == f"episode_{358482 + 903:07d}.npz"  # after the 3 x 301 training frames
+    assert files[0].name == f"episode_{358482 + 1203:07d}.npz"  # after the 3 x 401 training frames
     before = {f.name: f.read_bytes() for f in files}
     for f in files[3:7]:
         f.unlink()
