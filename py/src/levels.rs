@@ -167,3 +167,13 @@ fn level_config_named(level_id: &str) -> PyResult<LevelConfig> {
         PyValueError::new_err(format!("unknown level id {level_id:?}; see nlgoals_rs.level_ids()"))
     })
 }
+
+/// A paraphrase of a BabyAI mission by the thesis' synonym substitutions (Table 4.8; what
+/// `gen-dataset --paraphrase` stores): verb, colour and object each replaced by a uniform choice
+/// among itself and its synonyms, drawn from numpy's generator seeded with `seed` (the same
+/// mission and seed, the same paraphrase). Missions of another shape come back unchanged.
+#[pyfunction]
+pub fn paraphrase_mission(mission: &str, seed: &Bound<'_, PyAny>) -> PyResult<String> {
+    let mut rng = nprandom::NpRandom::from_seed_words(&seed_words(seed)?);
+    Ok(rollout::babyai::paraphrase::paraphrase(mission, &mut rng))
+}

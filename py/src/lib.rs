@@ -1,7 +1,7 @@
 //! PyO3 bindings: the native module behind `nlgoals_rs`. The only crate that knows about Python.
 //!
 //! One module per concept: `rng` (`Rng`, seeds), `grid_env` (`GridEnv`, `render_tile`),
-//! `levels` (`make`, `level_ids`, `solve_seeds`), `vec_env` (`VecEnv`), `dataset` (the
+//! `levels` (`make`, `level_ids`, `solve_seeds`, `paraphrase_mission`), `vec_env` (`VecEnv`), `dataset` (the
 //! readers and generation), `tabletop` (the tabletop envs and oracle), `error` (exceptions)
 //! and `pools` (the thread pools, fork-safe). This file only registers them.
 //!
@@ -37,6 +37,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(levels::make, m)?)?;
     m.add_function(wrap_pyfunction!(levels::level_ids, m)?)?;
     m.add_function(wrap_pyfunction!(levels::solve_seeds, m)?)?;
+    m.add_function(wrap_pyfunction!(levels::paraphrase_mission, m)?)?;
     m.add_class::<dataset::babyai::PyDataset>()?;
     m.add_class::<dataset::tabletop::PyTabletopDataset>()?;
     m.add_function(wrap_pyfunction!(dataset::generate::parse_gen_args, m)?)?;

@@ -302,6 +302,9 @@ class TabletopSnapshot:
 def tabletop_tasks() -> list[str]:
     """CALVIN's 34 task names, in the oracle's fixed order."""
 
+def paraphrase_mission(mission: str, seed: int) -> str:
+    """The thesis' synonym substitutions (Table 4.8) of a BabyAI mission, seeded; other shapes unchanged."""
+
 def tabletop_instructions(task: str) -> tuple[list[str], str]:
     """(training phrasings, held-out phrasing) of ``task``; ValueError for an unknown task."""
 

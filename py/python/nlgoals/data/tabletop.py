@@ -192,12 +192,14 @@ def load_play(
     *,
     in_memory: bool = True,
     progress: bool = True,
+    view: str = "play",
 ) -> PlayArrays:
     """Every state of ``split`` with its frames at each of ``sizes``: decoded once and cached in
-    ``cache_dir`` (``in_memory``), or read from the shards as windows are drawn."""
+    ``cache_dir`` (``in_memory``), or read from the shards as windows are drawn. ``view="lang"``
+    reads a language dataset's windows as the episodes (a CALVIN directory's annotation windows)."""
     if split not in SPLITS:
         raise ValueError(f"split must be one of {sorted(SPLITS)}, got {split!r}")
-    ds = open_dataset(path, "play")
+    ds = open_dataset(path, view)
     if CAMERA not in ds.cameras:
         raise ValueError(f"{path}: the dataset stores no {CAMERA} frames (cameras: {ds.cameras})")
     info = ds.info()
@@ -215,9 +217,11 @@ def load_play(
         proprio[lo : lo + lengths[e] + 1] = normaliser(ep["robot_obs"])
         actions[lo : lo + lengths[e]] = ep["rel_actions"]
     if not in_memory:
+        if view != "play":
+            raise ValueError("language windows are read into memory (in_memory=True)")
         frames = {s: ShardFrames(path, ids, starts, lengths + 1, s) for s in sizes}
         return PlayArrays(frames, proprio, actions, starts, lengths)
-    key = f"{_digest(path)}-{split}"
+    key = f"{_digest(path, view)}-{split}"
     missing = [s for s in sizes if not (Path(cache_dir) / f"frames-{key}-{s}.npy").exists()]
     decoded: dict[int, np.ndarray] = {}
     if missing:

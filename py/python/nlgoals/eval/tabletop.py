@@ -64,6 +64,9 @@ class TabletopEvalConfig(TabletopProtocol):
     modality: str = "textual"
     #: Another CLIPT checkpoint to make the goals (the thesis' CLIPT-1P textual row); None: the policy's.
     clipt: str | None = None
+    #: Textual goals' instructions: "held_out" (each task's held-out one, the thesis') or "unseen"
+    #: (that one in words no training instruction uses; ``nlgoals.eval.phrasings``).
+    phrasing: str = "held_out"
 
 
 class Goals:
@@ -116,12 +119,17 @@ def run_rollouts(
     first_row: int = 0,
     threads: int = 0,
     progress: bool = False,
+    instruction=None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Run env ``i`` from (``robot_obs[i]``, ``scene_obs[i]``) through the tasks ``plans[i]`` in
     order, at most ``max_steps`` steps each, with no reset between them (CALVIN's chains; a plan
     of one task is the single-task protocol). A failed task ends its env's run. Returns the tasks
     completed per env (n,) and the steps each completed task took (n, max plan length; -1 none).
-    ``first_row`` is env 0's index in the whole evaluation: a random goal is fixed per such index."""
+    ``first_row`` is env 0's index in the whole evaluation: a random goal is fixed per such index.
+    ``instruction`` maps a task to the instruction of its textual goal (default: the held-out one)."""
+    from nlgoals.eval.phrasings import held_out_instruction
+
+    instruction = instruction or held_out_instruction
     n = len(plans)
     policy_size, backbone_size = frame_sizes
     params = list(policy.parameters()) if hasattr(policy, "parameters") else []
@@ -147,7 +155,7 @@ def run_rollouts(
             policy.reset(torch.from_numpy(refresh).to(device))
             now = resize(obs[CAMERA][rows], backbone_size).to(device).permute(0, 3, 1, 2)
             now = goals.backbone.encode_images(now)
-            texts = [nlgoals_rs.tabletop_instructions(plans[r][stage[r]])[1] for r in rows]
+            texts = [instruction(plans[r][stage[r]]) for r in rows]
             g = None if goal_feats is None else goal_feats[torch.from_numpy(rows).to(goal_feats.device)]
             spec[torch.from_numpy(rows).to(device)] = goals.spec(now, texts, g, rows + first_row).to(spec.dtype)
         frames = resize(obs[CAMERA], policy_size).to(device).permute(0, 3, 1, 2)
@@ -249,6 +257,9 @@ def evaluate_tabletop(ckpt_path, config: TabletopEvalConfig, path=None, *, progr
             return saved
     if config.split not in SPLITS:
         raise ValueError(f"split must be one of {sorted(SPLITS)}, got {config.split!r}")
+    from nlgoals.eval.phrasings import instruction_for
+
+    instruction = instruction_for(config.phrasing)
     policy, pconfig, clipt, backbone, bb_size, normaliser = load_evaluation_models(ckpt_path, config.clipt)
     goals = Goals(clipt, backbone, config.modality, pconfig.policy.spec_dim, config.seed)
     ds = open_dataset(config.data, "lang")
@@ -286,6 +297,7 @@ def evaluate_tabletop(ckpt_path, config: TabletopEvalConfig, path=None, *, progr
             first_row=lo,
             threads=config.threads,
             progress=progress,
+            instruction=instruction,
         )
         success[lo : lo + len(part)] = done == 1
         steps[lo : lo + len(part)] = took[:, 0]
@@ -417,6 +429,12 @@ def add_arguments(p) -> None:
     p.add_argument("--max-steps", type=int, default=240)
     p.add_argument("--reset-every", type=int, default=28, help="GRU reset period; 0 never (NCR)")
     p.add_argument("--clipt", default=None, help="make goals with this CLIPT instead (e.g. CLIPT-1P)")
+    p.add_argument(
+        "--phrasing",
+        choices=["held_out", "unseen"],
+        default="held_out",
+        help="textual goals: the held-out instructions, or those in words training never used",
+    )
     p.add_argument("--tasks", nargs="+", default=None, help="only these tasks")
     p.add_argument("--chains", type=int, default=0, help="instead: this many long-horizon 5-task chains")
     p.add_argument("--chain-steps", type=int, default=360, help="steps allowed per chained task (CALVIN 360)")
@@ -445,6 +463,7 @@ def _run(args) -> int:
         max_steps=args.max_steps,
         reset_every=args.reset_every,
         clipt=args.clipt,
+        phrasing=args.phrasing,
         tasks=args.tasks,
         num_envs=args.num_envs,
         seed=args.seed,

@@ -29,6 +29,10 @@ class BackboneConfig:
     """The frozen backbone: "embedded" (pre-trained here, ``pretrain``) or "openclip"."""
 
     kind: str = "embedded"
+    #: The embedded backbone's text side: "embedded" (a word-level BiGRU trained with the image
+    #: tower) or "minilm" (the frozen pre-trained all-MiniLM-L6-v2, the image tower trained to meet
+    #: it: locked-text tuning). It sets ``pretrain.model.text`` and, for "minilm", ``emb_dim`` (384).
+    text: str = "embedded"
     #: The embedded backbone's sizes and pre-training (its ``model.image_size`` is the frame size).
     pretrain: PretrainHyperparams = field(default_factory=lambda: PretrainHyperparams(epochs=8))
     #: OpenCLIP architecture and checkpoint (a local file or cache tag; never downloaded).
@@ -94,15 +98,29 @@ def backbone_stage(exp, out: Path, play: Path, progress: bool, *, words: str = "
         raise ValueError(
             f"backbone.pretrain.model.words is {b.pretrain.model.words!r}; this world's missions need {words!r}"
         )
+    model = pretrain_model(b)
     path = out / "backbone" / "backbone.pt"
     if not path.exists():
-        log(f"pre-training the embedded backbone on {play.name}")
+        log(f"pre-training the embedded backbone ({model.text} text) on {play.name}")
         pretrain_backbone(
-            extend(PretrainConfig, b.pretrain, data=str(play), out=str(path)),
+            extend(PretrainConfig, b.pretrain, data=str(play), out=str(path), model=model),
             progress=progress,
             **(pairs() if pairs else {}),
         )
     return load_backbone_file(path)
+
+
+def pretrain_model(b: BackboneConfig):
+    """The embedded backbone's ``EmbeddedConfig``: ``b.pretrain.model`` with ``b.text``'s text side
+    (a "minilm" text side fixes ``emb_dim`` to the sentence encoder's width)."""
+    from nlgoals.backbones.embedded import with_text_side
+
+    m = b.pretrain.model
+    if m.text != "embedded" and m.text != b.text:
+        raise ValueError(
+            f"backbone.text is {b.text!r} but backbone.pretrain.model.text is {m.text!r}: set backbone.text only"
+        )
+    return with_text_side(m, b.text)
 
 
 #: The CLIPT checks' rows (thesis Table 4.3): label, checkpoint, mask.
@@ -145,7 +163,7 @@ def clipt_stage(exp, out: Path, feats, ref: dict, progress: bool, extras) -> dic
     digest = hashlib.sha256(b"".join(paths[k].read_bytes() for k in sorted(paths))).hexdigest()
     key_path = out / "clipt" / "checks.sha256"
     if not key_path.exists() or key_path.read_text().strip() != digest:
-        derived = [out / "clipt" / "task_classifier.md", out / "clipt" / "task_top_k.md"]
+        derived = [out / "clipt" / n for n in ("task_classifier.md", "task_top_k.md", "text_goals.json")]
         for stale in [table_path, *derived, *(out / "clipt").glob("umap-*.png")]:
             stale.unlink(missing_ok=True)
     if not table_path.exists():

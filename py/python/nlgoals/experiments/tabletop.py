@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+import nlgoals_rs
 from nlgoals.backbones.embedded import EmbeddedConfig
 from nlgoals.config import extend, load_preset
 from nlgoals.eval.tabletop import ChainEvalConfig, TabletopProtocol
@@ -105,14 +106,16 @@ THESIS = {
     "Random goal": (0.09, 0.04, None, None, None),
 }
 
-#: (label, modality, GRU reset period or None for the preset's, CLIPT to use: "2p" (the policy's) or "1p").
+#: (label, modality, GRU reset period or None for the preset's, CLIPT to use: "2p" (the policy's) or
+#: "1p", textual goals' phrasing: the held-out instructions or those in unseen words).
 ROWS = (
-    ("Text. SR (ref)", "textual", None, "2p"),
-    ("Vis. SR (ref)", "visual", None, "2p"),
-    ("Text. SR (NCR)", "textual", 0, "2p"),
-    ("Vis. SR (NCR)", "visual", 0, "2p"),
-    ("Text. SR (CLIPT-1P)", "textual", None, "1p"),
-    ("Random goal", "random", None, "2p"),
+    ("Text. SR (ref)", "textual", None, "2p", "held_out"),
+    ("Vis. SR (ref)", "visual", None, "2p", "held_out"),
+    ("Text. SR (NCR)", "textual", 0, "2p", "held_out"),
+    ("Vis. SR (NCR)", "visual", 0, "2p", "held_out"),
+    ("Text. SR (CLIPT-1P)", "textual", None, "1p", "held_out"),
+    ("Text. SR (unseen words)", "textual", None, "2p", "unseen"),
+    ("Random goal", "random", None, "2p", "held_out"),
 )
 
 #: The articulated tasks, the easy ones (LED, bulb, drawer, slider), tabled on their own.
@@ -139,7 +142,7 @@ def _goal_pairs(exp: TabletopExperiment, lang: Path) -> dict:
     }
 
 
-def _train_gcbc(exp: TabletopExperiment, out: Path, play: Path, clipt: Path, progress: bool) -> Path:
+def _train_gcbc(exp: TabletopExperiment, out: Path, play: Path, lang: Path, clipt: Path, progress: bool) -> Path:
     from nlgoals.train.tabletop import TabletopGCBCConfig, train_tabletop_gcbc
 
     config = extend(
@@ -150,8 +153,10 @@ def _train_gcbc(exp: TabletopExperiment, out: Path, play: Path, clipt: Path, pro
         out=str(out / "gcbc"),
         seed=exp.seed,
         cache=str(out / "cache"),
+        lang_data=str(lang) if exp.train.text_goals > 0 else None,
     )
-    log("training GCBC (DLML actor, visual goals through CLIPT-2P)")
+    goals = "visual goals" if exp.train.text_goals == 0 else f"visual and {exp.train.text_goals:.0%} textual goals"
+    log(f"training GCBC (DLML actor, {goals} through CLIPT-2P)")
     return train_tabletop_gcbc(config, progress=progress)
 
 
@@ -180,6 +185,54 @@ def easy_table(results: dict[str, dict]) -> str:
     for task in EASY_TASKS:
         cells = [_fmt(results[lab]["per_task"].get(task, {}).get("success_rate")) for lab in labels]
         lines.append(f"| {task} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def pooled(result: dict, tasks) -> tuple[float, int]:
+    """(success rate, rollouts) of an evaluation pooled over ``tasks``."""
+    rows = [result["per_task"][t] for t in tasks if t in result["per_task"]]
+    n = sum(r["rollouts"] for r in rows)
+    wins = sum(r["success_rate"] * r["rollouts"] for r in rows)
+    return (wins / n if n else float("nan")), n
+
+
+def control_margins(results: dict[str, dict]) -> dict[str, dict]:
+    """Each textual row against the random-goal control and the visual goals, over the articulated
+    tasks and over all tasks: pooled success rates, the margin over the control in standard errors
+    (of the difference of two proportions) and the ratio to the visual row of the same resets."""
+    out = {}
+    everything = list(nlgoals_rs.tabletop_tasks())
+    for label in results:
+        if not label.startswith("Text."):
+            continue
+        visual = "Vis. SR (NCR)" if "NCR" in label else "Vis. SR (ref)"
+        row = {}
+        for scope, tasks in (("articulated", EASY_TASKS), ("all", everything)):
+            p, n = pooled(results[label], tasks)
+            q, m = pooled(results["Random goal"], tasks)
+            v, _ = pooled(results[visual], tasks)
+            se = float(np.sqrt(p * (1 - p) / n + q * (1 - q) / m)) if n and m else float("nan")
+            row[scope] = {
+                "text": p,
+                "random": q,
+                "visual": v,
+                "margin_se": (p - q) / se if se > 0 else float("nan"),
+                "vs_visual": p / v if v > 0 else float("nan"),
+            }
+        out[label] = row
+    return out
+
+
+def margins_table(controls: dict[str, dict]) -> str:
+    """Markdown of ``control_margins``."""
+    lines = [
+        "| row | tasks | textual | random goal | (text − random) / SE | visual | textual / visual |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for label, row in controls.items():
+        for scope, r in row.items():
+            cells = [f"{r['text']:.3f}", f"{r['random']:.3f}", f"{r['margin_se']:.1f}", f"{r['visual']:.3f}"]
+            lines.append(f"| {label} | {scope} | " + " | ".join(cells) + f" | {r['vs_visual']:.2f} |")
     return "\n".join(lines) + "\n"
 
 
@@ -223,11 +276,11 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
     feats = window_features(backbone, lang, out / "features", frame_size=exp.backbone.frame_size, progress=progress)
     clipt = clipt_stage(exp, out, feats, backbone.reference(), progress, extras=_clipt_extras)
     lap("clipt")
-    ckpt = _train_gcbc(exp, out, play, clipt["2p"], progress)
+    ckpt = _train_gcbc(exp, out, play, lang, clipt["2p"], progress)
     lap("gcbc")
     e = exp.eval
     results = {}
-    for label, modality, reset, which in ROWS:
+    for label, modality, reset, which, phrasing in ROWS:
         log(f"evaluating: {label}")
         config = extend(
             TabletopEvalConfig,
@@ -236,6 +289,7 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
             modality=modality,
             reset_every=e.reset_every if reset is None else reset,
             clipt=str(clipt["1p"]) if which == "1p" else None,
+            phrasing=phrasing,
         )
         slug = label.lower().replace(". ", "-").replace(" ", "-").replace("(", "").replace(")", "")
         results[label] = evaluate_tabletop(ckpt, config, out / "eval" / f"{slug}.json", progress=progress)
@@ -247,6 +301,8 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
     lap("chains")
     plot_per_task({k: results[k] for k in ("Text. SR (ref)", "Vis. SR (ref)", "Random goal")}, out / "per-task.png")
     summaries = {label: r["summary"] for label, r in results.items()}
+    alignment = json.loads((out / "clipt" / "text_goals.json").read_text())
+    controls = control_margins(results)
     gcbc_log = json.loads((out / "gcbc" / "config.json").read_text())
     md = [
         f"# GCBC on the tabletop (thesis §4.1) — `--scale {exp.scale}`",
@@ -261,6 +317,14 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
         "The articulated tasks (success rate per row):",
         "",
         easy_table(results),
+        "Textual goals against the random-goal control and the visual goals (pooled rollouts; "
+        "standard errors of the difference of two proportions):",
+        "",
+        margins_table(controls),
+        "Where CLIPT-2P puts textual goals, on the held-out language windows (the instruction each "
+        "textual goal is made from):",
+        "",
+        alignment_table(alignment),
     ]
     if chains is not None:
         md += [
@@ -290,6 +354,8 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
             {
                 "summary": summaries,
                 "per_task": {k: r["per_task"] for k, r in results.items()},
+                "controls": controls,
+                "text_goal_alignment": alignment,
                 "chains": None if chains is None else {k: chains[k] for k in ("in_a_row", "average_length")},
             },
             indent=2,
@@ -302,12 +368,70 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
     return out / "results.md"
 
 
+#: Where a textual goal's instruction comes from, for ``text_goal_alignment``: label -> phrasing
+#: (None: each window's own annotation, a training phrasing).
+ALIGNMENT_PHRASINGS = (
+    ("own annotation (training phrasing)", None),
+    ("held-out", "held_out"),
+    ("unseen words", "unseen"),
+)
+
+
+@torch.no_grad()
+def text_goal_alignment(clipt_path: Path, feats, tasks: list[str]) -> dict[str, dict[str, float]]:
+    """How close CLIPT-2P puts textual goals to visual ones on the held-out language windows, for
+    each instruction source of ``ALIGNMENT_PHRASINGS``: ``cos`` (mean cosine of a window's textual
+    goal with its own visual goal) and ``task_top1`` (share whose nearest visual goal among those
+    windows is of the same task). ``tasks`` names ``feats.task``'s indices."""
+    from torch.nn import functional
+
+    from nlgoals.backbones import load_backbone
+    from nlgoals.eval.phrasings import instruction_for
+    from nlgoals.train.clipt import load_clipt
+
+    model, ck = load_clipt(clipt_path)
+    backbone = load_backbone(ck["backbone"])
+    ids = feats.ids("val")
+    start, end = feats.torch("start", ids), feats.torch("end", ids)
+    visual = functional.normalize(model.visual(start, end), dim=-1)
+    task = feats.task[ids]
+    out = {}
+    for label, phrasing in ALIGNMENT_PHRASINGS:
+        if phrasing is None:
+            text = feats.torch("text", ids)
+        else:
+            say = instruction_for(phrasing)
+            table = {t: backbone.encode_text([say(tasks[t])])[0].float() for t in sorted(set(task.tolist()))}
+            text = torch.stack([table[int(t)] for t in task])
+        textual = functional.normalize(model.textual(text, start), dim=-1)
+        nearest = (textual @ visual.T).argmax(dim=1).numpy()
+        out[label] = {
+            "cos": float((textual * visual).sum(-1).mean()),
+            "task_top1": float((task[nearest] == task).mean()),
+        }
+    return out
+
+
+def alignment_table(rows: dict[str, dict[str, float]]) -> str:
+    """Markdown of ``text_goal_alignment``."""
+    lines = ["| instruction | cos(textual, own visual goal) | nearest visual goal of its task |", "|---|---|---|"]
+    lines += [f"| {label} | {r['cos']:.3f} | {r['task_top1']:.3f} |" for label, r in rows.items()]
+    return "\n".join(lines) + "\n"
+
+
 def _clipt_extras(exp: TabletopExperiment, out: Path, feats, paths: dict[str, Path]) -> None:
-    """The task classifier and ``clipt/task_top_k.md`` (task-level retrieval), each written once."""
+    """The task classifier, ``clipt/task_top_k.md`` (task-level retrieval) and
+    ``clipt/text_goals.json`` (``text_goal_alignment``), each written once."""
+    from nlgoals.data.tabletop import open_dataset
     from nlgoals.eval.clipt import sample_ids, similarity, task_top_k, top_k_table
     from nlgoals.train.clipt import load_clipt
 
     task_classifier_table(out, feats, paths)
+    aligned = out / "clipt" / "text_goals.json"
+    if not aligned.exists():
+        tasks = list(open_dataset(out / "data" / "tabletop-lang", "lang").tasks)
+        rows = text_goal_alignment(paths["2p"], feats, tasks)
+        aligned.write_text(json.dumps(rows, indent=2) + "\n")
     md = out / "clipt" / "task_top_k.md"
     if not md.exists():
         ids = sample_ids(feats, exp.clipt_checks.sample, seed=0)

@@ -2,7 +2,9 @@
 
 CLIP-style (symmetric InfoNCE, learnable temperature) on (goal frame, instruction) pairs: a
 ``babyai-play`` dataset's (final frame, mission) or, for a tabletop language dataset, its
-windows' (last frame, instruction). The model itself is ``nlgoals.backbones.embedded``.
+windows' (last frame, instruction). The model itself is ``nlgoals.backbones.embedded``. With the
+frozen pre-trained text side (``text="minilm"``) only the image tower and the temperature learn:
+locked-text tuning.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import torch
 from torch.nn import functional
 from tqdm import tqdm
 
-from nlgoals.backbones.embedded import EmbeddedBackbone, EmbeddedConfig
+from nlgoals.backbones.embedded import EmbeddedBackbone, EmbeddedConfig, with_text_side
 from nlgoals.checkpoint import save_checkpoint
 from nlgoals.data import EpisodeDataset, collate, world_of
 from nlgoals.data.tabletop import PairBatches, goal_pairs
@@ -141,7 +143,13 @@ def add_arguments(p) -> None:
     p.add_argument("--epochs", type=int, default=3)
     p.add_argument("--batch-size", type=int, default=256)
     p.add_argument("--lr", type=float, default=1e-3)
-    p.add_argument("--emb-dim", type=int, default=128, help="embedding width u")
+    p.add_argument("--emb-dim", type=int, default=128, help="embedding width u (minilm: its 384)")
+    p.add_argument(
+        "--text-side",
+        choices=["embedded", "minilm"],
+        default="embedded",
+        help="text tower: trained here, or the frozen pre-trained all-MiniLM-L6-v2 (locked-text tuning)",
+    )
     p.add_argument("--max-episodes", type=int, default=None, help="train on at most this many episodes")
     p.add_argument("--text", choices=["mission", "paraphrase"], default="mission")
     p.add_argument("--seed", type=int, default=0)
@@ -150,10 +158,12 @@ def add_arguments(p) -> None:
 
 def _run(args) -> int:
     tabletop = world_of(args.data) == "tabletop"
+    model = EmbeddedConfig(emb_dim=args.emb_dim, words="tabletop" if tabletop else "babyai")
+    model = with_text_side(model, args.text_side)
     config = PretrainConfig(
         data=args.data,
         out=args.out,
-        model=EmbeddedConfig(emb_dim=args.emb_dim, words="tabletop" if tabletop else "babyai"),
+        model=model,
         batch_size=args.batch_size,
         epochs=args.epochs,
         lr=args.lr,

@@ -1,10 +1,15 @@
 """GCBC on tabletop play data (thesis §4.1.3, spec §2.6-2.8, §4.1-4.2): the DLML actor over the
-7-D relative actions, trained on visual goals only.
+7-D relative actions, trained on visual goals (the thesis) and, with ``text_goals`` > 0, also on
+language windows conditioned on their instruction.
 
 A sample is a window of ``window_min..window_max`` consecutive play states (CALVIN: 16-32) with
 their static-camera frames, 8-D proprio and relative actions; its goal is CLIPT's visual embedding
-of the window's [first frame ; last frame] through the frozen backbone. Backbone features of every
-play frame are computed once, so a goal costs one small MLP call.
+of the window's [first frame ; last frame] through the frozen backbone. With ``text_goals`` = f, a
+share f of every batch is instead windows of the language dataset's training episodes (expert
+solutions of one task each), whose goal is CLIPT's textual embedding of [the window's first frame ;
+the episode's instruction]: what the evaluation's textual goals are, so the policy learns from the
+goals it will be given. Backbone features of every frame are computed once, so a goal costs one
+small MLP call.
 
 Checkpoints are self-contained (their kind, policy, config, CLIPT and its backbone, the proprio
 statistics, optimiser and RNG state): training resumes exactly and evaluation needs nothing else.
@@ -89,6 +94,9 @@ class TabletopGCBCHyperparams(LoopHyperparams):
     lr: float = 5e-5
     #: Gaussian noise on the normalised proprio during training (CALVIN: 0.01).
     proprio_noise: float = 0.01
+    #: Share of each batch drawn from the language dataset's training windows and conditioned on
+    #: their instruction through CLIPT's textual head (0: visual goals only, as the thesis' GCBC).
+    text_goals: float = 0.0
     #: Validation windows (from the val split) scored after every epoch.
     val_windows: int = 256
     #: Hold the decoded frames in memory (fast; ~N x S x S x 3 bytes) or read windows from the
@@ -112,6 +120,9 @@ class TabletopGCBCConfig(TabletopGCBCHyperparams):
     seed: int = 1
     #: Cache for decoded frames and backbone features (default ``out/cache``).
     cache: str | None = None
+    #: The language dataset (``gen-dataset --preset tabletop-lang``) whose training windows carry
+    #: the textual goals (needed when ``text_goals`` > 0).
+    lang_data: str | None = None
 
 
 def resolve_device(name: str) -> torch.device:
@@ -132,9 +143,18 @@ def load_tabletop_policy(path: str | os.PathLike) -> tuple[CBCPolicy, TabletopGC
 
 
 class Goals:
-    """CLIPT visual goals of play windows from per-frame backbone features."""
+    """CLIPT goals of windows from per-frame backbone features: visual ones of play windows, textual
+    ones of language windows (``arrays["lang"]``, whose instructions are ``texts``)."""
 
-    def __init__(self, clipt_path: str, arrays: dict[str, PlayArrays], cache: Path, progress: bool, device):
+    def __init__(
+        self,
+        clipt_path: str,
+        arrays: dict[str, PlayArrays],
+        cache: Path,
+        progress: bool,
+        device,
+        texts: list[str] | None = None,
+    ):
         from nlgoals.backbones import load_backbone
         from nlgoals.train.clipt import load_clipt
 
@@ -154,11 +174,45 @@ class Goals:
             self.features[split] = torch.from_numpy(f)
         self.dim = int(self.clipt.visual(self.features["train"][:1], self.features["train"][:1]).shape[1])
         self.device = device
+        if texts is not None:
+            distinct = sorted(set(texts))
+            with torch.no_grad():
+                table = dict(zip(distinct, backbone.encode_text(distinct).float().cpu(), strict=True))
+            #: Text features per language episode, in ``arrays["lang"]``'s episode order.
+            self.text_features = torch.stack([table[t] for t in texts])
 
     @torch.no_grad()
     def __call__(self, split: str, first: np.ndarray, last: np.ndarray) -> torch.Tensor:
         f = self.features[split]
         return self.clipt.visual(f[torch.from_numpy(first)], f[torch.from_numpy(last)]).to(self.device)
+
+    @torch.no_grad()
+    def textual(self, episodes: np.ndarray, first: np.ndarray) -> torch.Tensor:
+        """Textual goals of language windows: episode ``episodes[i]``'s instruction with row ``first[i]``."""
+        start = self.features["lang"][torch.from_numpy(first)]
+        return self.clipt.textual(self.text_features[torch.from_numpy(episodes)], start).to(self.device)
+
+
+def concat_batches(*parts: tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, ...]:
+    """``batch_tensors`` outputs joined along the batch, time padded by repeating the last step
+    (padding is masked by the lengths)."""
+    steps = max(p[0].shape[1] for p in parts)
+
+    def pad(x: torch.Tensor) -> torch.Tensor:
+        extra = steps - x.shape[1]
+        return x if extra == 0 else torch.cat([x, x[:, -1:].expand(-1, extra, *x.shape[2:])], dim=1)
+
+    joined = [torch.cat([pad(p[k]) for p in parts]) for k in range(3)]
+    return (*joined, torch.cat([p[3] for p in parts]))
+
+
+def language_instructions(path: str | os.PathLike, split: str) -> list[str]:
+    """The instruction of each ``split`` episode of a language dataset, in ``load_play``'s order."""
+    from nlgoals.data.tabletop import SPLITS, open_dataset
+
+    ds = open_dataset(path, "lang")
+    ids = np.flatnonzero(ds.info()["split"] == SPLITS[split])
+    return [ds[int(i)]["instruction"] for i in ids]
 
 
 def batch_tensors(arrays: PlayArrays, windows: np.ndarray, size: int, device=None) -> tuple[torch.Tensor, ...]:
@@ -209,7 +263,16 @@ def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, prog
         s: load_play(config.data, s, sizes, normaliser, cache, in_memory=config.frames_in_memory, progress=progress)
         for s in ("train", "val")
     }
-    goals = Goals(config.clipt, arrays, cache, progress, device)
+    texts = None
+    if not 0.0 <= config.text_goals < 1.0:
+        raise ValueError(f"text_goals must be in [0, 1), got {config.text_goals}")
+    n_text = round(config.text_goals * config.batch_size)
+    if config.text_goals > 0:
+        if config.lang_data is None:
+            raise ValueError("text_goals > 0 needs lang_data: a tabletop-lang dataset of instructed windows")
+        arrays["lang"] = load_play(config.lang_data, "train", sizes, normaliser, cache, progress=progress, view="lang")
+        texts = language_instructions(config.lang_data, "train")
+    goals = Goals(config.clipt, arrays, cache, progress, device, texts)
     config = dataclasses.replace(config, policy=dataclasses.replace(config.policy, spec_dim=goals.dim))
     torch.manual_seed(config.seed)
     policy = build_policy(config.policy)
@@ -224,6 +287,10 @@ def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, prog
     if config.max_steps is not None:
         total_steps = min(total_steps, config.max_steps)
     schedule = scheduler(optimiser, config.lr_schedule, total_steps)
+    lang_windows = None
+    if n_text:
+        # Language episodes are whole expert solutions, some shorter than window_min.
+        lang_windows = play_windows(arrays["lang"].lengths, 1, config.window_max, 1, np.random.default_rng(config.seed))
     val_rng = np.random.default_rng(config.seed + 7)
     val_all = play_windows(arrays["val"].lengths, config.window_min, config.window_max, 1, val_rng)
     val_set = val_all[val_rng.permutation(len(val_all))[: config.val_windows]]
@@ -260,11 +327,16 @@ def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, prog
             bar = tqdm(range(n_batches), desc=f"epoch {epoch + 1}/{config.epochs}", disable=not progress, leave=False)
             losses, sampled, targets, frames_seen, t0 = [], [], [], 0, time.perf_counter()
             for b in bar:
-                batch = order[b * config.batch_size : (b + 1) * config.batch_size]
+                batch = order[b * config.batch_size : (b + 1) * config.batch_size - n_text]
                 frames, proprio, actions, lens, first, last = batch_tensors(
                     arrays["train"], batch, config.frame_size, device
                 )
                 spec = goals("train", first, last)
+                if n_text:  # the batch's other windows: language windows with their instruction
+                    told = lang_windows[rng.integers(0, len(lang_windows), n_text)]
+                    part = batch_tensors(arrays["lang"], told, config.frame_size, device)
+                    frames, proprio, actions, lens = concat_batches((frames, proprio, actions, lens), part[:4])
+                    spec = torch.cat([spec, goals.textual(told[:, 0], part[4])])
                 if config.proprio_noise > 0:
                     proprio = proprio + config.proprio_noise * torch.randn_like(proprio)
                 with autocast(device, bf16):
