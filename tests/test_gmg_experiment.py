@@ -37,6 +37,7 @@ def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tiny, tmp_path):
     for name in BASELINES:
         assert f"| *{name}* |" in text
     assert "random goal |" in text and "another task's goal |" in text and "top-1" in text
+    assert "GCBC txt, paraphrased missions |" in text
     assert "The inversion" in text and "Perception probe" in text
     for name in ("gmg.png", "results.json", "timings.json", "config.json", "clipt/top_k.md", "backbone/backbone.pt"):
         assert (out / name).stat().st_size > 0, name
@@ -52,6 +53,8 @@ def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tiny, tmp_path):
         for ev, val, probe in zip(row["eval"], row["validation"], row["probe"], strict=True):
             assert set(ev["tasks"]) == set(tasks) and set(ev["gmg"]) == set(res["suite"]["intended"])
             assert ("random" in ev["controls"]) == (modality == "visual") and "other_task" in ev["controls"]
+            # Textual rows are also told their missions paraphrased (thesis Table 4.8's substitutions).
+            assert ("paraphrased" in ev["controls"]) == (modality == "textual")
             for summary in [*ev["tasks"].values(), ev["gmg"]["Custom-GoToObjK-v0"]["decorrelated"]]:
                 assert 0.0 <= summary["sr_ig"] <= 1.0 and abs(sum(summary["ends"].values()) - 1) < 1e-9
             vmod = "reward" if kind == "rcbc" else "visual"
@@ -219,3 +222,29 @@ def test_another_confound_reaches_the_data_the_decorrelated_env_and_the_scores(t
     bot = res["baselines"]["bot"]["gmg"]["Custom-GoToObjBl-v0"]["decorrelated"]
     assert bot["sr_cg"] == pytest.approx(np.mean(confounding))
     assert bot["sr_ig"] == pytest.approx(1 - np.mean(confounding))
+
+
+def test_reproduce_paraphrase_trains_clipt_on_missions_and_paraphrases_and_scores_both(tmp_path):
+    """``nlgoals reproduce paraphrase`` (thesis Fig 4.6) at a reduced tiny scale: paraphrased data,
+    CLIPT 1P/2P on each text source, the cross-scored top-k table and the four UMAP plots."""
+    from nlgoals.experiments.paraphrase import reproduce_paraphrase
+
+    exp = load_experiment("tiny", overrides={"data": {"play_episodes": 600, "play_val_episodes": 100}})
+    out = tmp_path / "para"
+    md = reproduce_paraphrase(exp, out, progress=False).read_text()
+    res = json.loads((out / "results.json").read_text())
+    assert len(res["top_k"]) == 2 * 2 * 2
+    for row in res["top_k"].values():
+        assert 0 <= row["1"] <= row["5"] <= row["50"] <= 1
+    assert "CLIPT-1P on paraphrases, scored with missions" in md and " -> " in md
+    for name in ("umap-paraphrase-1p.png", "umap-mission-1p.png", "umap-paraphrase-2p.png", "umap-mission-2p.png"):
+        assert (out / name).stat().st_size > 0, name
+    ds = nlgoals_rs.Dataset(out / "data" / "babyai-play-paraphrased")
+    eps = [ds[i] for i in range(50)]
+    assert any(e["paraphrase"] != e["mission"] for e in eps)
+    # The backbone was pre-trained on the paraphrases; both CLIPTs share it.
+    saved = torch.load(out / "backbone" / "backbone.pt", weights_only=False)
+    assert saved["trained_on"]["config"]["text"] == "paraphrase"
+    before = (out / "results.json").read_bytes()
+    reproduce_paraphrase(exp, out, progress=False)
+    assert (out / "results.json").read_bytes() == before

@@ -100,6 +100,13 @@ def build_parser() -> argparse.ArgumentParser:
     tabletop.add_arguments(
         reproduce.add_parser("tabletop", help="the tabletop (CALVIN) GCBC experiment", description=tabletop.__doc__)
     )
+    from nlgoals.experiments import paraphrase
+
+    paraphrase.add_arguments(
+        reproduce.add_parser(
+            "paraphrase", help="CLIPT on paraphrased BabyAI instructions (Fig 4.6)", description=paraphrase.__doc__
+        )
+    )
     return parser
 
 

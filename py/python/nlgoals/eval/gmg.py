@@ -451,7 +451,9 @@ class LoadedPolicy:
     ) -> Callable[[np.ndarray], SpecFn]:
         """Conditioning for rollouts whose goal is that of ``goal_levels[i]`` (a level of the
         training tasks; rollout i's bot goal there from ``goals[level]`` = (seeds, frames,
-        missions)). ``modality``: "reward" (RCBC), "visual"/"textual" (GCBC), "random"."""
+        missions)). ``modality``: "reward" (RCBC), "visual"/"textual" (GCBC), "paraphrased" (textual
+        goals of the thesis' synonym substitutions of each mission, seeded by the rollout's env seed:
+        Table 4.8's unseen phrasings), "random"."""
         n = len(goal_levels)
         if modality == "reward":
             if not self.reward:
@@ -472,10 +474,13 @@ class LoadedPolicy:
         for i, lv in enumerate(goal_levels):
             frames[i] = goals[lv][1][i]
             missions[i] = goals[lv][2][i]
+            if modality == "paraphrased":
+                missions[i] = nlgoals_rs.paraphrase_mission(missions[i], int(goals[lv][0][i]))
+        kind = "textual" if modality == "paraphrased" else modality
 
         def factory(rows):
             f = torch.from_numpy(frames[rows]).permute(0, 3, 1, 2)
-            return GoalSpec(self.clipt, self.backbone, modality, f, [missions[i] for i in rows], config.eval_stats)
+            return GoalSpec(self.clipt, self.backbone, kind, f, [missions[i] for i in rows], config.eval_stats)
 
         return factory
 
@@ -526,13 +531,14 @@ def evaluate_suite(make_actor: Callable, suite: Suite, goals: dict, *, controls:
     """Score one conditioning over the suite. ``make_actor(config, goal_levels, goals_by_level,
     seeds)`` builds the actor for one env (rollout i conditioned on ``goal_levels[i]``'s goal).
     ``controls``: "other_task" (the main intended level's confounded env, each rollout given
-    another task's goal, scored with ``summarize_told``) and/or "random" (the caller's
-    ``make_actor`` gets goal level ``None``; the main level's confounded and decorrelated envs).
+    another task's goal, scored with ``summarize_told``), "random" (the caller's ``make_actor``
+    gets goal level ``None``; the main level's confounded and decorrelated envs) and/or
+    "paraphrased" (the same two envs, ``make_actor`` called with ``control="paraphrased"``).
     Returns ``{"tasks": {level: summary}, "gmg": {level: {"confounded": summary, "decorrelated":
     summary}}, "controls": {...}}``."""
     n = suite.base.num_rollouts
 
-    def score(level: str, confounded: bool, goal_levels, told: bool = False) -> dict:
+    def score(level: str, confounded: bool, goal_levels, told: bool = False, control: str | None = None) -> dict:
         cfg = suite.config(level, confounded)
         seeds = goals[(level, confounded)][0]
         by_level = {
@@ -540,7 +546,8 @@ def evaluate_suite(make_actor: Callable, suite: Suite, goals: dict, *, controls:
             for lv in {g for g in goal_levels if g is not None} | {level}
             if (lv, confounded) in goals
         }
-        actor = make_actor(cfg, goal_levels, by_level, seeds)
+        extra = {"control": control} if control else {}
+        actor = make_actor(cfg, goal_levels, by_level, seeds, **extra)
         if told:
             return summarize_told(run(actor, cfg, seeds, told=goal_levels))
         return summarize(run(actor, cfg, seeds))
@@ -557,6 +564,10 @@ def evaluate_suite(make_actor: Callable, suite: Suite, goals: dict, *, controls:
     if "random" in controls:
         out["controls"]["random"] = {
             c: score(main, c == "confounded", [None] * n) for c in ("confounded", "decorrelated")
+        }
+    if "paraphrased" in controls:
+        out["controls"]["paraphrased"] = {
+            c: score(main, c == "confounded", [main] * n, control="paraphrased") for c in ("confounded", "decorrelated")
         }
     return out
 
@@ -577,7 +588,7 @@ def evaluate_checkpoint(ckpt, modality: str, config: GMGEvalConfig, path=None) -
     loaded = LoadedPolicy(ckpt)
     goals = {}
     seeds = None
-    if modality in ("visual", "textual"):
+    if modality in ("visual", "textual", "paraphrased"):
         seeds, frames, missions = bot_goals(config, loaded.backbone_tile)
         goals[config.level] = (seeds, frames, missions)
     if seeds is None:
@@ -598,9 +609,9 @@ def add_arguments(p) -> None:
     p.add_argument("--policy", required=True, help="a policy checkpoint (train-policy / reproduce output)")
     p.add_argument(
         "--modality",
-        choices=["reward", "visual", "textual", "random"],
+        choices=["reward", "visual", "textual", "paraphrased", "random"],
         required=True,
-        help="reward (RCBC), visual/textual goals (GCBC), or random goal vectors (control)",
+        help="reward (RCBC), visual/textual goals (GCBC), textual goals of paraphrased missions, random goal vectors",
     )
     p.add_argument("--env", choices=["confounded", "decorrelated"], default="decorrelated")
     p.add_argument("--level", default="Custom-GoToObjK-v0", help="the intended goal's level")

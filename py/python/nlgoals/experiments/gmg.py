@@ -261,16 +261,21 @@ def _sha256(path: Path) -> str:
 
 def _evaluate_policy(suite: Suite, goals: dict, ckpt: Path, modality: str, path: Path) -> dict:
     """``evaluate_suite`` of one policy conditioned by ``modality``, with its controls (another
-    task's goal; GCBC visual rows: random goals at the trained norm), cached at ``path``."""
+    task's goal; GCBC visual rows: random goals at the trained norm; textual rows: the missions
+    paraphrased, thesis Table 4.8), cached at ``path``."""
     from nlgoals.eval.gmg import LoadedPolicy, evaluate_suite
 
     def compute():
         loaded = LoadedPolicy(ckpt)
 
-        def make_actor(cfg, goal_levels, by_level, seeds):
+        def make_actor(cfg, goal_levels, by_level, seeds, control=None):
+            if control == "paraphrased":
+                return loaded.actor("paraphrased", goal_levels, by_level, cfg)
             return loaded.actor("random" if goal_levels[0] is None else modality, goal_levels, by_level, cfg)
 
-        controls = ("other_task", "random") if modality == "visual" else ("other_task",)
+        # Visual goals get the random-goal control; textual ones the thesis' paraphrased missions.
+        extra = {"visual": ("random",), "textual": ("paraphrased",)}.get(modality, ())
+        controls = ("other_task", *extra)
         return evaluate_suite(make_actor, suite, goals, controls=controls)
 
     return _cached(path, _stamp(suite, checkpoint=_sha256(ckpt), modality=modality), compute)

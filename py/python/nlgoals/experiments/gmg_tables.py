@@ -57,7 +57,11 @@ def gmg_table(rows: dict, baselines: dict, level: str, thesis: dict | None = Non
             refs = [fmt(*t) for t in ref] if ref else ["—"] * 3
             out.append(f"| {label} | " + " | ".join(cells + refs) + " |")
             if level == next(iter(r["eval"][0]["gmg"])):
-                for name, ctrl in (("random goal", "random"), ("another task's goal", "other_task")):
+                for name, ctrl in (
+                    ("random goal", "random"),
+                    ("paraphrased missions", "paraphrased"),
+                    ("another task's goal", "other_task"),
+                ):
                     cs = [e["controls"].get(ctrl, {}).get(env) for e in r["eval"]]
                     if all(c is not None for c in cs):
                         cells = [_cell([c[m] for c in cs]) for m in ("srg", "sr_ig", "sr_cg")]
