@@ -222,7 +222,7 @@ def test_an_interrupted_export_resumes_and_other_settings_are_refused(play, tmp_
     with pytest.raises(ValueError, match=r"other: exists and is not an export-calvin directory"):
         export_calvin(play, tmp_path / "other", embeddings=none, progress=False)
     assert main(["export-calvin", str(play), str(tmp_path / "x"), "--no-progress"]) == 2
-    with pytest.raises(ValueError, match="expected one of none, backbone:FILE"):
+    with pytest.raises(ValueError, match="expected one of none, minilm, backbone:FILE"):
         embedder_from_arg("word2vec")
     try:
         import sentence_transformers  # noqa: F401

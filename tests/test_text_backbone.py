@@ -169,3 +169,14 @@ def test_babyai_mission_paraphrases_are_seeded_substitutions():
     assert nlgoals_rs.paraphrase_mission("open the door", 3) == "open the door"  # not that shape
     with pytest.raises(ValueError, match="seed must be non-negative"):
         nlgoals_rs.paraphrase_mission("go to the key", -1)
+
+
+@needs_weights
+def test_calvin_export_can_embed_instructions_with_the_packaged_minilm():
+    from nlgoals.data.calvin_export import embedder_from_arg
+
+    embed = embedder_from_arg("minilm")
+    assert embed.record()["kind"] == "minilm" and embed.dim == 384
+    out = embed(["open the drawer", "turn on the led"])
+    assert out.shape == (2, 1, 384)
+    np.testing.assert_array_equal(out[:, 0], SentenceEncoder().encode(["open the drawer", "turn on the led"]).numpy())

@@ -13,7 +13,8 @@ Each split also gets ``ep_start_end_ids.npy``, ``ep_lens.npy``, ``scene_info.npy
 ``lang_annotations/embeddings.npy`` (each task's held-out instruction).
 
 Language embeddings come from a pluggable encoder, named on the command line: ``none`` (zeros of
-CALVIN's width 384, recorded as such), ``backbone:FILE`` (our backbone's text encoder: a
+CALVIN's width 384, recorded as such), ``minilm`` (the packaged all-MiniLM-L6-v2, 384-d),
+``backbone:FILE`` (our backbone's text encoder: a
 ``pretrain-backbone`` file or ``openclip:MODEL:PRETRAINED``) or ``sentence-transformers:MODEL_DIR``
 (a local model directory; the package must be installed). ``export.json`` at the root records the
 source, the settings and what was written.
@@ -54,7 +55,7 @@ CALVIN_EMB_DIM = 384
 SCENE = "calvin_scene_D"
 EXPORT_FILE = "export.json"
 FORMAT_VERSION = 1
-EMBEDDING_KINDS = ("none", "backbone:FILE", "sentence-transformers:MODEL_DIR")
+EMBEDDING_KINDS = ("none", "minilm", "backbone:FILE", "sentence-transformers:MODEL_DIR")
 #: States whose frames are read and written together.
 CHUNK = 64
 
@@ -89,13 +90,24 @@ def embedder_from_arg(spec: str | None) -> Embedder:
     """The encoder named by ``--embeddings`` (see the module's docstring)."""
     if spec is None:
         raise ExportError(
-            "--embeddings is required: CALVIN's language loader reads language.emb, and no pre-trained "
-            f"sentence encoder ships with this project. Pass one of {', '.join(EMBEDDING_KINDS)}; "
-            "'none' writes zeros (and export.json says so), fine for CALVIN's vision-only training "
-            "and for nlgoals, which embeds the instructions itself."
+            "--embeddings is required: CALVIN's language loader reads language.emb, and a model trained on it "
+            f"needs the same encoder at evaluation. Pass one of {', '.join(EMBEDDING_KINDS)}; 'minilm' is the "
+            "packaged all-MiniLM-L6-v2 (CALVIN used its sibling paraphrase-MiniLM-L6-v2, also 384-d); 'none' "
+            "writes zeros (and export.json says so), fine for CALVIN's vision-only training and for nlgoals, "
+            "which embeds the instructions itself."
         )
     if spec == "none":
         return Embedder("none", None, CALVIN_EMB_DIM, lambda texts: np.zeros((len(texts), CALVIN_EMB_DIM), np.float32))
+    if spec == "minilm":
+        from nlgoals.backbones.minilm import shared_encoder
+
+        try:
+            enc = shared_encoder(None)
+        except ImportError as e:
+            raise ExportError(f"--embeddings minilm: {e}") from None
+        return Embedder(
+            "minilm", f"all-MiniLM-L6-v2 (sha256 {enc.digest[:16]})", enc.width, lambda t: enc.encode(t).numpy()
+        )
     kind, _, arg = spec.partition(":")
     if kind == "backbone" and arg:
         import torch
@@ -386,8 +398,8 @@ def add_arguments(p) -> None:
     p.add_argument(
         "--embeddings",
         default=None,
-        help="language.emb encoder: none (zeros, recorded), backbone:FILE (ours: pretrain-backbone file or "
-        "openclip:MODEL:PRETRAINED) or sentence-transformers:MODEL_DIR (required)",
+        help="language.emb encoder: none (zeros, recorded), minilm (all-MiniLM-L6-v2, packaged), backbone:FILE "
+        "(ours: pretrain-backbone file or openclip:MODEL:PRETRAINED) or sentence-transformers:MODEL_DIR (required)",
     )
     p.add_argument("--first-frame", type=int, default=0, help="global index of the first frame (default 0)")
     p.add_argument("--workers", type=int, default=0, help="compression threads (0: every core)")
