@@ -81,8 +81,12 @@ def test_a_sentence_is_the_same_bits_whatever_is_encoded_beside_it(tiny_bert):
     enc = SentenceEncoder(tiny_bert)
     alone = enc.encode(["open the drawer"])
     fresh = SentenceEncoder(tiny_bert)
+    before = torch.get_num_threads()
     torch.set_num_threads(2)
-    mixed = fresh.encode(["turn on the led", "open the drawer", "lift the red block off the table"])
+    try:
+        mixed = fresh.encode(["turn on the led", "open the drawer", "lift the red block off the table"])
+    finally:
+        torch.set_num_threads(before)
     assert torch.equal(alone[0], mixed[1])
     assert enc.encode([]).shape == (0, 32)
 
