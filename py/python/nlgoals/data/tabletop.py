@@ -11,6 +11,7 @@ and its language windows for a language dataset's."""
 
 from __future__ import annotations
 
+import copy
 import functools
 import hashlib
 import os
@@ -348,6 +349,20 @@ class PairBatches:
             if self.rng is not None
             else -(-len(self.texts) // self.batch_size)
         )
+
+    def split(self, fraction: float, seed: int) -> tuple[PairBatches, PairBatches]:
+        """(fit, held out): a seeded ``fraction`` of the pairs set aside, in fixed order, for model
+        selection; the rest keep this source's shuffling."""
+        n = len(self.texts)
+        order = np.random.default_rng(seed).permutation(n)
+        held, fit = np.sort(order[: round(n * fraction)]), np.sort(order[round(n * fraction) :])
+        return self._subset(fit, copy.deepcopy(self.rng)), self._subset(held, None)
+
+    def _subset(self, ids: np.ndarray, rng) -> PairBatches:
+        out = PairBatches.__new__(PairBatches)
+        out.frames, out.texts = self.frames[ids], [self.texts[i] for i in ids]
+        out.batch_size, out.rng = self.batch_size, rng
+        return out
 
     def __iter__(self):
         n = len(self.texts)

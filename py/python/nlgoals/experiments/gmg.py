@@ -58,6 +58,7 @@ from nlgoals.experiments.stages import (
     generate_dataset,
     log,
     reference_clipt,
+    start_run,
     task_classifier_table,
 )
 from nlgoals.models.policy import PolicyConfig
@@ -359,8 +360,7 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
     from nlgoals.train.babyai import load_checkpoint
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(dataclasses.asdict(exp), indent=2) + "\n")
+    start_run(out, exp)
     torch.set_num_threads(exp.threads)
     t0 = time.perf_counter()
     timings = {}

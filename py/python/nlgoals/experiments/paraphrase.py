@@ -31,7 +31,7 @@ import torch
 
 from nlgoals.config import extend
 from nlgoals.experiments.gmg import GOTO_TASKS, GMGExperiment, load_experiment
-from nlgoals.experiments.stages import SCALES, backbone_stage, generate_dataset, log
+from nlgoals.experiments.stages import SCALES, backbone_stage, generate_dataset, log, start_run
 
 #: The instruction sources CLIPT is trained and scored on (the dataset's ``text`` field).
 SOURCES = ("mission", "paraphrase")
@@ -78,8 +78,7 @@ def reproduce_paraphrase(exp: GMGExperiment, out: str | Path, *, progress: bool 
     from nlgoals.eval.clipt import embeddings, goal_objects, plot_umap, sample_ids, top_k_table
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(dataclasses.asdict(exp), indent=2) + "\n")
+    start_run(out, exp)
     t0 = time.perf_counter()
     d = exp.data
     play = out / "data" / "babyai-play-paraphrased"

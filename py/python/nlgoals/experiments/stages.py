@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -67,6 +68,30 @@ def reference_clipt(hyper: CLIPTHyperparams, compat: bool) -> CLIPTHyperparams:
 
 def log(msg: str) -> None:
     print(f"[{time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+def _flat(d, prefix: str = "") -> dict:
+    if not isinstance(d, dict):
+        return {prefix: d}
+    return {k: v for key, value in d.items() for k, v in _flat(value, f"{prefix}{key}.").items()} or {prefix: d}
+
+
+def start_run(out: Path, exp) -> None:
+    """Create ``out`` and record ``exp`` in ``out/config.json``. A directory an earlier invocation
+    started with another configuration is refused: its finished stages would be reused silently."""
+    out.mkdir(parents=True, exist_ok=True)
+    now = json.loads(json.dumps(dataclasses.asdict(exp)))
+    path = out / "config.json"
+    if path.exists():
+        before, after = _flat(json.loads(path.read_text())), _flat(now)
+        changed = sorted(k.rstrip(".") for k in before.keys() | after.keys() if before.get(k) != after.get(k))
+        if changed:
+            raise ValueError(
+                f"{path} records another configuration (differs in {', '.join(changed[:6])}"
+                f"{', ...' if len(changed) > 6 else ''}); its finished stages would be reused: "
+                "pass a new --out, or delete the directory"
+            )
+    path.write_text(json.dumps(now, indent=2) + "\n")
 
 
 def generate_dataset(out: Path, preset_name: str, episodes: int, val: int, seed: int, extra: tuple = ()) -> None:

@@ -41,6 +41,7 @@ from nlgoals.experiments.stages import (
     generate_dataset,
     log,
     reference_clipt,
+    start_run,
     task_classifier_table,
 )
 from nlgoals.train.backbone import PretrainHyperparams
@@ -254,8 +255,7 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
     )
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(dataclasses.asdict(exp), indent=2) + "\n")
+    start_run(out, exp)
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
 

@@ -9,6 +9,7 @@ locked-text tuning.
 
 from __future__ import annotations
 
+import copy
 import csv
 import dataclasses
 import json
@@ -48,6 +49,12 @@ class PretrainHyperparams:
     max_episodes: int | None = None
     #: Mission strings or their paraphrases (``text="paraphrase"`` needs a ``--paraphrase`` dataset).
     text: str = "mission"
+    #: Share of the training pairs held out to pick the epoch (0: train on all, keep the last epoch).
+    #: The evaluation's windows are never used for this.
+    holdout: float = 0.0
+    #: With ``holdout``: stop after this many epochs without a lower held-out loss (None: run all
+    #: ``epochs``); the weights of the best epoch are the ones saved.
+    patience: int | None = None
 
 
 @dataclass(kw_only=True)
@@ -60,16 +67,52 @@ class PretrainConfig(PretrainHyperparams):
     out: str
 
 
-def _pairs_loader(data: str, split: str, config: PretrainConfig, shuffle: bool, limit: int | None):
+def _pairs_loader(data: str, split: str, config: PretrainConfig, shuffle: bool, ids=None):
     from torch.utils.data import DataLoader, Subset
 
     ds = EpisodeDataset(data, split=split, frames="first_last", frame_size=config.model.image_size, text=config.text)
-    if limit is not None and limit < len(ds):
-        ds = Subset(ds, range(limit))
+    if ids is not None:
+        ds = Subset(ds, [int(i) for i in ids])
     gen = torch.Generator().manual_seed(config.seed)
     return DataLoader(
         ds, batch_size=config.batch_size, shuffle=shuffle, generator=gen, collate_fn=collate, drop_last=shuffle
     )
+
+
+def _babyai_train(config: PretrainConfig):
+    """(fit, held out or None) loaders of a babyai-play dataset's training split."""
+    size = config.model.image_size
+    n = len(EpisodeDataset(config.data, split="train", frames="first_last", frame_size=size, text=config.text))
+    ids = np.arange(n if config.max_episodes is None else min(n, config.max_episodes))
+    if not config.holdout:
+        return _pairs_loader(config.data, "train", config, True, None if len(ids) == n else ids), None
+    order = np.random.default_rng(config.seed).permutation(len(ids))
+    k = round(len(ids) * config.holdout)
+    held, fit = np.sort(ids[order[:k]]), np.sort(ids[order[k:]])
+    fit_loader = _pairs_loader(config.data, "train", config, True, fit)
+    return fit_loader, _pairs_loader(config.data, "train", config, False, held)
+
+
+def _check_selection(config: PretrainConfig) -> None:
+    if not 0.0 <= config.holdout < 1.0:
+        raise ValueError(f"backbone pre-training holdout must be in [0, 1), got {config.holdout}")
+    if config.patience is not None and (not config.holdout or config.patience < 1):
+        raise ValueError(
+            f"backbone pre-training patience {config.patience} needs holdout > 0 and a patience of at least 1"
+        )
+
+
+@torch.no_grad()
+def mean_pair_loss(model: EmbeddedBackbone, loader) -> float:
+    """Mean contrastive loss over a fixed-order source of pair batches (batches of one skipped)."""
+    losses = [
+        clip_loss(model.encode_images(b["frames"][:, -1]), model.encode_text(b["text"]), model.logit_scale).item()
+        for b in loader
+        if len(b["text"]) > 1
+    ]
+    if not losses:
+        raise ValueError("the held-out pairs make no batch of two or more; raise backbone.pretrain.holdout")
+    return float(np.mean(losses))
 
 
 @torch.no_grad()
@@ -102,16 +145,23 @@ def _pretrain(config: PretrainConfig, progress: bool, train, val) -> Path:
     out = Path(config.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(config.seed)
+    _check_selection(config)
     model = EmbeddedBackbone(config.model)
+    held = None
     if train is None:
-        train = _pairs_loader(config.data, "train", config, True, config.max_episodes)
+        train, held = _babyai_train(config)
+    elif config.holdout:
+        if not isinstance(train, PairBatches):
+            raise ValueError("backbone pre-training holdout needs the training pairs as PairBatches")
+        train, held = train.split(config.holdout, config.seed)
     if val is None:
-        val = _pairs_loader(config.data, "val", config, False, None)
+        val = _pairs_loader(config.data, "val", config, False)
     optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
     log_path = out.with_suffix(".csv")
+    best = {"loss": float("inf"), "epoch": None, "state": None}
     with open(log_path, "w", newline="") as f:
         log = csv.writer(f)
-        log.writerow(["epoch", "step", "loss", "val_retrieval", "pairs_per_s"])
+        log.writerow(["epoch", "step", "loss", "val_retrieval", "pairs_per_s", "holdout_loss"])
         step = 0
         for epoch in range(config.epochs):
             model.train()
@@ -128,10 +178,20 @@ def _pretrain(config: PretrainConfig, progress: bool, train, val) -> Path:
                 step += 1
             model.eval()
             acc = retrieval_accuracy(model, val)
-            log.writerow([epoch, step, float(np.mean(losses)), acc, seen / (time.perf_counter() - t0)])
+            rate = seen / (time.perf_counter() - t0)
+            held_loss = mean_pair_loss(model, held) if held is not None else float("nan")
+            log.writerow([epoch, step, float(np.mean(losses)), acc, rate, held_loss])
             f.flush()
+            if held is not None and held_loss < best["loss"]:
+                best = {"loss": held_loss, "epoch": epoch, "state": copy.deepcopy(model.state_dict())}
+            if config.patience is not None and best["epoch"] is not None and epoch - best["epoch"] >= config.patience:
+                break
+    if best["state"] is not None:
+        model.load_state_dict(best["state"])
     ref = model.reference()
     ref["trained_on"] = {"data": str(config.data), "config": json.loads(json.dumps(dataclasses.asdict(config)))}
+    if best["epoch"] is not None:
+        ref["trained_on"]["selected_epoch"] = best["epoch"]
     save_checkpoint(ref, out)
     return out
 
@@ -152,6 +212,10 @@ def add_arguments(p) -> None:
     )
     p.add_argument("--max-episodes", type=int, default=None, help="train on at most this many episodes")
     p.add_argument("--text", choices=["mission", "paraphrase"], default="mission")
+    p.add_argument(
+        "--holdout", type=float, default=0.0, help="share of training pairs held out to pick the epoch (0: none)"
+    )
+    p.add_argument("--patience", type=int, default=None, help="with --holdout: stop after this many worse epochs")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(run=_run)
 
@@ -170,6 +234,8 @@ def _run(args) -> int:
         seed=args.seed,
         max_episodes=args.max_episodes,
         text=args.text,
+        holdout=args.holdout,
+        patience=args.patience,
     )
     loaders = {}
     if tabletop:  # (last frame, instruction) pairs of the language windows
