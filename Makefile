@@ -38,7 +38,7 @@ test: develop
 
 ## test-slow: the long sweeps kept out of CI (run before resolving an issue)
 test-slow: develop
-	$(BIN)/python -m pytest -n auto --dist loadgroup -m slow
+	$(BIN)/python -m pytest -n auto --dist loadgroup -m slow --timeout 3600
 
 $(STAMP): py/requirements-dev.txt py/pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import pickle
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -311,13 +312,17 @@ def cli_binary() -> Path:
 
 
 def test_ray_parts_produce_the_cli_bytes(tmp_path):
-    from nlgoals.gen import main
+    from bounded import run_bounded
 
     flags = ["--preset", "babyai-play", "--episodes", "700", "--val-episodes", "70", "--shards", "3", "--quiet"]
     cli = tmp_path / "cli"
     subprocess.run([cli_binary(), *flags, "--out", cli], check=True)
     ray_out = tmp_path / "ray"
-    assert main([*flags, "--out", str(ray_out), "--ray", "--num-parts", "2"]) == 0
+    # A process of its own, so that a local Ray cluster that never comes up fails this test, not the run.
+    launch = "import sys; from nlgoals.gen import main; sys.exit(main(sys.argv[1:]))"
+    ray_flags = [*flags, "--out", str(ray_out), "--ray", "--num-parts", "2"]
+    run = run_bounded([sys.executable, "-c", launch, *ray_flags], timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
     files = sorted(p.name for p in cli.iterdir())
     assert files == sorted(p.name for p in ray_out.iterdir()) and "manifest.json" in files
     for name in files:

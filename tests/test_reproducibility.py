@@ -61,7 +61,9 @@ def test_backbone_features_and_clipt_are_bit_identical_across_processes_and_thre
     # Unpinned, 1 and 3 threads differ in MKL's small GEMMs and in oneDNN's convolution weight gradient.
     for threads in (1, 3):
         out = tmp_path / f"run-{threads}"
-        subprocess.run([sys.executable, "-c", _RUN, str(data), str(out), str(threads)], check=True, env=env)
+        subprocess.run(
+            [sys.executable, "-c", _RUN, str(data), str(out), str(threads)], check=True, env=env, timeout=600
+        )
         runs[threads] = _outputs(out)
     a, b = runs[1], runs[3]
     assert a.keys() == b.keys()

@@ -70,7 +70,7 @@ def test_workers_read_every_episode_once(data, context):
     ds = EpisodeDataset(data, split="train", tile_size=2, frames="first_last")
     loader = DataLoader(
         ds, batch_size=16, shuffle=True, num_workers=2, collate_fn=collate, multiprocessing_context=context,
-        generator=torch.Generator().manual_seed(0),
+        generator=torch.Generator().manual_seed(0), timeout=120,  # a hung worker is an error, not a stall
     )  # fmt: skip
     seen = torch.cat([b["index"] for b in loader])
     assert sorted(seen.tolist()) == list(range(240))
@@ -97,7 +97,7 @@ def test_the_stream_splits_by_rank_and_worker_and_reshuffles_per_epoch(data):
     per_rank = []
     for rank in range(2):
         stream = EpisodeStream(data, batch_size=10, rank=rank, world_size=2, split="train", tile_size=2, seed=1)
-        loader = DataLoader(stream, batch_size=None, num_workers=2)
+        loader = DataLoader(stream, batch_size=None, num_workers=2, timeout=120)
         per_rank.append(torch.cat([b["index"] for b in loader]).tolist())
     assert not set(per_rank[0]) & set(per_rank[1])
     assert sorted(per_rank[0] + per_rank[1]) == list(range(240))

@@ -141,18 +141,16 @@ def test_tensorboard_events_are_written(data, tmp_path):
 
 
 def test_ddp_with_two_gloo_processes_splits_each_epoch(data, tmp_path):
-    import socket
-    import subprocess
     import sys
 
-    with socket.socket() as s:  # a free port for the rendezvous
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    from bounded import run_bounded
+
     out = tmp_path / "ddp"
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", str(port)]
+    # --standalone: torchrun picks its own free rendezvous port (no race with another test's port).
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2"]
     cmd += ["-m", "nlgoals", "train-policy", "--data", data, "--out", str(out), "--epochs", "1"]
     cmd += ["--batch-size", "16", "--hidden", "16", "--tile-size", "5", "--precision", "fp32"]
-    run = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    run = run_bounded(cmd, timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"})
     assert run.returncode == 0, run.stderr[-3000:]
     policy, _, ckpt = load_checkpoint(out / "checkpoint.pt")
     assert ckpt["world_size"] == 2
