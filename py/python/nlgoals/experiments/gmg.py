@@ -427,7 +427,7 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
         f"Mean ± standard error over training seeds {exp.seeds}; {exp.eval.num_rollouts} rollouts per env, "
         f"at most {exp.eval.max_steps} steps, GRU reset every {exp.eval.reset_every}, actions "
         f"{'sampled' if exp.eval.actions == 'sample' else 'greedy'}; decorrelated env by {exp.eval.decorrelation}. "
-        f"Confound {exp.confound}; intended goal: {main}. Backbone: {exp.backbone.kind}. SRG = SR_IG - SR_CG. "
+        f"Confound {exp.confound}; intended goal: {main}. Backbone: {exp.backbone.label}. SRG = SR_IG - SR_CG. "
         "Rows in italics are scripted controls.",
         "",
         "## The GMG test (thesis Tables 4.6/4.7)",

@@ -47,6 +47,14 @@ class BackboneConfig:
         """Frame size the backbone sees."""
         return self.pretrain.model.image_size if self.kind == "embedded" else self.openclip_frame_size
 
+    @property
+    def label(self) -> str:
+        """What the backbone is, in words, for results tables."""
+        if self.kind != "embedded":
+            return f"OpenCLIP {self.openclip_model}"
+        text = "frozen MiniLM" if self.text == "minilm" else "embedded BiGRU"
+        return f"embedded image tower, {text} text side"
+
 
 @dataclass
 class CLIPTChecks:

@@ -309,7 +309,8 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
         "",
         f"{e.num_rollouts} start states per task from held-out language windows (fewer where a task has fewer), "
         f"at most {e.max_steps} steps, GRU reset every {e.reset_every} steps (NCR: never). "
-        f"Backbone: {exp.backbone.kind} at {exp.backbone.frame_size} px; policy frames "
+        f"Backbone: {exp.backbone.label} at {exp.backbone.frame_size} px; CLIPT-2P alignment weight "
+        f"{exp.clipt.align:g}; policy frames "
         f"{gcbc_log['frame_size']} px, GRU {exp.train.policy.hidden_dim}. Statistics across tasks "
         f"(thesis Table 4.4; one training seed, as in the thesis).",
         "",
