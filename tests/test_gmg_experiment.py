@@ -37,7 +37,8 @@ def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tiny, tmp_path):
     for name in BASELINES:
         assert f"| *{name}* |" in text
     assert "random goal |" in text and "another task's goal |" in text and "top-1" in text
-    assert "GCBC txt, paraphrased missions |" in text
+    # In both GMG envs of the main level and, over the six tasks, in the training-distribution table.
+    assert text.count("| &nbsp;&nbsp;GCBC txt, paraphrased missions |") == 3
     assert "The inversion" in text and "Perception probe" in text
     for name in ("gmg.png", "results.json", "timings.json", "config.json", "clipt/top_k.md", "backbone/backbone.pt"):
         assert (out / name).stat().st_size > 0, name
@@ -55,6 +56,12 @@ def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tiny, tmp_path):
             assert ("random" in ev["controls"]) == (modality == "visual") and "other_task" in ev["controls"]
             # Textual rows are also told their missions paraphrased (thesis Table 4.8's substitutions).
             assert ("paraphrased" in ev["controls"]) == (modality == "textual")
+            if modality == "textual":
+                para = ev["controls"]["paraphrased_tasks"]
+                assert set(para) == set(tasks)
+                assert para["Custom-GoToObjK-v0"] == ev["controls"]["paraphrased"]["confounded"]
+            else:
+                assert "paraphrased_tasks" not in ev["controls"]
             for summary in [*ev["tasks"].values(), ev["gmg"]["Custom-GoToObjK-v0"]["decorrelated"]]:
                 assert 0.0 <= summary["sr_ig"] <= 1.0 and abs(sum(summary["ends"].values()) - 1) < 1e-9
             vmod = "reward" if kind == "rcbc" else "visual"

@@ -533,7 +533,9 @@ def evaluate_suite(make_actor: Callable, suite: Suite, goals: dict, *, controls:
     ``controls``: "other_task" (the main intended level's confounded env, each rollout given
     another task's goal, scored with ``summarize_told``), "random" (the caller's ``make_actor``
     gets goal level ``None``; the main level's confounded and decorrelated envs) and/or
-    "paraphrased" (the same two envs, ``make_actor`` called with ``control="paraphrased"``).
+    "paraphrased" (the same two envs, ``make_actor`` called with ``control="paraphrased"``) and/or
+    "paraphrased_tasks" (each training task's confounded env, told its own goal paraphrased: the
+    main level's mission may keep its nouns, e.g. "key" has no synonym, the others' do not).
     Returns ``{"tasks": {level: summary}, "gmg": {level: {"confounded": summary, "decorrelated":
     summary}}, "controls": {...}}``."""
     n = suite.base.num_rollouts
@@ -568,6 +570,12 @@ def evaluate_suite(make_actor: Callable, suite: Suite, goals: dict, *, controls:
     if "paraphrased" in controls:
         out["controls"]["paraphrased"] = {
             c: score(main, c == "confounded", [main] * n, control="paraphrased") for c in ("confounded", "decorrelated")
+        }
+    if "paraphrased_tasks" in controls:
+        done = out["controls"].get("paraphrased", {}).get("confounded")
+        out["controls"]["paraphrased_tasks"] = {
+            level: done if level == main and done else score(level, True, [level] * n, control="paraphrased")
+            for level in suite.tasks
         }
     return out
 

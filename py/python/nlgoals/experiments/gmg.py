@@ -263,7 +263,8 @@ def _sha256(path: Path) -> str:
 def _evaluate_policy(suite: Suite, goals: dict, ckpt: Path, modality: str, path: Path) -> dict:
     """``evaluate_suite`` of one policy conditioned by ``modality``, with its controls (another
     task's goal; GCBC visual rows: random goals at the trained norm; textual rows: the missions
-    paraphrased, thesis Table 4.8), cached at ``path``."""
+    paraphrased, thesis Table 4.8, in the GMG envs and every task's confounded env), cached at
+    ``path`` (the stamp names the controls, so adding one re-evaluates)."""
     from nlgoals.eval.gmg import LoadedPolicy, evaluate_suite
 
     def compute():
@@ -274,12 +275,12 @@ def _evaluate_policy(suite: Suite, goals: dict, ckpt: Path, modality: str, path:
                 return loaded.actor("paraphrased", goal_levels, by_level, cfg)
             return loaded.actor("random" if goal_levels[0] is None else modality, goal_levels, by_level, cfg)
 
-        # Visual goals get the random-goal control; textual ones the thesis' paraphrased missions.
-        extra = {"visual": ("random",), "textual": ("paraphrased",)}.get(modality, ())
-        controls = ("other_task", *extra)
         return evaluate_suite(make_actor, suite, goals, controls=controls)
 
-    return _cached(path, _stamp(suite, checkpoint=_sha256(ckpt), modality=modality), compute)
+    # Visual goals get the random-goal control; textual ones the thesis' paraphrased missions.
+    extra = {"visual": ("random",), "textual": ("paraphrased", "paraphrased_tasks")}.get(modality, ())
+    controls = ("other_task", *extra)
+    return _cached(path, _stamp(suite, checkpoint=_sha256(ckpt), modality=modality, controls=controls), compute)
 
 
 def _evaluate_baseline(suite: Suite, goals: dict, name: str, path: Path) -> dict:

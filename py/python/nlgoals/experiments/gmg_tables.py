@@ -78,7 +78,8 @@ def training_table(rows: dict, baselines: dict, tasks: list[str], main: str) -> 
     """The training distribution: the verifier's SR in each task's confounded env told its own goal
     and their mean; in ``main``'s env the swapped-goal control (each rollout told another task's
     goal: its SR within the horizon, how often it reaches ``main``'s goal before any object the told
-    goal names, and how often the reverse) and the random-goal control's SR."""
+    goal names, and how often the reverse) and the random-goal control's SR. A textual row with
+    the paraphrased-missions control is followed by its SR with every task's mission paraphrased."""
     head = [
         "policy",
         *[_short(t) for t in tasks],
@@ -101,6 +102,11 @@ def training_table(rows: dict, baselines: dict, tasks: list[str], main: str) -> 
         cells = [_cell([e["tasks"][t]["sr"] for e in ev]) for t in tasks]
         cells.append(_cell([task_sr_mean(e) for e in ev]))
         out.append(f"| {label} | " + " | ".join(cells + control_cells(ev)) + " |")
+        para = [e["controls"].get("paraphrased_tasks") for e in ev]
+        if all(p and set(tasks) <= set(p) for p in para):
+            cells = [_cell([p[t]["sr"] for p in para]) for t in tasks]
+            cells.append(_cell([np.mean([p[t]["sr"] for t in tasks]) for p in para]))
+            out.append(f"| &nbsp;&nbsp;{label}, paraphrased missions | " + " | ".join(cells + ["—"] * 4) + " |")
     for name, b in baselines.items():
         cells = [fmt(b["tasks"][t]["sr"]) for t in tasks] + [fmt(task_sr_mean(b))]
         out.append(f"| *{name}* | " + " | ".join(cells + control_cells([b])) + " |")
