@@ -62,7 +62,8 @@ def preset(name: str) -> dict:
     """A packaged configuration file ``nlgoals/configs/<name>.json`` as a dict."""
     path = resources.files("nlgoals").joinpath("configs", f"{name}.json")
     if not path.is_file():
-        available = sorted(p.name[:-5] for p in resources.files("nlgoals").joinpath("configs").iterdir())
+        configs = resources.files("nlgoals").joinpath("configs").iterdir()
+        available = sorted(p.name[:-5] for p in configs if p.name.endswith(".json"))
         raise ValueError(f"no packaged config {name!r}; available: {available}")
     return json.loads(path.read_text())
 

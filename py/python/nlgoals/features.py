@@ -37,6 +37,10 @@ class Features:
         self.start: np.ndarray = arrays["start"]
         self.end: np.ndarray = arrays["end"]
         self.text: np.ndarray = arrays["text"]
+        #: Row i's instruction is ``texts[text_id[i]]`` (the distinct instructions, sorted): what
+        #: paraphrase augmentation rewords (``nlgoals.augment``); None where the maker did not say.
+        self.texts: np.ndarray | None = arrays.get("texts")
+        self.text_id: np.ndarray | None = arrays.get("text_id")
         self.task: np.ndarray = arrays["task"]
         self.split: np.ndarray = arrays["split"]
         self.frame_size = int(arrays["frame_size"])
@@ -56,14 +60,27 @@ class Features:
         return torch.from_numpy(getattr(self, name)[np.asarray(ids)]).float()
 
 
+#: The arrays a features file holds.
+ARRAYS = ("start", "end", "text", "texts", "text_id", "task", "split")
+
+
+def instruction_table(texts: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """(the distinct instructions sorted, each row's index into them) of per-row ``texts``."""
+    distinct = sorted(set(texts))
+    index = {t: i for i, t in enumerate(distinct)}
+    return np.array(distinct, dtype=str), np.array([index[t] for t in texts], dtype=np.int32)
+
+
 def cached(path: str | os.PathLike, compute) -> Features:
-    """The ``Features`` saved at ``path``, or ``compute()``'s, saved there first (atomically)."""
+    """The ``Features`` saved at ``path``, or ``compute()``'s, saved there first (atomically). A
+    file written before the instructions were stored is computed again."""
     path = Path(path)
     if path.exists():
         with np.load(path) as z:
-            return Features(dict(z))
+            if all(k in z for k in ARRAYS):
+                return Features(dict(z))
     feats = compute()
     path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = {k: getattr(feats, k) for k in ("start", "end", "text", "task", "split")}
+    arrays = {k: getattr(feats, k) for k in ARRAYS}
     write_atomically(path, lambda tmp: np.savez(tmp, **arrays, frame_size=feats.frame_size, digest=feats.digest))
     return feats

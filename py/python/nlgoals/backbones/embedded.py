@@ -42,8 +42,17 @@ azure sapphire cyan emerald scarlet crimson ruby carmine vermilion violet lavend
 gold amber lemon mustard ochre silver sphere orb globe circle marble cube cuboid chest crate
 square rectangle
 """
-#: Token ids: 0 padding, 1 unknown, then the sorted words.
-VOCAB = ("<pad>", "<unk>", *sorted(set(_WORDS.split())))
+
+
+def _babyai_vocab() -> tuple[str, ...]:
+    from nlgoals.rewording import load_split
+
+    return ("<pad>", "<unk>", *sorted(set(_WORDS.split()) | load_split("babyai").words("train")))
+
+
+#: Token ids: 0 padding, 1 unknown, then the sorted words: Baby Language, Table 4.8's synonyms and
+#: the training side of the BabyAI word split (its held-out words are unknown unless Table 4.8 has them).
+VOCAB = _babyai_vocab()
 _IDS = {w: i for i, w in enumerate(VOCAB)}
 
 
@@ -53,10 +62,12 @@ def _words(text: str) -> list[str]:
 
 def tabletop_vocab() -> tuple[str, ...]:
     """Every word of the tabletop's instructions, training and held-out (a held-out-only word
-    gets an embedding that training never updates: unseen wording stays unseen)."""
+    gets an embedding that training never updates: unseen wording stays unseen), and of the
+    training side of the tabletop word split."""
     import nlgoals_rs
+    from nlgoals.rewording import load_split
 
-    words = set()
+    words = set(load_split("tabletop").words("train"))
     for task in nlgoals_rs.tabletop_tasks():
         train, held_out = nlgoals_rs.tabletop_instructions(task)
         for text in [*train, held_out]:

@@ -34,7 +34,7 @@ from tqdm import tqdm
 
 import nlgoals_rs
 from nlgoals.backbones import Backbone
-from nlgoals.features import Features, backbone_digest, cached
+from nlgoals.features import Features, backbone_digest, cached, instruction_table
 from nlgoals.reproducibility import pinned_threads
 
 
@@ -272,6 +272,7 @@ def _encode(backbone: Backbone, data, frame_size: int, text: str, batch_size: in
     n, u = len(ds), backbone.emb_dim
     start, end, txt = (np.empty((n, u), np.float32) for _ in range(3))
     cache: dict[str, np.ndarray] = {}
+    texts: list[str] = []
     for lo in tqdm(range(0, n, batch_size), desc="backbone features", disable=not progress, leave=False):
         idx = np.arange(lo, min(lo + batch_size, n), dtype=np.int64)
         b = ds.batch(idx, frame_size=frame_size, frames="first_last", text=text)
@@ -283,11 +284,15 @@ def _encode(backbone: Backbone, data, frame_size: int, text: str, batch_size: in
             for t, f in zip(new, backbone.encode_text(new).numpy(), strict=True):
                 cache[t] = f
         txt[idx] = np.stack([cache[t] for t in b["text"]])
+        texts.extend(b["text"])
+    distinct, text_id = instruction_table(texts)
     return Features(
         {
             "start": start,
             "end": end,
             "text": txt,
+            "texts": distinct,
+            "text_id": text_id,
             "task": info["task"],
             "split": info["split"],
             "frame_size": frame_size,

@@ -25,7 +25,7 @@ from tqdm import tqdm
 
 import nlgoals_rs
 from nlgoals.atomic import write_atomically
-from nlgoals.features import Features, backbone_digest, cached
+from nlgoals.features import Features, backbone_digest, cached, instruction_table
 
 #: Sizes of CALVIN's state vectors: ``robot_obs`` (TCP pose, gripper, 7 joints, gripper command)
 #: and ``scene_obs`` (door, drawer, button, switch, bulb, LED, three 6-D block poses).
@@ -296,12 +296,14 @@ def encode_windows(
         pairs[i, 1] = resize(ds.frames(i, CAMERA, length, length + 1), frame_size)[0].numpy()
         texts.append(ds[i]["instruction"])
     feats = frame_features(backbone, pairs.reshape(-1, frame_size, frame_size, 3)).reshape(n, 2, -1)
-    distinct = sorted(set(texts))
-    table = dict(zip(distinct, backbone.encode_text(distinct).numpy(), strict=True))
+    distinct, text_id = instruction_table(texts)
+    text = backbone.encode_text(list(distinct)).numpy()
     return {
         "start": feats[:, 0],
         "end": feats[:, 1],
-        "text": np.stack([table[t] for t in texts]),
+        "text": text[text_id],
+        "texts": distinct,
+        "text_id": text_id,
         "task": info["task"],
         "split": info["split"],
     }

@@ -32,6 +32,7 @@ import torch
 
 import nlgoals_rs
 from nlgoals.eval.confound import ATTRIBUTES, LEVEL_GOALS, OBJECTS, Confound, encoding
+from nlgoals.eval.phrasings import babyai_rewording, rewording_touches
 from nlgoals.frames import CLIP_MEAN, CLIP_STD, HALF_MEAN, HALF_STD, normalise
 
 #: Minigrid's ``done`` action: changes nothing, so an ended env held with it stays as it ended.
@@ -451,9 +452,10 @@ class LoadedPolicy:
     ) -> Callable[[np.ndarray], SpecFn]:
         """Conditioning for rollouts whose goal is that of ``goal_levels[i]`` (a level of the
         training tasks; rollout i's bot goal there from ``goals[level]`` = (seeds, frames,
-        missions)). ``modality``: "reward" (RCBC), "visual"/"textual" (GCBC), "paraphrased" (textual
-        goals of the thesis' synonym substitutions of each mission, seeded by the rollout's env seed:
-        Table 4.8's unseen phrasings), "random"."""
+        missions)). ``modality``: "reward" (RCBC), "visual"/"textual" (GCBC), "random", or the name
+        of a rewording (``nlgoals.eval.phrasings.babyai_rewording``: textual goals of each mission
+        reworded, seeded by the rollout's env seed; "paraphrased" is thesis Table 4.8's, "held_out:PART"
+        the held-out words of the declared split)."""
         n = len(goal_levels)
         if modality == "reward":
             if not self.reward:
@@ -469,14 +471,15 @@ class LoadedPolicy:
             norm = self.goal_norm.get("visual")
             spec = random_spec(self.config.policy.spec_dim, n, seed=self.config.seed * 1_000_003 + 17, norm=norm)
             return lambda rows: FixedSpec(spec.spec[torch.as_tensor(rows)])
+        reword = babyai_rewording(modality)
         frames = np.empty((n, *next(iter(goals.values()))[1].shape[1:]), np.uint8)
         missions = [""] * n
         for i, lv in enumerate(goal_levels):
             frames[i] = goals[lv][1][i]
             missions[i] = goals[lv][2][i]
-            if modality == "paraphrased":
-                missions[i] = nlgoals_rs.paraphrase_mission(missions[i], int(goals[lv][0][i]))
-        kind = "textual" if modality == "paraphrased" else modality
+            if reword is not None:
+                missions[i] = reword(missions[i], int(goals[lv][0][i]))
+        kind = "textual" if reword is not None else modality
 
         def factory(rows):
             f = torch.from_numpy(frames[rows]).permute(0, 3, 1, 2)
@@ -527,18 +530,9 @@ def suite_goals(suite: Suite, tile_size: int) -> dict[tuple[str, bool], tuple]:
     return {(lv, c): bot_goals(suite.config(lv, c), tile_size) for lv, c in suite.envs()}
 
 
-def evaluate_suite(make_actor: Callable, suite: Suite, goals: dict, *, controls: tuple = ()) -> dict:
-    """Score one conditioning over the suite. ``make_actor(config, goal_levels, goals_by_level,
-    seeds)`` builds the actor for one env (rollout i conditioned on ``goal_levels[i]``'s goal).
-    ``controls``: "other_task" (the main intended level's confounded env, each rollout given
-    another task's goal, scored with ``summarize_told``), "random" (the caller's ``make_actor``
-    gets goal level ``None``; the main level's confounded and decorrelated envs) and/or
-    "paraphrased" (the same two envs, ``make_actor`` called with ``control="paraphrased"``) and/or
-    "paraphrased_tasks" (each training task's confounded env, told its own goal paraphrased: the
-    main level's mission may keep its nouns, e.g. "key" has no synonym, the others' do not).
-    Returns ``{"tasks": {level: summary}, "gmg": {level: {"confounded": summary, "decorrelated":
-    summary}}, "controls": {...}}``."""
-    n = suite.base.num_rollouts
+def _scorer(make_actor: Callable, suite: Suite, goals: dict) -> Callable[..., dict]:
+    """``score(level, confounded, goal_levels, told=False, control=None)``: one env of the suite,
+    rollout i conditioned on ``goal_levels[i]``'s goal (see ``evaluate_suite``)."""
 
     def score(level: str, confounded: bool, goal_levels, told: bool = False, control: str | None = None) -> dict:
         cfg = suite.config(level, confounded)
@@ -553,6 +547,49 @@ def evaluate_suite(make_actor: Callable, suite: Suite, goals: dict, *, controls:
         if told:
             return summarize_told(run(actor, cfg, seeds, told=goal_levels))
         return summarize(run(actor, cfg, seeds))
+
+    return score
+
+
+def evaluate_rewordings(make_actor: Callable, suite: Suite, goals: dict, rewordings: tuple) -> dict:
+    """Each training task's confounded env, told its own goal in each of ``rewordings`` (names of
+    ``nlgoals.eval.phrasings.babyai_rewording``; ``make_actor`` gets ``control=name``), skipping a
+    task whose mission the rewording cannot touch (no colour word for "held_out:colour"); and the
+    main intended level's decorrelated env (the GMG test) told each rewording. Returns
+    ``{name: {"tasks": {level: summary}, "gmg": summary, "missions": {level: an example}}}``."""
+    n = suite.base.num_rollouts
+    score = _scorer(make_actor, suite, goals)
+    main = suite.intended[0]
+    out: dict = {}
+    for name in rewordings:
+        reword = babyai_rewording(name)
+        if reword is None:
+            raise ValueError(f"{name!r} is not a rewording")
+        entry: dict = {"tasks": {}, "missions": {}}
+        for level in suite.tasks:
+            seed, mission = int(goals[(level, True)][0][0]), goals[(level, True)][2][0]
+            if not rewording_touches(name, mission):
+                continue
+            entry["missions"][level] = [mission, reword(mission, seed)]
+            entry["tasks"][level] = score(level, True, [level] * n, control=name)
+        entry["gmg"] = score(main, False, [main] * n, control=name)
+        out[name] = entry
+    return out
+
+
+def evaluate_suite(make_actor: Callable, suite: Suite, goals: dict, *, controls: tuple = ()) -> dict:
+    """Score one conditioning over the suite. ``make_actor(config, goal_levels, goals_by_level,
+    seeds)`` builds the actor for one env (rollout i conditioned on ``goal_levels[i]``'s goal).
+    ``controls``: "other_task" (the main intended level's confounded env, each rollout given
+    another task's goal, scored with ``summarize_told``), "random" (the caller's ``make_actor``
+    gets goal level ``None``; the main level's confounded and decorrelated envs) and/or
+    "paraphrased" (the same two envs, ``make_actor`` called with ``control="paraphrased"``) and/or
+    "paraphrased_tasks" (each training task's confounded env, told its own goal paraphrased: the
+    main level's mission may keep its nouns, e.g. "key" has no synonym, the others' do not).
+    Returns ``{"tasks": {level: summary}, "gmg": {level: {"confounded": summary, "decorrelated":
+    summary}}, "controls": {...}}``."""
+    n = suite.base.num_rollouts
+    score = _scorer(make_actor, suite, goals)
 
     out: dict = {"tasks": {}, "gmg": {}, "controls": {}}
     for level in suite.tasks:

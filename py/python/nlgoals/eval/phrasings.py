@@ -9,6 +9,11 @@ embeddings training never moved; a pre-trained sentence encoder knows them.
 
 BabyAI: the thesis' own substitutions (``gen-dataset --paraphrase``; verbs, colours, objects),
 applied to evaluation missions by ``nlgoals_rs.paraphrase_mission``.
+
+Both worlds: the held-out side of the declared word split (``nlgoals.rewording``,
+``configs/words/<world>.json``), one part of the instruction at a time (object word, colour word,
+verb, sentence frame) or all of them, seeded per rollout. No training stage sees these words, not
+even with paraphrase augmentation on.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import functools
 import re
 
 import nlgoals_rs
+from nlgoals.rewording import PARTS, held_out, load_split, text_seed
 
 #: Held-out instructions' content words -> synonyms absent from every training instruction.
 SYNONYMS = {
@@ -92,22 +98,86 @@ def substitute(text: str) -> str:
     return re.sub(r"[A-Za-z]+", lambda m: SYNONYMS.get(m.group(0).lower(), m.group(0)), text)
 
 
-def held_out_instruction(task: str) -> str:
-    """The task's held-out instruction (what the thesis' evaluation conditions on)."""
+def held_out_instruction(task: str, row: int = 0) -> str:
+    """The task's held-out instruction (what the thesis' evaluation conditions on); ``row``, the
+    rollout, does not change it."""
     return nlgoals_rs.tabletop_instructions(task)[1]
 
 
-def unseen_instruction(task: str) -> str:
+def unseen_instruction(task: str, row: int = 0) -> str:
     """The task's held-out instruction in words no training instruction contains (see ``SYNONYMS``)."""
     return substitute(held_out_instruction(task))
 
 
-#: The evaluation's instruction sets: name -> task -> instruction.
-PHRASINGS = {"held_out": held_out_instruction, "unseen": unseen_instruction}
+#: The held-out-word rows: every part reworded at once, then each part alone.
+HELD_OUT_PARTS = ("all", *PARTS)
+
+
+def held_out_words(part: str):
+    """task, rollout -> the task's held-out instruction with ``part`` (or "all") in the split's
+    held-out words, drawn per rollout."""
+    if part not in HELD_OUT_PARTS:
+        raise ValueError(f"part must be one of {HELD_OUT_PARTS}, got {part!r}")
+
+    def instruction(task: str, row: int = 0) -> str:
+        return held_out(load_split("tabletop"), held_out_instruction(task), row, part)
+
+    return instruction
+
+
+#: The evaluation's instruction sets: name -> (task, rollout) -> instruction.
+PHRASINGS = {
+    "held_out": held_out_instruction,
+    "unseen": unseen_instruction,
+    **{f"held_out_words:{p}": held_out_words(p) for p in HELD_OUT_PARTS},
+}
 
 
 def instruction_for(phrasing: str):
-    """The task -> instruction function of ``phrasing`` ("held_out" or "unseen")."""
+    """The (task, rollout) -> instruction function of ``phrasing`` (a name of ``PHRASINGS``)."""
     if phrasing not in PHRASINGS:
         raise ValueError(f"phrasing must be one of {sorted(PHRASINGS)}, got {phrasing!r}")
     return PHRASINGS[phrasing]
+
+
+def tabletop_phrasing_touches(phrasing: str, task: str) -> bool:
+    """Whether ``phrasing`` rewords anything of ``task``'s held-out instruction (a colour row
+    leaves an instruction without a colour word as it is)."""
+    if not phrasing.startswith("held_out_words:"):
+        return True
+    part = phrasing.split(":", 1)[1]
+    return part == "all" or load_split("tabletop").touches(held_out_instruction(task), part)
+
+
+# --- BabyAI missions ------------------------------------------------------------------------------
+
+
+def _train_words(mission: str, seed: int) -> str:
+    import numpy as np
+
+    return load_split("babyai").reword(mission, np.random.default_rng([seed, text_seed(mission)]), "train")
+
+
+def babyai_rewording(name: str):
+    """(mission, env seed) -> what the rollout is told, for the GMG evaluation's rewordings:
+    "paraphrased" (thesis Table 4.8's substitutions), "train_words" (the split's training side, what
+    paraphrase augmentation shows), "held_out:PART" (PART of ``HELD_OUT_PARTS`` in held-out words).
+    None for a name that is no rewording (a goal modality)."""
+    if name == "paraphrased":
+        return nlgoals_rs.paraphrase_mission
+    if name == "train_words":
+        return _train_words
+    if name.startswith("held_out:"):
+        part = name.split(":", 1)[1]
+        if part not in HELD_OUT_PARTS:
+            raise ValueError(f"rewording {name!r}: the part must be one of {HELD_OUT_PARTS}")
+        return lambda mission, seed: held_out(load_split("babyai"), mission, seed, part)
+    return None
+
+
+def rewording_touches(name: str, mission: str) -> bool:
+    """Whether rewording ``name`` can change ``mission`` (a colour row skips missions without one)."""
+    if not name.startswith("held_out:"):
+        return True
+    part = name.split(":", 1)[1]
+    return part == "all" or load_split("babyai").touches(mission, part)

@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 import nlgoals_rs
 from nlgoals.data.tabletop import CAMERA, SPLITS, ProprioNormaliser, open_dataset, resize
+from nlgoals.eval.phrasings import PHRASINGS
 
 MODALITIES = ("textual", "visual", "random")
 
@@ -64,8 +65,9 @@ class TabletopEvalConfig(TabletopProtocol):
     modality: str = "textual"
     #: Another CLIPT checkpoint to make the goals (the thesis' CLIPT-1P textual row); None: the policy's.
     clipt: str | None = None
-    #: Textual goals' instructions: "held_out" (each task's held-out one, the thesis') or "unseen"
-    #: (that one in words no training instruction uses; ``nlgoals.eval.phrasings``).
+    #: Textual goals' instructions: "held_out" (each task's held-out one, the thesis'), "unseen"
+    #: (that one in words no training instruction uses) or "held_out_words:PART" (the declared word
+    #: split's held-out words for PART, or "all"; ``nlgoals.eval.phrasings``).
     phrasing: str = "held_out"
 
 
@@ -126,7 +128,8 @@ def run_rollouts(
     of one task is the single-task protocol). A failed task ends its env's run. Returns the tasks
     completed per env (n,) and the steps each completed task took (n, max plan length; -1 none).
     ``first_row`` is env 0's index in the whole evaluation: a random goal is fixed per such index.
-    ``instruction`` maps a task to the instruction of its textual goal (default: the held-out one)."""
+    ``instruction`` maps (task, rollout index) to the instruction of its textual goal (default: the
+    held-out one)."""
     from nlgoals.eval.phrasings import held_out_instruction
 
     instruction = instruction or held_out_instruction
@@ -155,7 +158,7 @@ def run_rollouts(
             policy.reset(torch.from_numpy(refresh).to(device))
             now = resize(obs[CAMERA][rows], backbone_size).to(device).permute(0, 3, 1, 2)
             now = goals.backbone.encode_images(now)
-            texts = [instruction(plans[r][stage[r]]) for r in rows]
+            texts = [instruction(plans[r][stage[r]], int(r + first_row)) for r in rows]
             g = None if goal_feats is None else goal_feats[torch.from_numpy(rows).to(goal_feats.device)]
             spec[torch.from_numpy(rows).to(device)] = goals.spec(now, texts, g, rows + first_row).to(spec.dtype)
         frames = resize(obs[CAMERA], policy_size).to(device).permute(0, 3, 1, 2)
@@ -431,9 +434,10 @@ def add_arguments(p) -> None:
     p.add_argument("--clipt", default=None, help="make goals with this CLIPT instead (e.g. CLIPT-1P)")
     p.add_argument(
         "--phrasing",
-        choices=["held_out", "unseen"],
+        choices=sorted(PHRASINGS),
         default="held_out",
-        help="textual goals: the held-out instructions, or those in words training never used",
+        help="textual goals: the held-out instructions, those in words training never used, or "
+        "held_out_words:PART (the word split's held-out words for one part, or all)",
     )
     p.add_argument("--tasks", nargs="+", default=None, help="only these tasks")
     p.add_argument("--chains", type=int, default=0, help="instead: this many long-horizon 5-task chains")

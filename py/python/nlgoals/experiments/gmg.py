@@ -45,6 +45,8 @@ from nlgoals.experiments.gmg_tables import (
     gmg_table,
     mean_se,
     probe_table,
+    rewording_examples,
+    rewording_table,
     task_matrix,
     training_table,
     validation_table,
@@ -62,6 +64,7 @@ from nlgoals.experiments.stages import (
     task_classifier_table,
 )
 from nlgoals.models.policy import PolicyConfig
+from nlgoals.rewording import load_split
 from nlgoals.train.babyai import CBCHyperparams
 from nlgoals.train.clipt import CLIPTHyperparams
 
@@ -106,6 +109,20 @@ class GMGExperiment:
     inversion: bool = True
     #: Held-out episodes of the perception probe.
     probe_episodes: int = 600
+    #: What the textual rows are also told, in every training task's confounded env and the GMG
+    #: test's decorrelated env (``nlgoals.eval.phrasings.babyai_rewording``): the held-out words of
+    #: the declared split (``configs/words/babyai.json``), all parts and each alone, and the
+    #: training side's (what paraphrase augmentation shows).
+    rewordings: list = field(
+        default_factory=lambda: [
+            "held_out:all",
+            "held_out:object",
+            "held_out:colour",
+            "held_out:verb",
+            "held_out:frame",
+            "train_words",
+        ]
+    )
     seeds: list = field(default_factory=lambda: [1, 2, 3])
     #: The spurious correlation of the training data, (type, colour) pairs (thesis: keys are red).
     confound: list = field(default_factory=lambda: [["key", "red"]])
@@ -219,6 +236,8 @@ def _train_policy(exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path,
         # RCBC's spec is a reward one-hot, not a CLIPT goal: the sphere is for goals only.
         policy=dataclasses.replace(t.policy, spec_dim=0, spec_sphere=t.policy.spec_sphere and kind != "rcbc"),
         lr=exp.rcbc_lr if kind == "rcbc" else t.lr,
+        # Only GCBC^MM trains on textual goals, so only its are reworded.
+        text_augment=t.text_augment if kind == "gcbc_mm" else 0.0,
         seed=seed,
     )
     ckpt = run_dir / "checkpoint.pt"
@@ -281,6 +300,24 @@ def _evaluate_policy(suite: Suite, goals: dict, ckpt: Path, modality: str, path:
     extra = {"visual": ("random",), "textual": ("paraphrased", "paraphrased_tasks")}.get(modality, ())
     controls = ("other_task", *extra)
     return _cached(path, _stamp(suite, checkpoint=_sha256(ckpt), modality=modality, controls=controls), compute)
+
+
+def _evaluate_rewordings(suite: Suite, goals: dict, ckpt: Path, rewordings: tuple, path: Path) -> dict:
+    """``evaluate_rewordings`` of one textual policy (every task's env and the GMG test told its
+    mission in each rewording), cached at ``path`` under the word split's digest too."""
+    from nlgoals.eval.gmg import LoadedPolicy, evaluate_rewordings
+    from nlgoals.rewording import load_split
+
+    def compute():
+        loaded = LoadedPolicy(ckpt)
+
+        def make_actor(cfg, goal_levels, by_level, seeds, control=None):
+            return loaded.actor(control, goal_levels, by_level, cfg)
+
+        return evaluate_rewordings(make_actor, suite, goals, rewordings)
+
+    stamp = _stamp(suite, checkpoint=_sha256(ckpt), rewordings=list(rewordings), split=load_split("babyai").sha256)
+    return _cached(path, stamp, compute)
 
 
 def _evaluate_baseline(suite: Suite, goals: dict, name: str, path: Path) -> dict:
@@ -376,12 +413,11 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
         raise ValueError(f"{cc} was generated with confound {stored}, the experiment declares {exp.confound}")
     timings["data"] = time.perf_counter() - t0
     backbone = backbone_stage(exp, out, play, progress)
-    ref = backbone.reference()
     timings["backbone"] = time.perf_counter() - t0 - sum(timings.values())
     fs = exp.backbone.frame_size
     play_feats = cached_features(backbone, play, out / "features", frame_size=fs, progress=progress)
     cached_features(backbone, cc, out / "features", frame_size=fs, progress=progress)
-    clipt = clipt_stage(exp, out, play_feats, ref, progress, extras=_clipt_extras)
+    clipt = clipt_stage(exp, out, play_feats, backbone, progress, extras=_clipt_extras)
     timings["clipt"] = time.perf_counter() - t0 - sum(timings.values())
     evals = out / "eval"
     evals.mkdir(exist_ok=True)
@@ -409,6 +445,11 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
                 row["eval"].append(
                     _evaluate_policy(suite, goals, ckpt, modality, evals / f"{kind}-s{seed}-{modality}.json")
                 )
+                if modality == "textual" and exp.rewordings:
+                    path = evals / f"{kind}-s{seed}-{modality}-rewordings.json"
+                    row.setdefault("rewordings", []).append(
+                        _evaluate_rewordings(suite, goals, ckpt, tuple(exp.rewordings), path)
+                    )
                 history = raw.get("validation") or [{}]
                 row["validation"].append(json.loads(json.dumps(history[-1])))
                 row["probe"].append(probe)
@@ -442,6 +483,15 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
         "## Where rollouts end (mean over the six tasks) and the first object faced",
         "",
         following_table(rows, baselines, suite.tasks, main),
+        "## Textual goals in other words: the held-out-word protocol",
+        "",
+        "Each textual row told its missions reworded (`configs/words/babyai.json`: held-out words no "
+        "stage saw, one part at a time or all; the training side's), in every training task's confounded "
+        f"env whose mission the rewording touches and in {main}'s decorrelated env. Goal first: the share "
+        "of rollouts reaching the goal's object before the confound's.",
+        "",
+        rewording_table(rows, baselines, suite.tasks, main),
+        rewording_examples(rows),
         "## Held-out validation after the last epoch (true, swapped and zero goals)",
         "",
         validation_table(rows),
@@ -475,6 +525,8 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
         "suite": dataclasses.asdict(suite),
         "rows": rows,
         "baselines": baselines,
+        # The declared word split the rewordings and any augmentation drew from.
+        "word_split": load_split("babyai").record(),
         "clipt": {
             "top_k": (out / "clipt" / "top_k.md").read_text(),
             "task_classifier": (out / "clipt" / "task_classifier.md").read_text(),

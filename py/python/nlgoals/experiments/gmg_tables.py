@@ -190,3 +190,87 @@ def probe_table(rows: dict) -> str:
                 cells.append(f"{np.mean([p['cell'] for p in probes]):.2f} ({r2[0]:.2f} / {r2[1]:.2f})")
             out.append(f"| {label.split(' ')[0]} | {source} | " + " | ".join(cells) + " |")
     return "\n".join(out) + "\n"
+
+
+#: How a rewording is named in the tables.
+REWORDING_LABELS = {
+    "train_words": "training-side words (what augmentation shows)",
+    "paraphrased": "Table 4.8 paraphrases",
+    "held_out:all": "held-out words, every part",
+    "held_out:object": "held-out object word",
+    "held_out:colour": "held-out colour word",
+    "held_out:verb": "held-out verb",
+    "held_out:frame": "held-out sentence frame",
+}
+
+
+def _goal_first(summary: dict) -> float:
+    return float(summary["ends"]["goal"])
+
+
+def _per_seed(values) -> str:
+    return " / ".join(f"{v:.3f}" for v in values)
+
+
+def rewording_table(rows: dict, baselines: dict, tasks: list[str], main: str) -> str:
+    """Textual goals told in other words: per textual policy its missions' figures, then each
+    rewording's (``evaluate_rewordings``), over the training tasks whose missions the rewording
+    touches: mean SR and goal object first (the share reaching the goal's object before the
+    confound's), each per seed and as mean ± SE, and SRG in ``main``'s decorrelated env. The
+    scripted goal-blind controls, which never read the mission, give the floor on the same tasks."""
+    head = [
+        "policy",
+        "told",
+        "tasks",
+        "SR, mean ± SE",
+        "SR per seed",
+        "goal first, mean ± SE",
+        "goal first per seed",
+        f"{_short(main)} decorrelated SRG",
+    ]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    names: list[str] = []
+    for r in rows.values():
+        for rw in r.get("rewordings", []):
+            names += [n for n in rw if n not in names]
+    for label, r in rows.items():
+        rws = r.get("rewordings")
+        if not rws:
+            continue
+        ev = r["eval"]
+        sr = [task_sr_mean(e) for e in ev]
+        first = [float(np.mean([_goal_first(e["tasks"][t]) for t in tasks])) for e in ev]
+        srg = [e["gmg"][main]["decorrelated"]["srg"] for e in ev]
+        cells = [label, "its missions", str(len(tasks)), _cell(sr), _per_seed(sr), _cell(first), _per_seed(first)]
+        out.append("| " + " | ".join([*cells, _cell(srg)]) + " |")
+        for name in names:
+            parts = [rw.get(name) for rw in rws]
+            if not all(parts):
+                continue
+            done = sorted(parts[0]["tasks"])
+            sr = [float(np.mean([p["tasks"][t]["sr"] for t in done])) for p in parts]
+            first = [float(np.mean([_goal_first(p["tasks"][t]) for t in done])) for p in parts]
+            srg = [p["gmg"]["srg"] for p in parts]
+            cells = [f"&nbsp;&nbsp;{label}", REWORDING_LABELS.get(name, name), str(len(done))]
+            cells += [_cell(sr), _per_seed(sr), _cell(first), _per_seed(first), _cell(srg)]
+            out.append("| " + " | ".join(cells) + " |")
+    for name, b in baselines.items():
+        if not name.startswith("goal-blind") and name != "random policy":
+            continue
+        sr = task_sr_mean(b)
+        first = float(np.mean([_goal_first(b["tasks"][t]) for t in tasks]))
+        cells = [f"*{name}*", "(reads no mission)", str(len(tasks)), fmt(sr), "—", fmt(first), "—"]
+        out.append("| " + " | ".join([*cells, fmt(b["gmg"][main]["decorrelated"]["srg"])]) + " |")
+    return "\n".join(out) + "\n"
+
+
+def rewording_examples(rows: dict) -> str:
+    """One example per rewording and task: the mission and what the rollout was told."""
+    for r in rows.values():
+        for rw in r.get("rewordings", []):
+            lines = ["| told | task | mission | told as |", "|---|---|---|---|"]
+            for name, entry in rw.items():
+                for level, (mission, told) in entry["missions"].items():
+                    lines.append(f"| {REWORDING_LABELS.get(name, name)} | {_short(level)} | {mission} | {told} |")
+            return "\n".join(lines) + "\n"
+    return ""

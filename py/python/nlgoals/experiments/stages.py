@@ -166,13 +166,21 @@ CLIPT_VARIANTS = (
 )
 
 
-def clipt_stage(exp, out: Path, feats, ref: dict, progress: bool, extras) -> dict[str, Path]:
+def clipt_stage(exp, out: Path, feats, backbone, progress: bool, extras, *, world: str = "babyai") -> dict[str, Path]:
     """CLIPT 1P, 2P, single-phase and random pairs, then their checks (top-k table, similarity
-    matrices) and the world's own, ``extras(exp, out, feats, paths)``."""
+    matrices) and the world's own, ``extras(exp, out, feats, paths)``. With ``clipt.augment`` every
+    phase trains on ``world``'s training-side rewordings too (``nlgoals.augment``)."""
     from nlgoals.eval.clipt import plot_similarity, sample_ids, similarity, top_k_accuracy, top_k_table
     from nlgoals.train.clipt import CLIPTTrainConfig, load_clipt, train_clipt
 
     c = exp.clipt
+    ref = backbone.reference()
+    bank = None
+    if c.augment:
+        from nlgoals.augment import TextBank
+
+        log(f"CLIPT: the text bank of {world}'s training-side rewordings")
+        bank = TextBank.of_features(backbone, feats, world, out / "features")
 
     def run(name: str, phase: str, init=None, random_pairs=False) -> Path:
         log(f"CLIPT {name}")
@@ -185,7 +193,7 @@ def clipt_stage(exp, out: Path, feats, ref: dict, progress: bool, extras) -> dic
             init=str(init) if init else None,
             random_pairs=random_pairs,
         )
-        return train_clipt(cfg, feats, ref, progress=progress)
+        return train_clipt(cfg, feats, ref, progress=progress, bank=bank)
 
     paths = {"1p": run("1p", "1p")}
     paths["2p"] = run("2p", "2p", init=paths["1p"])

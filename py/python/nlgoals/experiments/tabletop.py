@@ -30,6 +30,7 @@ import torch
 import nlgoals_rs
 from nlgoals.backbones.embedded import EmbeddedConfig
 from nlgoals.config import extend, load_preset
+from nlgoals.eval.phrasings import tabletop_phrasing_touches
 from nlgoals.eval.tabletop import ChainEvalConfig, TabletopProtocol
 from nlgoals.experiments.stages import (
     CLIPT_VARIANTS,
@@ -44,6 +45,7 @@ from nlgoals.experiments.stages import (
     start_run,
     task_classifier_table,
 )
+from nlgoals.rewording import load_split
 from nlgoals.train.backbone import PretrainHyperparams
 from nlgoals.train.clipt import CLIPTHyperparams
 from nlgoals.train.tabletop import TabletopGCBCHyperparams
@@ -108,7 +110,7 @@ THESIS = {
 }
 
 #: (label, modality, GRU reset period or None for the preset's, CLIPT to use: "2p" (the policy's) or
-#: "1p", textual goals' phrasing: the held-out instructions or those in unseen words).
+#: "1p", textual goals' phrasing: a name of ``nlgoals.eval.phrasings.PHRASINGS``).
 ROWS = (
     ("Text. SR (ref)", "textual", None, "2p", "held_out"),
     ("Vis. SR (ref)", "visual", None, "2p", "held_out"),
@@ -116,6 +118,12 @@ ROWS = (
     ("Vis. SR (NCR)", "visual", 0, "2p", "held_out"),
     ("Text. SR (CLIPT-1P)", "textual", None, "1p", "held_out"),
     ("Text. SR (unseen words)", "textual", None, "2p", "unseen"),
+    # The declared word split's held-out words (configs/words/tabletop.json), all parts, then each.
+    ("Text. SR (held-out words)", "textual", None, "2p", "held_out_words:all"),
+    ("Text. SR (held-out object word)", "textual", None, "2p", "held_out_words:object"),
+    ("Text. SR (held-out colour word)", "textual", None, "2p", "held_out_words:colour"),
+    ("Text. SR (held-out verb)", "textual", None, "2p", "held_out_words:verb"),
+    ("Text. SR (held-out frame)", "textual", None, "2p", "held_out_words:frame"),
     ("Random goal", "random", None, "2p", "held_out"),
 )
 
@@ -161,6 +169,14 @@ def _train_gcbc(exp: TabletopExperiment, out: Path, play: Path, lang: Path, clip
     return train_tabletop_gcbc(config, progress=progress)
 
 
+def _tasks_touched(tasks: list | None, phrasing: str) -> list | None:
+    """The tasks (None: all) whose held-out instruction ``phrasing`` rewords: a row that rewords
+    one part runs only where the instruction has that part (a colour row skips the drawer)."""
+    every = list(tasks or nlgoals_rs.tabletop_tasks())
+    touched = [t for t in every if tabletop_phrasing_touches(phrasing, t)]
+    return tasks if touched == every else touched
+
+
 def _fmt(v) -> str:
     return "—" if v is None or not np.isfinite(v) else f"{v:.2f}"
 
@@ -190,7 +206,7 @@ def easy_table(results: dict[str, dict]) -> str:
 
 
 def pooled(result: dict, tasks) -> tuple[float, int]:
-    """(success rate, rollouts) of an evaluation pooled over ``tasks``."""
+    """(success rate, rollouts) of an evaluation pooled over ``tasks`` (those it evaluated)."""
     rows = [result["per_task"][t] for t in tasks if t in result["per_task"]]
     n = sum(r["rollouts"] for r in rows)
     wins = sum(r["success_rate"] * r["rollouts"] for r in rows)
@@ -207,18 +223,26 @@ def control_margins(results: dict[str, dict]) -> dict[str, dict]:
         if not label.startswith("Text."):
             continue
         visual = "Vis. SR (NCR)" if "NCR" in label else "Vis. SR (ref)"
+        # The textual row in training words on the same starts: what rewording costs.
+        trained = "Text. SR (NCR)" if "NCR" in label else "Text. SR (ref)"
         row = {}
         for scope, tasks in (("articulated", EASY_TASKS), ("all", everything)):
+            tasks = [t for t in tasks if t in results[label]["per_task"]]  # a colour row has fewer
+            if not tasks:
+                continue
             p, n = pooled(results[label], tasks)
             q, m = pooled(results["Random goal"], tasks)
             v, _ = pooled(results[visual], tasks)
+            w, _ = pooled(results[trained], tasks)
             se = float(np.sqrt(p * (1 - p) / n + q * (1 - q) / m)) if n and m else float("nan")
             row[scope] = {
+                "tasks": len(tasks),
                 "text": p,
                 "random": q,
                 "visual": v,
                 "margin_se": (p - q) / se if se > 0 else float("nan"),
                 "vs_visual": p / v if v > 0 else float("nan"),
+                "vs_training_words": p / w if w > 0 else float("nan"),
             }
         out[label] = row
     return out
@@ -227,13 +251,15 @@ def control_margins(results: dict[str, dict]) -> dict[str, dict]:
 def margins_table(controls: dict[str, dict]) -> str:
     """Markdown of ``control_margins``."""
     lines = [
-        "| row | tasks | textual | random goal | (text − random) / SE | visual | textual / visual |",
-        "|---|---|---|---|---|---|---|",
+        "| row | tasks | textual | random goal | (text − random) / SE | visual | textual / visual "
+        "| textual / textual in the held-out instruction's words |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for label, row in controls.items():
         for scope, r in row.items():
             cells = [f"{r['text']:.3f}", f"{r['random']:.3f}", f"{r['margin_se']:.1f}", f"{r['visual']:.3f}"]
-            lines.append(f"| {label} | {scope} | " + " | ".join(cells) + f" | {r['vs_visual']:.2f} |")
+            cells += [f"{r['vs_visual']:.2f}", f"{r['vs_training_words']:.2f}"]
+            lines.append(f"| {label} | {scope} ({r['tasks']}) | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -274,7 +300,7 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
     backbone = backbone_stage(exp, out, lang, progress, words="tabletop", pairs=lambda: _goal_pairs(exp, lang))
     lap("backbone")
     feats = window_features(backbone, lang, out / "features", frame_size=exp.backbone.frame_size, progress=progress)
-    clipt = clipt_stage(exp, out, feats, backbone.reference(), progress, extras=_clipt_extras)
+    clipt = clipt_stage(exp, out, feats, backbone, progress, extras=_clipt_extras, world="tabletop")
     lap("clipt")
     ckpt = _train_gcbc(exp, out, play, lang, clipt["2p"], progress)
     lap("gcbc")
@@ -290,6 +316,7 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
             reset_every=e.reset_every if reset is None else reset,
             clipt=str(clipt["1p"]) if which == "1p" else None,
             phrasing=phrasing,
+            tasks=_tasks_touched(e.tasks, phrasing),
         )
         slug = label.lower().replace(". ", "-").replace(" ", "-").replace("(", "").replace(")", "")
         results[label] = evaluate_tabletop(ckpt, config, out / "eval" / f"{slug}.json", progress=progress)
@@ -358,6 +385,8 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
                 "controls": controls,
                 "text_goal_alignment": alignment,
                 "chains": None if chains is None else {k: chains[k] for k in ("in_a_row", "average_length")},
+                # The declared word split the held-out-word rows and any augmentation drew from.
+                "word_split": load_split("tabletop").record(),
             },
             indent=2,
         )

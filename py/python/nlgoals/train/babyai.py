@@ -30,6 +30,7 @@ import torch
 from torch.utils.data import DataLoader
 from tqdm import tqdm
 
+from nlgoals.augment import check_probability
 from nlgoals.checkpoint import generator_state, restore_generator
 from nlgoals.config import from_dict
 from nlgoals.data import EpisodeDataset, cached_features, collate
@@ -73,6 +74,9 @@ class CBCHyperparams(LoopHyperparams):
     #: Validation episodes (from the dataset's val split) scored after every epoch with true,
     #: swapped and zero goals (``val.csv``); 0 skips validation.
     val_episodes: int = 2000
+    #: Paraphrase augmentation of the textual goals GCBC^MM trains on: the probability that a
+    #: textual batch's instruction is one of its training-side rewordings (``nlgoals.augment``).
+    text_augment: float = 0.0
 
 
 @dataclass(kw_only=True)
@@ -156,7 +160,7 @@ class GoalTable:
     phase 2). The context is the episode's first frame unless another frame's backbone feature is
     given (a training piece's first frame, as the evaluation refreshes it)."""
 
-    def __init__(self, clipt_path: str, data: str, cache_dir: str, progress: bool):
+    def __init__(self, clipt_path: str, data: str, cache_dir: str, progress: bool, augment: bool = False):
         from nlgoals.backbones import load_backbone
         from nlgoals.train.clipt import load_clipt
 
@@ -169,6 +173,12 @@ class GoalTable:
         feats = cached_features(self.backbone, data, cache_dir, frame_size=self.frame_size, progress=progress)
         self.start, self.end, self.text = (torch.from_numpy(a).float() for a in (feats.start, feats.end, feats.text))
         self.dim = self.clipt.visual_head[-1].out_features
+        #: The instructions' training-side rewordings (``nlgoals.augment.TextBank``), with ``augment``.
+        self.bank = None
+        if augment:
+            from nlgoals.augment import TextBank
+
+            self.bank = TextBank.of_features(self.backbone, feats, "babyai", cache_dir)
 
     @torch.no_grad()
     def context(self, frames: torch.Tensor) -> torch.Tensor:
@@ -176,15 +186,18 @@ class GoalTable:
         return self.backbone.encode_images(frames)
 
     @torch.no_grad()
-    def spec(self, ids: torch.Tensor, modality: str, context: torch.Tensor | None = None) -> torch.Tensor:
+    def spec(
+        self, ids: torch.Tensor, modality: str, context: torch.Tensor | None = None, text: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """(B, dim) goals of the episodes ``ids`` (global), each seen from its own first frame or
-        from ``context`` (B, u) backbone features."""
+        from ``context`` (B, u) backbone features; textual goals of ``text`` (B, u) text features
+        where given (a rewording), else of the episodes' instructions."""
         ids = torch.as_tensor(ids, dtype=torch.long)
         ctx = self.start[ids] if context is None else context
         if modality == "visual":
             return self.clipt.visual(ctx, self.end[ids])
         if modality == "textual":
-            return self.clipt.textual(self.text[ids], ctx)
+            return self.clipt.textual(self.text[ids] if text is None else text, ctx)
         raise ValueError(f"modality must be 'visual' or 'textual', got {modality!r}")
 
     def mean_norm(self, ids, modality: str) -> float:
@@ -325,6 +338,11 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
         raise ValueError(f"train_chunk must be 0 (whole episodes) or a positive step count, got {config.train_chunk}")
     if config.conditioning != "reward" and config.clipt is None:
         raise ValueError(f"conditioning {config.conditioning!r} needs a CLIPT checkpoint (clipt=...)")
+    check_probability("train.text_augment", config.text_augment)
+    if config.text_augment and config.conditioning != "multimodal":
+        raise ValueError(
+            f"text_augment rewords the textual goals GCBC^MM trains on; {config.conditioning!r} trains on none"
+        )
     out = Path(config.out)
     out.mkdir(parents=True, exist_ok=True)
     dataset = EpisodeDataset(config.data, split="train", tile_size=config.tile_size, convention="states")
@@ -333,7 +351,8 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
     if config.conditioning == "reward":
         spec_dim = len(tasks)
     else:
-        goals = GoalTable(config.clipt, config.data, config.feature_cache or str(out / "features"), progress)
+        cache = config.feature_cache or str(out / "features")
+        goals = GoalTable(config.clipt, config.data, cache, progress, augment=config.text_augment > 0)
         spec_dim = goals.dim
     # The tiles encoder's cells are the frames' tiles.
     policy_config = dataclasses.replace(config.policy, spec_dim=spec_dim, tile_pixels=config.tile_size)
@@ -402,16 +421,20 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
             losses, correct, total, frames_seen, t0 = [], 0, 0, 0, time.perf_counter()
             for batch in bar:
                 frames, proprio, spec, lens, actions = rcbc_batch(batch, len(tasks))
+                text = None
                 if goals is not None:
                     visual = config.conditioning == "goal" or coin.random() < 0.5
                     modality = "visual" if visual else "textual"
-                    spec = goals.spec(batch["index"], modality)
+                    if not visual and goals.bank is not None:  # the batch's instructions, some reworded
+                        text = goals.bank.draw(np.asarray(batch["index"]), config.text_augment, coin)
+                    spec = goals.spec(batch["index"], modality, text=text)
                 if config.train_chunk > 0:
                     frames, proprio, spec, lens, actions, rows, _ = chunk_sequences(
                         frames, proprio, spec, lens, actions, config.train_chunk, coin
                     )
                     if goals is not None:  # each piece's goal from its own first frame
-                        spec = goals.spec(batch["index"][rows], modality, goals.context(frames[:, 0]))
+                        piece_text = None if text is None else text[rows]
+                        spec = goals.spec(batch["index"][rows], modality, goals.context(frames[:, 0]), piece_text)
                 with autocast("cpu", bf16):
                     out_ = model(frames, proprio, spec, lens)
                 out_ = float_outputs(out_)
@@ -500,6 +523,7 @@ def add_arguments(p) -> None:
     p.add_argument("--encoder", choices=["thesis", "tiles"], default="thesis", help="perception network")
     p.add_argument("--film", action="store_true", help="condition the encoder's blocks on the spec (FiLM)")
     p.add_argument("--spec-sphere", action="store_true", help="goals on the sphere of radius sqrt(d)")
+    p.add_argument("--text-augment", type=float, default=0.0, help="multimodal: probability of a reworded textual goal")
     p.set_defaults(run=_run)
 
 
@@ -524,6 +548,7 @@ def _run(args) -> int:
         lr_schedule=args.lr_schedule,
         train_chunk=args.train_chunk,
         val_episodes=args.val_episodes,
+        text_augment=args.text_augment,
     )
     path = train_cbc(config)
     print(f"wrote {path}")

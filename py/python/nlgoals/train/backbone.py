@@ -22,12 +22,14 @@ import torch
 from torch.nn import functional
 from tqdm import tqdm
 
+from nlgoals.augment import check_probability
 from nlgoals.backbones.embedded import EmbeddedBackbone, EmbeddedConfig, with_text_side
 from nlgoals.checkpoint import save_checkpoint
 from nlgoals.data import EpisodeDataset, collate, world_of
 from nlgoals.data.tabletop import PairBatches, goal_pairs
 from nlgoals.models.clipt import contrastive_loss
 from nlgoals.reproducibility import pinned_threads
+from nlgoals.rewording import load_split
 
 
 def clip_loss(image: torch.Tensor, text: torch.Tensor, logit_scale: torch.Tensor) -> torch.Tensor:
@@ -55,6 +57,10 @@ class PretrainHyperparams:
     #: With ``holdout``: stop after this many epochs without a lower held-out loss (None: run all
     #: ``epochs``); the weights of the best epoch are the ones saved.
     patience: int | None = None
+    #: Paraphrase augmentation: the probability that a training pair's instruction is replaced by
+    #: a training-side rewording of it (``nlgoals.rewording``), drawn per pair and epoch. An
+    #: embedded text side only learns the substitutes' words this way. 0: the instructions as they are.
+    augment: float = 0.0
 
 
 @dataclass(kw_only=True)
@@ -157,6 +163,16 @@ def _pretrain(config: PretrainConfig, progress: bool, train, val) -> Path:
     if val is None:
         val = _pairs_loader(config.data, "val", config, False)
     optimiser = torch.optim.Adam(model.parameters(), lr=config.lr)
+    check_probability("backbone.pretrain.augment", config.augment)
+    reword = None
+    if config.augment:
+        split = load_split(config.model.words)
+        rng = np.random.default_rng(config.seed + 31)
+
+        def reword(texts: list[str]) -> list[str]:
+            use = rng.random(len(texts)) < config.augment
+            return [split.reword(t, rng, "train") if u else t for t, u in zip(texts, use, strict=True)]
+
     log_path = out.with_suffix(".csv")
     best = {"loss": float("inf"), "epoch": None, "state": None}
     with open(log_path, "w", newline="") as f:
@@ -167,8 +183,9 @@ def _pretrain(config: PretrainConfig, progress: bool, train, val) -> Path:
             model.train()
             t0, seen, losses = time.perf_counter(), 0, []
             for batch in tqdm(train, desc=f"backbone epoch {epoch + 1}/{config.epochs}", disable=not progress):
+                texts = reword(batch["text"]) if reword else batch["text"]
                 loss = clip_loss(
-                    model.encode_images(batch["frames"][:, -1]), model.encode_text(batch["text"]), model.logit_scale
+                    model.encode_images(batch["frames"][:, -1]), model.encode_text(texts), model.logit_scale
                 )
                 optimiser.zero_grad(set_to_none=True)
                 loss.backward()
@@ -216,6 +233,7 @@ def add_arguments(p) -> None:
         "--holdout", type=float, default=0.0, help="share of training pairs held out to pick the epoch (0: none)"
     )
     p.add_argument("--patience", type=int, default=None, help="with --holdout: stop after this many worse epochs")
+    p.add_argument("--augment", type=float, default=0.0, help="probability of a training-side rewording per pair")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(run=_run)
 
@@ -236,6 +254,7 @@ def _run(args) -> int:
         text=args.text,
         holdout=args.holdout,
         patience=args.patience,
+        augment=args.augment,
     )
     loaders = {}
     if tabletop:  # (last frame, instruction) pairs of the language windows

@@ -19,6 +19,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from nlgoals.augment import check_probability
 from nlgoals.checkpoint import read_kind, save_checkpoint
 from nlgoals.features import Features
 from nlgoals.models.clipt import CLIPT, CLIPTConfig
@@ -47,6 +48,10 @@ class CLIPTHyperparams:
     #: missions, cos(t_i, v_i) ~0.17 with the stand-in backbone), and a policy trained on visual
     #: goals then reads textual ones as noise.
     align: float = 0.0
+    #: Paraphrase augmentation: the probability that a training pair's instruction is replaced by
+    #: one of its training-side rewordings (``nlgoals.augment``; the thesis §4.3.2 trained on
+    #: paraphrases). 0: the instructions as they are. Validation always scores the instructions.
+    augment: float = 0.0
 
 
 @dataclass(kw_only=True)
@@ -103,11 +108,15 @@ def _text_rows(features: Features, ids: np.ndarray, pairing: np.ndarray | None) 
     return ids if pairing is None else pairing[ids]
 
 
-def batch_loss(model: CLIPT, features: Features, ids: np.ndarray, pairing=None, align: float = 0.0) -> torch.Tensor:
+def batch_loss(
+    model: CLIPT, features: Features, ids: np.ndarray, pairing=None, align: float = 0.0, text=None
+) -> torch.Tensor:
     """The training objective on one batch: the contrastive loss, plus ``align`` times the mean
-    1 - cos(textual, visual) of the matching pairs."""
+    1 - cos(textual, visual) of the matching pairs. ``text``: the pairs' text features (default:
+    the features file's instructions)."""
     start, end = features.torch("start", ids), features.torch("end", ids)
-    text = features.torch("text", _text_rows(features, ids, pairing))
+    if text is None:
+        text = features.torch("text", _text_rows(features, ids, pairing))
     loss = model.loss(start, end, text)
     if align:
         cos = torch.nn.functional.cosine_similarity(model.textual(text, start), model.visual(start, end).detach())
@@ -132,15 +141,18 @@ def mean_loss(
     return total / count
 
 
-def train_clipt(config: CLIPTTrainConfig, features: Features, backbone_ref: dict, *, progress: bool = True) -> Path:
+def train_clipt(
+    config: CLIPTTrainConfig, features: Features, backbone_ref: dict, *, progress: bool = True, bank=None
+) -> Path:
     """Train one phase; writes ``out/clipt.pt`` (best epoch) and ``out/log.csv``. A finished run
     with the same configuration is reused, not retrained. It runs on one thread (two MLPs: little to
-    gain from more), so the weights are the same bits whatever the caller's thread count."""
+    gain from more), so the weights are the same bits whatever the caller's thread count.
+    ``bank``: the ``nlgoals.augment.TextBank`` of ``features`` (needed when ``config.augment`` > 0)."""
     with pinned_threads(1):
-        return _train(config, features, backbone_ref, progress)
+        return _train(config, features, backbone_ref, progress, bank)
 
 
-def _train(config: CLIPTTrainConfig, features: Features, backbone_ref: dict, progress: bool) -> Path:
+def _train(config: CLIPTTrainConfig, features: Features, backbone_ref: dict, progress: bool, bank) -> Path:
     if config.phase not in PHASES:
         raise ValueError(f"phase must be one of {PHASES}, got {config.phase!r}")
     out = Path(config.out)
@@ -169,6 +181,10 @@ def _train(config: CLIPTTrainConfig, features: Features, backbone_ref: dict, pro
     if config.align and config.phase != "2p":
         raise ValueError(f"align pulls the textual head onto the frozen visual one: phase 2p only, not {config.phase}")
     align = config.align
+    check_probability("clipt.augment", config.augment)
+    if config.augment and bank is None:
+        raise ValueError("clipt.augment > 0 needs the text bank of the features (nlgoals.augment.TextBank)")
+    augment_rng = np.random.default_rng(config.seed + 23)
     params = [p for p in model.parameters() if p.requires_grad]
     optimiser = torch.optim.Adam(params, lr=config.lr)
     train_ids, val_ids = split_ids(features, config)
@@ -187,7 +203,10 @@ def _train(config: CLIPTTrainConfig, features: Features, backbone_ref: dict, pro
             batches = range(0, len(order) - config.batch_size + 1, config.batch_size)
             for lo in tqdm(batches, desc=f"CLIPT {config.phase} epoch {epoch + 1}", disable=not progress, leave=False):
                 b = order[lo : lo + config.batch_size]
-                loss = batch_loss(model, features, b, pairing, align)
+                text = None
+                if config.augment:
+                    text = bank.draw(_text_rows(features, b, pairing), config.augment, augment_rng)
+                loss = batch_loss(model, features, b, pairing, align, text)
                 optimiser.zero_grad(set_to_none=True)
                 loss.backward()
                 optimiser.step()
@@ -248,6 +267,9 @@ def add_arguments(p) -> None:
     p.add_argument(
         "--align", type=float, default=0.0, help="2p: weight pulling textual onto visual embeddings (0: the thesis)"
     )
+    p.add_argument(
+        "--augment", type=float, default=0.0, help="probability of a training-side rewording per pair (0: none)"
+    )
     p.set_defaults(run=_run)
 
 
@@ -270,8 +292,15 @@ def _run(args) -> int:
         patience=args.patience,
         train_subset=args.train_subset,
         align=args.align,
+        augment=args.augment,
     )
-    path = train_clipt(config, feats, backbone.reference())
+    bank = None
+    if args.augment:
+        from nlgoals.augment import TextBank
+        from nlgoals.data import world_of
+
+        bank = TextBank.of_features(backbone, feats, world_of(args.data), cache)
+    path = train_clipt(config, feats, backbone.reference(), bank=bank)
     _, ckpt = load_clipt(path)
     print(f"wrote {path}: best epoch {ckpt['best_epoch']}, validation loss {ckpt['best_val_loss']:.4f}")
     return 0

@@ -32,6 +32,7 @@ from torch.nn import functional
 from tqdm import tqdm
 
 from nlgoals.atomic import write_atomically
+from nlgoals.augment import check_probability
 from nlgoals.checkpoint import generator_state, restore_generator
 from nlgoals.config import from_dict
 from nlgoals.data.tabletop import (
@@ -97,6 +98,9 @@ class TabletopGCBCHyperparams(LoopHyperparams):
     #: Share of each batch drawn from the language dataset's training windows and conditioned on
     #: their instruction through CLIPT's textual head (0: visual goals only, as the thesis' GCBC).
     text_goals: float = 0.0
+    #: Paraphrase augmentation of those textual goals: the probability that a language window's
+    #: instruction is one of its training-side rewordings (``nlgoals.augment``).
+    text_augment: float = 0.0
     #: Validation windows (from the val split) scored after every epoch.
     val_windows: int = 256
     #: Hold the decoded frames in memory (fast; ~N x S x S x 3 bytes) or read windows from the
@@ -154,6 +158,7 @@ class Goals:
         progress: bool,
         device,
         texts: list[str] | None = None,
+        augment: bool = False,
     ):
         from nlgoals.backbones import load_backbone
         from nlgoals.train.clipt import load_clipt
@@ -180,6 +185,12 @@ class Goals:
                 table = dict(zip(distinct, backbone.encode_text(distinct).float().cpu(), strict=True))
             #: Text features per language episode, in ``arrays["lang"]``'s episode order.
             self.text_features = torch.stack([table[t] for t in texts])
+        #: The instructions' training-side rewordings (``nlgoals.augment.TextBank``), with ``augment``.
+        self.bank = None
+        if augment:
+            from nlgoals.augment import TextBank
+
+            self.bank = TextBank.of_rows(backbone, texts, "tabletop", cache)
 
     @torch.no_grad()
     def __call__(self, split: str, first: np.ndarray, last: np.ndarray) -> torch.Tensor:
@@ -187,10 +198,15 @@ class Goals:
         return self.clipt.visual(f[torch.from_numpy(first)], f[torch.from_numpy(last)]).to(self.device)
 
     @torch.no_grad()
-    def textual(self, episodes: np.ndarray, first: np.ndarray) -> torch.Tensor:
-        """Textual goals of language windows: episode ``episodes[i]``'s instruction with row ``first[i]``."""
+    def textual(self, episodes: np.ndarray, first: np.ndarray, augment: tuple | None = None) -> torch.Tensor:
+        """Textual goals of language windows: episode ``episodes[i]``'s instruction with row
+        ``first[i]``; ``augment`` = (probability, rng): some instructions reworded from the bank."""
         start = self.features["lang"][torch.from_numpy(first)]
-        return self.clipt.textual(self.text_features[torch.from_numpy(episodes)], start).to(self.device)
+        if augment is not None and self.bank is not None:
+            text = self.bank.draw(episodes, *augment).to(start.device)
+        else:
+            text = self.text_features[torch.from_numpy(episodes)]
+        return self.clipt.textual(text, start).to(self.device)
 
 
 def concat_batches(*parts: tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, ...]:
@@ -267,12 +283,15 @@ def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, prog
     if not 0.0 <= config.text_goals < 1.0:
         raise ValueError(f"text_goals must be in [0, 1), got {config.text_goals}")
     n_text = round(config.text_goals * config.batch_size)
+    check_probability("train.text_augment", config.text_augment)
+    if config.text_augment and not n_text:
+        raise ValueError("text_augment rewords the textual goals; it needs text_goals > 0")
     if config.text_goals > 0:
         if config.lang_data is None:
             raise ValueError("text_goals > 0 needs lang_data: a tabletop-lang dataset of instructed windows")
         arrays["lang"] = load_play(config.lang_data, "train", sizes, normaliser, cache, progress=progress, view="lang")
         texts = language_instructions(config.lang_data, "train")
-    goals = Goals(config.clipt, arrays, cache, progress, device, texts)
+    goals = Goals(config.clipt, arrays, cache, progress, device, texts, augment=config.text_augment > 0)
     config = dataclasses.replace(config, policy=dataclasses.replace(config.policy, spec_dim=goals.dim))
     torch.manual_seed(config.seed)
     policy = build_policy(config.policy)
@@ -336,7 +355,8 @@ def train_tabletop_gcbc(config: TabletopGCBCConfig, *, resume: bool = True, prog
                     told = lang_windows[rng.integers(0, len(lang_windows), n_text)]
                     part = batch_tensors(arrays["lang"], told, config.frame_size, device)
                     frames, proprio, actions, lens = concat_batches((frames, proprio, actions, lens), part[:4])
-                    spec = torch.cat([spec, goals.textual(told[:, 0], part[4])])
+                    reword = (config.text_augment, rng) if config.text_augment else None
+                    spec = torch.cat([spec, goals.textual(told[:, 0], part[4], reword)])
                 if config.proprio_noise > 0:
                     proprio = proprio + config.proprio_noise * torch.randn_like(proprio)
                 with autocast(device, bf16):
