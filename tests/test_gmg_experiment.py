@@ -14,6 +14,7 @@ import torch
 import nlgoals_rs
 from nlgoals.eval.gmg import GMGEvalConfig
 from nlgoals.experiments.gmg import BASELINES, ROWS, load_experiment, reproduce_gmg
+from nlgoals.rewording import load_split
 from nlgoals.train.babyai import GOAL_KINDS, load_checkpoint
 
 # The runs share one worker: the first is reused by two tests.
@@ -26,6 +27,10 @@ def tiny(tmp_path_factory):
     out = tmp_path_factory.mktemp("gmg") / "run"
     reproduce_gmg(load_experiment("tiny"), out, progress=False)
     return out, (out / "results.json").read_bytes()
+
+
+def raw_config(run_dir) -> dict:
+    return json.loads((run_dir / "config.json").read_text())
 
 
 def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tiny, tmp_path):
@@ -72,8 +77,24 @@ def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tiny, tmp_path):
     assert set(res["baselines"]) == set(BASELINES)
     assert res["baselines"]["bot"]["tasks"]["Custom-GoToObjK-v0"]["sr"] == 1.0
     assert "timings" not in json.dumps(res)  # times vary run to run; they go to timings.json
+    # The textual rows told held-out words: each rewording in every task whose mission it touches.
+    assert res["word_split"]["sha256"] == load_split("babyai").sha256
+    for label in ("GCBC txt", "GCBC-MM txt"):
+        for rw in res["rows"][label]["rewordings"]:
+            assert list(rw) == exp.rewordings
+            assert set(rw["held_out:all"]["tasks"]) == set(tasks)
+            assert set(rw["held_out:colour"]["tasks"]) == {t for t in tasks if "Color" in t}
+            for name, entry in rw.items():
+                for level, (mission, told) in entry["missions"].items():
+                    assert told != mission or name == "train_words", (name, level)
+                assert 0.0 <= entry["gmg"]["srg"] + 1 <= 2.0
+    assert "rewordings" not in res["rows"]["GCBC vis"] and "held-out words, every part |" in text
+    assert "| &nbsp;&nbsp;GCBC-MM txt | held-out colour word | 3 |" in text
+    # Augmentation (on in the tiny preset) is in the recorded configs of every stage it reaches.
+    assert raw_config(out / "policies" / "gcbc_mm-s1")["text_augment"] == exp.train.text_augment > 0
+    assert raw_config(out / "policies" / "gcbc-s1")["text_augment"] == 0.0
     evals = sorted(p.name for p in (out / "eval").glob("*.json"))
-    assert len(evals) == len(ROWS) * len(exp.seeds) + 3 * len(exp.seeds) + len(BASELINES)
+    assert len(evals) == len(ROWS) * len(exp.seeds) + 3 * len(exp.seeds) + len(BASELINES) + 2 * len(exp.seeds)
     # Policy checkpoints are self-contained: GCBC carries its CLIPT and backbone.
     _, cfg, raw = load_checkpoint(out / "policies" / "gcbc-s1" / "checkpoint.pt")
     assert cfg.conditioning == "goal" and raw["clipt"]["backbone"]["kind"] == "embedded"

@@ -2,7 +2,7 @@
 
 Read from the source (every ``import``, lazy ones inside functions included), so a violation is
 caught without running it. The layers, bottom up: the neutral helpers (configuration files,
-frames, atomic writes, checkpoints, reproducibility), the models, the backbones, backbone
+frames, atomic writes, checkpoints, reproducibility, the word splits), the models, the backbones, backbone
 features, the data, training, evaluation, the experiments, and the command line on top."""
 
 from __future__ import annotations
@@ -21,9 +21,11 @@ LAYERS = {
     "atomic": 0,
     "reproducibility": 0,
     "checkpoint": 0,
+    "rewording": 0,
     "models": 1,
     "backbones": 2,
     "features": 3,
+    "augment": 3,
     "data": 4,
     "train": 5,
     "eval": 6,
@@ -34,7 +36,14 @@ LAYERS = {
     "__main__": 9,
 }
 #: Modules at the very bottom import nothing from nlgoals but each other's atomic writes.
-NEUTRAL = {"config": set(), "frames": set(), "atomic": set(), "reproducibility": set(), "checkpoint": {"atomic"}}
+NEUTRAL = {
+    "config": set(),
+    "frames": set(),
+    "atomic": set(),
+    "reproducibility": set(),
+    "checkpoint": {"atomic"},
+    "rewording": set(),
+}
 
 
 def unit(path: Path) -> str:

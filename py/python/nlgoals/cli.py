@@ -100,6 +100,13 @@ def build_parser() -> argparse.ArgumentParser:
     tabletop.add_arguments(
         reproduce.add_parser("tabletop", help="the tabletop (CALVIN) GCBC experiment", description=tabletop.__doc__)
     )
+    from nlgoals.experiments import gmg_levers
+
+    gmg_levers.add_arguments(
+        reproduce.add_parser(
+            "gmg-lever", help="one policy lever on a finished GMG run's stages", description=gmg_levers.__doc__
+        )
+    )
     from nlgoals.experiments import paraphrase
 
     paraphrase.add_arguments(

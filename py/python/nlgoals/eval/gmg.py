@@ -32,7 +32,7 @@ import torch
 
 import nlgoals_rs
 from nlgoals.eval.confound import ATTRIBUTES, LEVEL_GOALS, OBJECTS, Confound, encoding
-from nlgoals.eval.phrasings import babyai_rewording, rewording_touches
+from nlgoals.eval.phrasings import HELD_OUT_PARTS, babyai_rewording, rewording_touches
 from nlgoals.frames import CLIP_MEAN, CLIP_STD, HALF_MEAN, HALF_STD, normalise
 
 #: Minigrid's ``done`` action: changes nothing, so an ended env held with it stays as it ended.
@@ -633,7 +633,7 @@ def evaluate_checkpoint(ckpt, modality: str, config: GMGEvalConfig, path=None) -
     loaded = LoadedPolicy(ckpt)
     goals = {}
     seeds = None
-    if modality in ("visual", "textual", "paraphrased"):
+    if modality in ("visual", "textual") or babyai_rewording(modality) is not None:
         seeds, frames, missions = bot_goals(config, loaded.backbone_tile)
         goals[config.level] = (seeds, frames, missions)
     if seeds is None:
@@ -654,9 +654,11 @@ def add_arguments(p) -> None:
     p.add_argument("--policy", required=True, help="a policy checkpoint (train-policy / reproduce output)")
     p.add_argument(
         "--modality",
-        choices=["reward", "visual", "textual", "paraphrased", "random"],
+        choices=["reward", "visual", "textual", "random", "paraphrased", "train_words"]
+        + [f"held_out:{p}" for p in HELD_OUT_PARTS],
         required=True,
-        help="reward (RCBC), visual/textual goals (GCBC), textual goals of paraphrased missions, random goal vectors",
+        help="reward (RCBC), visual/textual goals (GCBC), random goal vectors, or textual goals of the missions "
+        "reworded: Table 4.8's paraphrases, the word split's training side, its held-out words per part",
     )
     p.add_argument("--env", choices=["confounded", "decorrelated"], default="decorrelated")
     p.add_argument("--level", default="Custom-GoToObjK-v0", help="the intended goal's level")

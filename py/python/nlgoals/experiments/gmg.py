@@ -219,7 +219,11 @@ def _clipt_extras(exp: GMGExperiment, out: Path, feats, paths: dict[str, Path]) 
     task_classifier_table(out, feats, paths)
 
 
-def _train_policy(exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path, clipt: dict, progress: bool):
+def _train_policy(
+    exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path, clipt: dict, progress: bool, features=None
+):
+    """Train (or reuse) one policy into ``out/policies/KIND-sSEED``; ``features``: the backbone
+    features cache (default ``out/features``)."""
     from nlgoals.train.babyai import CBCTrainConfig, train_cbc
 
     t = exp.train
@@ -232,9 +236,14 @@ def _train_policy(exp: GMGExperiment, out: Path, kind: str, seed: int, cc: Path,
         out=str(run_dir),
         conditioning=conditioning,
         clipt=None if kind == "rcbc" else str(clipt["1p" if kind == "gcbc_mm" else "2p"]),
-        feature_cache=str(out / "features"),
+        feature_cache=str(features or out / "features"),
         # RCBC's spec is a reward one-hot, not a CLIPT goal: the sphere is for goals only.
-        policy=dataclasses.replace(t.policy, spec_dim=0, spec_sphere=t.policy.spec_sphere and kind != "rcbc"),
+        policy=dataclasses.replace(
+            t.policy,
+            spec_dim=0,
+            spec_sphere=t.policy.spec_sphere and kind != "rcbc",
+            spec_center=t.policy.spec_center and kind != "rcbc",
+        ),
         lr=exp.rcbc_lr if kind == "rcbc" else t.lr,
         # Only GCBC^MM trains on textual goals, so only its are reworded.
         text_augment=t.text_augment if kind == "gcbc_mm" else 0.0,

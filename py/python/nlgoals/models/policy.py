@@ -38,6 +38,13 @@ class PolicyConfig:
     #: the perception's features and different per head (tabletop: visual 0.12, textual 0.21 for 2P,
     #: 0.90 for 1P), so raw goals are ignored in training and out of scale at evaluation.
     spec_sphere: bool = False
+    #: Subtract the training goals' mean (``CBCPolicy.spec_mean``, set by the trainer) before the
+    #: sphere. Goals of a frozen pre-trained text side's space share a large common direction
+    #: (every instruction is "go to the ..."), so on the sphere the tasks differ only in a few
+    #: small coordinates; centring leaves the part that tells them apart.
+    spec_center: bool = False
+    #: Radius of the sphere (None: sqrt(spec_dim), each coordinate of unit scale on average).
+    spec_radius: float | None = None
     #: Perception network: "thesis" (Fig 3.2's convolutions) or "tiles" (``TileEncoder``: one
     #: vector per grid cell; gridworld frames only, a CPU-scale deviation).
     encoder: str = "thesis"
@@ -88,6 +95,9 @@ class CBCPolicy(nn.Module):
         else:
             raise ValueError(f"actor must be 'discrete' or 'dlml', got {config.actor!r}")
         self.hidden: torch.Tensor | None = None
+        if config.spec_center:
+            #: The training goals' mean, subtracted before the sphere (``spec_center``).
+            self.register_buffer("spec_mean", torch.zeros(config.spec_dim))
 
     def _inputs(self, frames: torch.Tensor, proprio: torch.Tensor, spec: torch.Tensor) -> torch.Tensor:
         if frames.dtype == torch.uint8:
@@ -100,10 +110,14 @@ class CBCPolicy(nn.Module):
         return torch.cat([spec, v, self.proprio(proprio)], dim=-1)
 
     def prepare_spec(self, spec: torch.Tensor) -> torch.Tensor:
-        """The spec as the networks see it: float, on the sphere with ``spec_sphere``."""
+        """The spec as the networks see it: float, centred with ``spec_center``, on the sphere
+        (of ``spec_radius``) with ``spec_sphere``."""
         spec = spec.float()
+        if self.config.spec_center:
+            spec = spec - self.spec_mean
         if self.config.spec_sphere and spec.shape[-1] > 0:
-            spec = nn.functional.normalize(spec, dim=-1) * spec.shape[-1] ** 0.5
+            radius = self.config.spec_radius or spec.shape[-1] ** 0.5
+            spec = nn.functional.normalize(spec, dim=-1) * radius
         return spec
 
     def perceive(self, frames: torch.Tensor, spec: torch.Tensor) -> dict[str, torch.Tensor]:

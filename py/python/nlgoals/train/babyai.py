@@ -369,6 +369,13 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
     kind = KINDS[config.conditioning]
     torch.manual_seed(config.seed)
     policy = build_policy(config.policy)
+    if config.policy.spec_center:
+        if goals is None:
+            raise ValueError("policy.spec_center centres CLIPT goals; RCBC's spec is a one-hot")
+        # The mean of the goals it trains on (both modalities for GCBC^MM, alike by the coin).
+        modalities = ("visual",) if config.conditioning == "goal" else ("visual", "textual")
+        train_ids = torch.from_numpy(dataset.native.info()["id"].astype(np.int64))
+        policy.spec_mean.copy_(torch.stack([goals.spec(train_ids, m).mean(0) for m in modalities]).mean(0))
     optimiser = torch.optim.Adam([p for p in policy.parameters() if p.requires_grad], lr=config.lr)
     total_steps = config.epochs * (len(dataset) // max(world, 1) // config.batch_size)
     if config.max_steps is not None:
