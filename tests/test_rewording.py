@@ -239,3 +239,27 @@ def test_text_bank_draws_originals_and_rewordings_at_the_switch_probability(tmp_
         )
     with pytest.raises(ValueError, match=r"clipt.augment must be a probability"):
         check_probability("clipt.augment", 1.5)
+
+
+def test_word_knowledge_scores_a_text_side_that_knows_the_words_and_one_that_does_not():
+    from nlgoals.eval.phrasings import word_knowledge, word_knowledge_table
+
+    split = load_split("babyai")
+    owner = {}
+    for table in split.parts.values():
+        for i, (expr, sides) in enumerate(table.items()):
+            for phrase in (expr, *sides["train"], *sides["held_out"]):
+                owner[phrase] = i
+
+    def knowing(texts):  # every phrase at its expression's one-hot
+        return torch.nn.functional.one_hot(torch.tensor([owner[t] for t in texts]), 8).float()
+
+    def blind(texts):  # every phrase at the same point: the first expression always nearest
+        return torch.ones(len(texts), 8)
+
+    good, bad = word_knowledge(knowing, "babyai"), word_knowledge(blind, "babyai")
+    for part, table in split.parts.items():
+        assert good[part]["held_out"]["share"] == 1.0 and good[part]["train"]["share"] == 1.0
+        first = len(next(iter(table.values()))["held_out"])
+        assert bad[part]["held_out"]["hits"] == first and good[part]["chance"] == 1 / len(table)
+    assert "| colour | 1.00 (" in word_knowledge_table(good)

@@ -181,3 +181,46 @@ def rewording_touches(name: str, mission: str) -> bool:
         return True
     part = name.split(":", 1)[1]
     return part == "all" or load_split("babyai").touches(mission, part)
+
+
+# --- what a text side knows of the split's words ---------------------------------------------------
+
+
+def word_knowledge(encode_text, world: str) -> dict:
+    """Does a text side place each substitute nearest its own expression? Per part of ``world``'s
+    split and per side, the share of substitutes whose nearest expression of that part (cosine of
+    ``encode_text``'s features of the bare phrases) is the one it substitutes, with the count and
+    the chance rate (one over the part's expressions). A side that knows the held-out words as
+    well as the training ones can carry what training taught to words it never trained on; one
+    at chance cannot, whatever the policy learned."""
+    import torch
+
+    split = load_split(world)
+    out: dict = {}
+    for part, table in split.parts.items():
+        exprs = list(table)
+        with torch.no_grad():
+            anchors = torch.nn.functional.normalize(encode_text(exprs).float(), dim=-1)
+        out[part] = {"chance": 1 / len(exprs)}
+        for side in ("train", "held_out"):
+            rows = [(i, s) for i, e in enumerate(exprs) for s in table[e][side]]
+            if not rows:
+                continue
+            with torch.no_grad():
+                subs = torch.nn.functional.normalize(encode_text([s for _, s in rows]).float(), dim=-1)
+            nearest = (subs @ anchors.T).argmax(dim=1).tolist()
+            hits = sum(int(n == i) for n, (i, _) in zip(nearest, rows, strict=True))
+            out[part][side] = {"hits": hits, "n": len(rows), "share": hits / len(rows)}
+    return out
+
+
+def word_knowledge_table(knowledge: dict) -> str:
+    """Markdown of ``word_knowledge``."""
+    lines = [
+        "| part | training substitutes nearest their expression | held-out substitutes | chance |",
+        "|---|---|---|---|",
+    ]
+    for part, k in knowledge.items():
+        cells = [f"{k[s]['share']:.2f} ({k[s]['hits']}/{k[s]['n']})" if s in k else "—" for s in ("train", "held_out")]
+        lines.append(f"| {part} | " + " | ".join(cells) + f" | {k['chance']:.2f} |")
+    return "\n".join(lines) + "\n"

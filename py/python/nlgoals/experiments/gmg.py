@@ -40,6 +40,7 @@ from nlgoals.checkpoint import read_checkpoint
 from nlgoals.config import extend, load_preset
 from nlgoals.eval.confound import Confound
 from nlgoals.eval.gmg import GMGEvalConfig, RolloutProtocol, Suite
+from nlgoals.eval.phrasings import word_knowledge, word_knowledge_table
 from nlgoals.experiments.gmg_tables import (
     following_table,
     gmg_table,
@@ -422,6 +423,7 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
         raise ValueError(f"{cc} was generated with confound {stored}, the experiment declares {exp.confound}")
     timings["data"] = time.perf_counter() - t0
     backbone = backbone_stage(exp, out, play, progress)
+    knowledge = word_knowledge(backbone.encode_text, "babyai")
     timings["backbone"] = time.perf_counter() - t0 - sum(timings.values())
     fs = exp.backbone.frame_size
     play_feats = cached_features(backbone, play, out / "features", frame_size=fs, progress=progress)
@@ -501,6 +503,10 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
         "",
         rewording_table(rows, baselines, suite.tasks, main),
         rewording_examples(rows),
+        "What the backbone's text side knows of the split's words (each substitute's nearest expression of "
+        "its part, bare phrases):",
+        "",
+        word_knowledge_table(knowledge),
         "## Held-out validation after the last epoch (true, swapped and zero goals)",
         "",
         validation_table(rows),
@@ -536,6 +542,7 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
         "baselines": baselines,
         # The declared word split the rewordings and any augmentation drew from.
         "word_split": load_split("babyai").record(),
+        "word_knowledge": knowledge,
         "clipt": {
             "top_k": (out / "clipt" / "top_k.md").read_text(),
             "task_classifier": (out / "clipt" / "task_classifier.md").read_text(),

@@ -52,6 +52,7 @@ def _train(exp: GMGExperiment, out: Path, feats, ref: dict, source: str, progres
             out=str(out / f"clipt-{source}" / phase),
             phase=phase,
             init=str(paths["1p"]) if phase == "2p" else None,
+            augment=0.0,  # the experiment compares training on missions with training on paraphrases
         )
         paths[phase] = train_clipt(cfg, feats, ref, progress=progress)
     return paths
@@ -84,7 +85,8 @@ def reproduce_paraphrase(exp: GMGExperiment, out: str | Path, *, progress: bool 
     play = out / "data" / "babyai-play-paraphrased"
     log("generating paraphrased play data")
     generate_dataset(play, "babyai-play", d.play_episodes, d.play_val_episodes, d.seed, ("--paraphrase",))
-    pretrain = dataclasses.replace(exp.backbone.pretrain, text="paraphrase")
+    # The thesis' paraphrases, stored with the data, are this experiment's only rewording.
+    pretrain = dataclasses.replace(exp.backbone.pretrain, text="paraphrase", augment=0.0)
     exp = dataclasses.replace(exp, backbone=dataclasses.replace(exp.backbone, pretrain=pretrain))
     backbone = backbone_stage(exp, out, play, progress)
     fs = exp.backbone.frame_size

@@ -30,7 +30,7 @@ import torch
 import nlgoals_rs
 from nlgoals.backbones.embedded import EmbeddedConfig
 from nlgoals.config import extend, load_preset
-from nlgoals.eval.phrasings import tabletop_phrasing_touches
+from nlgoals.eval.phrasings import tabletop_phrasing_touches, word_knowledge, word_knowledge_table
 from nlgoals.eval.tabletop import ChainEvalConfig, TabletopProtocol
 from nlgoals.experiments.stages import (
     CLIPT_VARIANTS,
@@ -299,6 +299,7 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
     lap("data")
     backbone = backbone_stage(exp, out, lang, progress, words="tabletop", pairs=lambda: _goal_pairs(exp, lang))
     lap("backbone")
+    knowledge = word_knowledge(backbone.encode_text, "tabletop")
     feats = window_features(backbone, lang, out / "features", frame_size=exp.backbone.frame_size, progress=progress)
     clipt = clipt_stage(exp, out, feats, backbone, progress, extras=_clipt_extras, world="tabletop")
     lap("clipt")
@@ -353,6 +354,10 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
         "textual goal is made from):",
         "",
         alignment_table(alignment),
+        "What the backbone's text side knows of the word split's words (each substitute's nearest "
+        "expression of its part, bare phrases):",
+        "",
+        word_knowledge_table(knowledge),
     ]
     if chains is not None:
         md += [
@@ -387,6 +392,7 @@ def reproduce_tabletop(exp: TabletopExperiment, out: str | Path, *, progress: bo
                 "chains": None if chains is None else {k: chains[k] for k in ("in_a_row", "average_length")},
                 # The declared word split the held-out-word rows and any augmentation drew from.
                 "word_split": load_split("tabletop").record(),
+                "word_knowledge": knowledge,
             },
             indent=2,
         )
