@@ -198,11 +198,39 @@ def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tiny, tmp_path):
         _train_policy(exp, out, "gcbc", 1, out / "data" / "babyai-small", {"2p": clipt_path}, False)
 
 
-def test_the_same_command_twice_gives_the_same_results_json(tiny, tmp_path):
+@pytest.fixture(scope="module")
+def again(tmp_path_factory):
+    """A second tiny run, made by the same command (later tests read it, and a lever adds to it)."""
+    out = tmp_path_factory.mktemp("gmg-again") / "run"
+    reproduce_gmg(load_experiment("tiny"), out, progress=False)
+    return out
+
+
+def test_the_same_command_twice_gives_the_same_results_json(tiny, again):
     _, first = tiny
-    again = tmp_path / "again"
-    reproduce_gmg(load_experiment("tiny"), again, progress=False)
     assert (again / "results.json").read_bytes() == first
+
+
+def test_a_lever_retrains_only_the_policies_on_a_finished_runs_stages(again, tmp_path):
+    from nlgoals.experiments.gmg_levers import lever_experiment, run_lever
+
+    lever = tmp_path / "lever.json"
+    lever.write_text(json.dumps({"train": {"policy": {"spec_center": True}}, "seeds": [2]}))
+    stages = {p: p.stat().st_mtime_ns for p in (again / "clipt").rglob("clipt.pt")}
+    result = run_lever(again, lever, tmp_path / "lever", ["gcbc"], progress=False)
+    assert stages == {p: p.stat().st_mtime_ns for p in (again / "clipt").rglob("clipt.pt")}
+    (entry,) = result["kinds"]["gcbc"]
+    assert entry["seed"] == 2 and set(entry) == {"seed", "epoch_loss", "visual", "textual"}
+    assert {"sr", "goal_first", "srg", "goal_gain", "held_out_sr", "held_out_goal_first"} <= set(entry["textual"])
+    _, cfg, raw = load_checkpoint(tmp_path / "lever" / "policies" / "gcbc-s2" / "checkpoint.pt")
+    assert cfg.policy.spec_center and raw["policy"]["spec_mean"].abs().sum() > 0  # centred on its goals
+    geo = result["goal_geometry"]["2p"]
+    assert geo["visual_centred"]["common"] < geo["visual_raw"]["common"] <= 1 + 1e-6
+    assert -1 <= geo["visual_centred"]["between"] <= geo["visual_centred"]["within"] <= 1
+    assert "| gcbc | textual | held_out_sr |" in (tmp_path / "lever" / "levers.md").read_text()
+    lever.write_text(json.dumps({"clipt": {"augment": 0.0}}))
+    with pytest.raises(ValueError, match="a lever may change only"):
+        lever_experiment(again, json.loads(lever.read_text()))
 
 
 def test_another_confound_reaches_the_data_the_decorrelated_env_and_the_scores(tmp_path):
