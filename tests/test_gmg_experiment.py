@@ -87,9 +87,18 @@ def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tiny, tmp_path):
             for name, entry in rw.items():
                 for level, (mission, told) in entry["missions"].items():
                     assert told != mission or name == "train_words", (name, level)
-                assert 0.0 <= entry["gmg"]["srg"] + 1 <= 2.0
+                # The GMG test where the rewording touches its mission: every part but the colour
+                # touches "go to the key"; colours touch the inversion's "go to the red object".
+                touched = {lv for lv in res["suite"]["intended"] if "Color" in lv or "colour" not in name}
+                assert set(entry["gmg_levels"]) == touched, name
+                assert ("gmg" in entry) == ("Custom-GoToObjK-v0" in touched)
     assert "rewordings" not in res["rows"]["GCBC vis"] and "held-out words, every part |" in text
     assert "| &nbsp;&nbsp;GCBC-MM txt | held-out colour word | 3 |" in text
+    assert set(rw["colour_word:maroon"]["tasks"]) == {"Custom-GoToColorR-v0"}
+    assert set(rw["colour_word:indigo"]["tasks"]) == {"Custom-GoToColorB-v0"}
+    assert (
+        "| &nbsp;&nbsp;GCBC txt | turquoise | ColorB |" in text and "| &nbsp;&nbsp;GCBC txt | rose | ColorR |" in text
+    )
     # Augmentation (on in the tiny preset) is in the recorded configs of every stage it reaches.
     assert raw_config(out / "policies" / "gcbc_mm-s1")["text_augment"] == exp.train.text_augment > 0
     assert raw_config(out / "policies" / "gcbc-s1")["text_augment"] == 0.0

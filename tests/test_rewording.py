@@ -263,3 +263,27 @@ def test_word_knowledge_scores_a_text_side_that_knows_the_words_and_one_that_doe
         first = len(next(iter(table.values()))["held_out"])
         assert bad[part]["held_out"]["hits"] == first and good[part]["chance"] == 1 / len(table)
     assert "| colour | 1.00 (" in word_knowledge_table(good)
+
+
+def test_ambiguous_colours_are_on_neither_side_and_replace_only_their_colour():
+    split = load_split("babyai")
+    assert split.ambiguous == {
+        "red": ("maroon", "rose", "magenta"),
+        "blue": ("aquamarine", "turquoise", "indigo"),
+    }
+    assert split.recolour("go to the red object", "maroon") == "go to the maroon object"
+    assert (
+        split.recolour("put the red ball next to the blue key", "indigo") == "put the red ball next to the indigo key"
+    )
+    assert not split.ambiguous_touches("go to the green object", "rose")
+    assert babyai_rewording("colour_word:turquoise")("go to the blue object", 0) == "go to the turquoise object"
+    assert rewording_touches("colour_word:turquoise", "go to the blue object")
+    with pytest.raises(ValueError, match="not an ambiguous colour"):
+        babyai_rewording("colour_word:red")
+    data = json.loads(open_split_text("babyai"))
+    data["ambiguous_colours"]["red"].append("crimson")  # a training-side substitute
+    with pytest.raises(ValueError, match=r"ambiguous_colours.red: \['crimson'\] are on a side"):
+        WordSplit.from_json(json.dumps(data), "mine.json")
+    data["ambiguous_colours"] = {"orange": ["amber"]}
+    with pytest.raises(ValueError, match="not a colour expression"):
+        WordSplit.from_json(json.dumps(data), "mine.json")

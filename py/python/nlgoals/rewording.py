@@ -19,6 +19,7 @@ Words are matched whole and case-insensitively, longest expression first (``"pic
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import json
@@ -54,6 +55,9 @@ class WordSplit:
     frames: dict
     #: sha256 of the file's bytes, so a results file names the exact split it used.
     sha256: str
+    #: colour expression -> colour names near it and another colour (the ambiguous-colour test;
+    #: on neither side of the split).
+    ambiguous: dict = dataclasses.field(default_factory=dict)
 
     @classmethod
     def from_json(cls, text: str, source: str = "<split>") -> WordSplit:
@@ -86,8 +90,21 @@ class WordSplit:
                 if t.count("{s}") != 1:
                     raise ValueError(f"{source}: frames.{side}: {t!r} must hold '{{s}}' exactly once")
             frames[side] = tuple(templates)
-        split = cls(data["world"], parts, frames, hashlib.sha256(text.encode()).hexdigest())
+        ambiguous = {}
+        colours = parts.get("colour", {})
+        for colour, names in data.get("ambiguous_colours", {}).items():
+            if colour == "about":
+                continue
+            if colour not in colours:
+                raise ValueError(f"{source}: ambiguous_colours.{colour}: not a colour expression of parts.colour")
+            ambiguous[colour] = tuple(n.lower() for n in names)
+        split = cls(data["world"], parts, frames, hashlib.sha256(text.encode()).hexdigest(), ambiguous)
         split.check_disjoint(source)
+        on_a_side = split.words("train") | split.words("held_out") | set(colours)
+        for colour, names in ambiguous.items():
+            clash = sorted(set(names) & on_a_side)
+            if clash:
+                raise ValueError(f"{source}: ambiguous_colours.{colour}: {clash} are on a side of the split")
         return split
 
     def check_disjoint(self, source: str = "<split>", seen: frozenset[str] = frozenset()) -> None:
@@ -122,7 +139,13 @@ class WordSplit:
 
     def record(self) -> dict:
         """The split as a results file keeps it (the declared data and its digest)."""
-        return {"world": self.world, "sha256": self.sha256, "parts": self.parts, "frames": self.frames}
+        return {
+            "world": self.world,
+            "sha256": self.sha256,
+            "parts": self.parts,
+            "frames": self.frames,
+            "ambiguous_colours": self.ambiguous,
+        }
 
     @functools.cached_property
     def _patterns(self) -> dict[str, re.Pattern]:
@@ -163,6 +186,18 @@ class WordSplit:
         if part == "frame":
             return True
         return part in self.parts and self._patterns[part].search(text) is not None
+
+    def recolour(self, text: str, name: str) -> str:
+        """``text`` with its colour word told as the ambiguous colour ``name`` (the colour it is
+        filed under in ``ambiguous``; other colours stay)."""
+        colour = next((c for c, names in self.ambiguous.items() if name in names), None)
+        if colour is None:
+            raise ValueError(f"{name!r} is not an ambiguous colour of the split ({self.ambiguous})")
+        return re.sub(rf"(?<![A-Za-z]){re.escape(colour)}(?![A-Za-z])", name, text, flags=re.IGNORECASE)
+
+    def ambiguous_touches(self, text: str, name: str) -> bool:
+        """Whether ``text`` names the colour that ``name`` is filed under."""
+        return self.recolour(text, name) != text
 
 
 def text_seed(text: str) -> int:

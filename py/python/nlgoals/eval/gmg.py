@@ -555,8 +555,9 @@ def evaluate_rewordings(make_actor: Callable, suite: Suite, goals: dict, rewordi
     """Each training task's confounded env, told its own goal in each of ``rewordings`` (names of
     ``nlgoals.eval.phrasings.babyai_rewording``; ``make_actor`` gets ``control=name``), skipping a
     task whose mission the rewording cannot touch (no colour word for "held_out:colour"); and the
-    main intended level's decorrelated env (the GMG test) told each rewording. Returns
-    ``{name: {"tasks": {level: summary}, "gmg": summary, "missions": {level: an example}}}``."""
+    decorrelated env (the GMG test) of each intended level whose mission it touches. Returns
+    ``{name: {"tasks": {level: summary}, "gmg_levels": {level: summary}, "gmg": the main level's
+    summary (absent where untouched), "missions": {level: an example}}}``."""
     n = suite.base.num_rollouts
     score = _scorer(make_actor, suite, goals)
     main = suite.intended[0]
@@ -565,14 +566,18 @@ def evaluate_rewordings(make_actor: Callable, suite: Suite, goals: dict, rewordi
         reword = babyai_rewording(name)
         if reword is None:
             raise ValueError(f"{name!r} is not a rewording")
-        entry: dict = {"tasks": {}, "missions": {}}
+        entry: dict = {"tasks": {}, "missions": {}, "gmg_levels": {}}
         for level in suite.tasks:
             seed, mission = int(goals[(level, True)][0][0]), goals[(level, True)][2][0]
             if not rewording_touches(name, mission):
                 continue
             entry["missions"][level] = [mission, reword(mission, seed)]
             entry["tasks"][level] = score(level, True, [level] * n, control=name)
-        entry["gmg"] = score(main, False, [main] * n, control=name)
+        for level in suite.intended:
+            if rewording_touches(name, goals[(level, False)][2][0]):
+                entry["gmg_levels"][level] = score(level, False, [level] * n, control=name)
+        if main in entry["gmg_levels"]:
+            entry["gmg"] = entry["gmg_levels"][main]
         out[name] = entry
     return out
 

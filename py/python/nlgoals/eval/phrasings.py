@@ -161,7 +161,8 @@ def _train_words(mission: str, seed: int) -> str:
 def babyai_rewording(name: str):
     """(mission, env seed) -> what the rollout is told, for the GMG evaluation's rewordings:
     "paraphrased" (thesis Table 4.8's substitutions), "train_words" (the split's training side, what
-    paraphrase augmentation shows), "held_out:PART" (PART of ``HELD_OUT_PARTS`` in held-out words).
+    paraphrase augmentation shows), "held_out:PART" (PART of ``HELD_OUT_PARTS`` in held-out words),
+    "colour_word:NAME" (the colour told as the ambiguous colour NAME of the split).
     None for a name that is no rewording (a goal modality)."""
     if name == "paraphrased":
         return nlgoals_rs.paraphrase_mission
@@ -172,11 +173,18 @@ def babyai_rewording(name: str):
         if part not in HELD_OUT_PARTS:
             raise ValueError(f"rewording {name!r}: the part must be one of {HELD_OUT_PARTS}")
         return lambda mission, seed: held_out(load_split("babyai"), mission, seed, part)
+    if name.startswith("colour_word:"):
+        word = name.split(":", 1)[1]
+        load_split("babyai").recolour("", word)  # an unknown name fails here, not mid-evaluation
+        return lambda mission, seed: load_split("babyai").recolour(mission, word)
     return None
 
 
 def rewording_touches(name: str, mission: str) -> bool:
-    """Whether rewording ``name`` can change ``mission`` (a colour row skips missions without one)."""
+    """Whether rewording ``name`` can change ``mission`` (a colour row skips missions without one;
+    an ambiguous colour, missions without the colour it is filed under)."""
+    if name.startswith("colour_word:"):
+        return load_split("babyai").ambiguous_touches(mission, name.split(":", 1)[1])
     if not name.startswith("held_out:"):
         return True
     part = name.split(":", 1)[1]

@@ -42,6 +42,7 @@ from nlgoals.eval.confound import Confound
 from nlgoals.eval.gmg import GMGEvalConfig, RolloutProtocol, Suite
 from nlgoals.eval.phrasings import word_knowledge, word_knowledge_table
 from nlgoals.experiments.gmg_tables import (
+    ambiguous_colour_table,
     following_table,
     gmg_table,
     mean_se,
@@ -113,7 +114,8 @@ class GMGExperiment:
     #: What the textual rows are also told, in every training task's confounded env and the GMG
     #: test's decorrelated env (``nlgoals.eval.phrasings.babyai_rewording``): the held-out words of
     #: the declared split (``configs/words/babyai.json``), all parts and each alone, and the
-    #: training side's (what paraphrase augmentation shows).
+    #: training side's (what paraphrase augmentation shows), and the colour told as each ambiguous
+    #: colour name of the split (the ambiguous-colour test, thesis §4.3.3).
     rewordings: list = field(
         default_factory=lambda: [
             "held_out:all",
@@ -122,6 +124,7 @@ class GMGExperiment:
             "held_out:verb",
             "held_out:frame",
             "train_words",
+            *(f"colour_word:{w}" for ws in load_split("babyai").ambiguous.values() for w in ws),
         ]
     )
     seeds: list = field(default_factory=lambda: [1, 2, 3])
@@ -503,6 +506,16 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
         "",
         rewording_table(rows, baselines, suite.tasks, main),
         rewording_examples(rows),
+        "## The ambiguous-colour test (thesis §4.3.3)",
+        "",
+        "Colour missions told with the colour word replaced by a name that lies between it and another of "
+        "the levels' colours (`ambiguous_colours` of `configs/words/babyai.json`), beside the colour itself "
+        "and its held-out words. Goal first / confound first: the share of rollouts reaching the goal's "
+        "object / the confound's first.",
+        "",
+        ambiguous_colour_table(
+            rows, baselines, suite.tasks, suite.intended, lambda lv, c: goals[(lv, c)][2][0], load_split("babyai")
+        ),
         "What the backbone's text side knows of the split's words (each substitute's nearest expression of "
         "its part, bare phrases):",
         "",

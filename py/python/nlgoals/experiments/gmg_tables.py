@@ -250,9 +250,11 @@ def rewording_table(rows: dict, baselines: dict, tasks: list[str], main: str) ->
             done = sorted(parts[0]["tasks"])
             sr = [float(np.mean([p["tasks"][t]["sr"] for t in done])) for p in parts]
             first = [float(np.mean([_goal_first(p["tasks"][t]) for t in done])) for p in parts]
-            srg = [p["gmg"]["srg"] for p in parts]
+            if not done:
+                continue
+            srg = [p["gmg"]["srg"] for p in parts if "gmg" in p]
             cells = [f"&nbsp;&nbsp;{label}", REWORDING_LABELS.get(name, name), str(len(done))]
-            cells += [_cell(sr), _per_seed(sr), _cell(first), _per_seed(first), _cell(srg)]
+            cells += [_cell(sr), _per_seed(sr), _cell(first), _per_seed(first), _cell(srg) if srg else "—"]
             out.append("| " + " | ".join(cells) + " |")
     for name, b in baselines.items():
         if not name.startswith("goal-blind") and name != "random policy":
@@ -261,6 +263,60 @@ def rewording_table(rows: dict, baselines: dict, tasks: list[str], main: str) ->
         first = float(np.mean([_goal_first(b["tasks"][t]) for t in tasks]))
         cells = [f"*{name}*", "(reads no mission)", str(len(tasks)), fmt(sr), "—", fmt(first), "—"]
         out.append("| " + " | ".join([*cells, fmt(b["gmg"][main]["decorrelated"]["srg"])]) + " |")
+    return "\n".join(out) + "\n"
+
+
+def ambiguous_colour_table(rows: dict, baselines: dict, tasks: list[str], levels: list[str], goals, split) -> str:
+    """The ambiguous-colour test (thesis §4.3.3). Per colour of ``split.ambiguous`` and per textual
+    policy: the training tasks whose mission names the colour, told it as the colour itself, as the
+    colour's held-out words and as each ambiguous name filed under it: in those tasks' confounded
+    envs SR and where rollouts end first (the goal's object, the confound's); in the decorrelated env
+    of each of ``levels`` whose mission names the colour, SR_IG / SR_CG / SRG. ``goals(level,
+    confounded)`` is a mission of that env. The scripted controls read no mission."""
+
+    def named(mission: str, colour: str) -> bool:
+        return colour in mission.split()
+
+    levels = [lv for lv in levels if any(named(goals(lv, False), c) for c in split.ambiguous)]
+    head = ["policy", "told", "tasks", "SR", "goal first", "confound first"]
+    head += [f"{_short(lv)} decorrelated: {m}" for lv in levels for m in ("SR_IG", "SR_CG", "SRG")]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+
+    def seed_means(per_seed: list[list[dict]], f) -> str:
+        return _cell([float(np.mean([f(x) for x in seed])) for seed in per_seed])
+
+    for colour, names in split.ambiguous.items():
+        mine = [t for t in tasks if named(goals(t, True), colour)]
+        gmg = [lv for lv in levels if named(goals(lv, False), colour)]
+        if not mine and not gmg:
+            continue
+        for label, r in rows.items():
+            rws = r.get("rewordings")
+            if not rws or f"colour_word:{names[0]}" not in rws[0]:
+                continue
+            told = [
+                ("its mission", r["eval"], False),
+                ("held-out colour words", [rw.get("held_out:colour") for rw in rws], True),
+            ]
+            told += [(n, [rw.get(f"colour_word:{n}") for rw in rws], True) for n in names]
+            for who, entries, reworded in told:
+                if not all(entries):
+                    continue
+                per_seed = [[e["tasks"][t] for t in mine] for e in entries]
+                row = [label if who == "its mission" else f"&nbsp;&nbsp;{label}", who, ", ".join(map(_short, mine))]
+                row += [seed_means(per_seed, f) for f in (lambda x: x["sr"], lambda x: x["ends"]["goal"])]
+                row.append(seed_means(per_seed, lambda x: x["ends"]["confound"]))
+                for lv in levels:
+                    if lv not in gmg:
+                        row += ["—"] * 3
+                        continue
+                    sums = [e["gmg_levels"][lv] if reworded else e["gmg"][lv]["decorrelated"] for e in entries]
+                    row += [_cell([x[m] for x in sums]) for m in ("sr_ig", "sr_cg", "srg")]
+                out.append("| " + " | ".join(row) + " |")
+    for name, b in baselines.items():
+        row = [f"*{name}*", "(reads no mission)", "—", "—", "—", "—"]
+        row += [fmt(b["gmg"][lv]["decorrelated"][m]) for lv in levels for m in ("sr_ig", "sr_cg", "srg")]
+        out.append("| " + " | ".join(row) + " |")
     return "\n".join(out) + "\n"
 
 
