@@ -13,6 +13,7 @@ import torch
 
 import nlgoals_rs
 from nlgoals.eval.gmg import GMGEvalConfig
+from nlgoals.eval.phrasings import rewording_touches
 from nlgoals.experiments.gmg import BASELINES, ROWS, load_experiment, reproduce_gmg
 from nlgoals.rewording import load_split
 from nlgoals.train.babyai import GOAL_KINDS, load_checkpoint
@@ -78,6 +79,7 @@ def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tiny, tmp_path):
     assert res["baselines"]["bot"]["tasks"]["Custom-GoToObjK-v0"]["sr"] == 1.0
     assert "timings" not in json.dumps(res)  # times vary run to run; they go to timings.json
     # The textual rows told held-out words: each rewording in every task whose mission it touches.
+    intended_missions = {"Custom-GoToObjK-v0": "go to the key", "Custom-GoToColorR-v0": "go to the red object"}
     assert res["word_split"]["sha256"] == load_split("babyai").sha256
     for label in ("GCBC txt", "GCBC-MM txt"):
         for rw in res["rows"][label]["rewordings"]:
@@ -89,7 +91,10 @@ def test_reproduce_gmg_tiny_runs_every_stage_and_resumes(tiny, tmp_path):
                     assert told != mission or name == "train_words", (name, level)
                 # The GMG test where the rewording touches its mission: every part but the colour
                 # touches "go to the key"; colours touch the inversion's "go to the red object".
-                touched = {lv for lv in res["suite"]["intended"] if "Color" in lv or "colour" not in name}
+                missions = {lv: rewording_touches(name, m) for lv, m in intended_missions.items()}
+                touched = {lv for lv, t in missions.items() if t}
+                if name.startswith("held_out:") and name != "held_out:colour":
+                    assert touched == set(intended_missions)
                 assert set(entry["gmg_levels"]) == touched, name
                 assert ("gmg" in entry) == ("Custom-GoToObjK-v0" in touched)
     assert "rewordings" not in res["rows"]["GCBC vis"] and "held-out words, every part |" in text
