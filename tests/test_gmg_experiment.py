@@ -234,14 +234,16 @@ def test_a_lever_retrains_only_the_policies_on_a_finished_runs_stages(again, tmp
     result = run_lever(again, lever, tmp_path / "lever", ["gcbc"], progress=False)
     assert stages == {p: p.stat().st_mtime_ns for p in (again / "clipt").rglob("clipt.pt")}
     (entry,) = result["kinds"]["gcbc"]
-    assert entry["seed"] == 2 and set(entry) == {"seed", "epoch_loss", "visual", "textual"}
+    assert entry["seed"] == 2 and set(entry) == {"seed", "epoch_loss", "visual", "textual", "eval", "rewordings"}
+    assert list(entry["rewordings"]) == load_experiment("tiny").rewordings  # held_out:all is the first
     assert {"sr", "goal_first", "srg", "goal_gain", "held_out_sr", "held_out_goal_first"} <= set(entry["textual"])
     _, cfg, raw = load_checkpoint(tmp_path / "lever" / "policies" / "gcbc-s2" / "checkpoint.pt")
     assert cfg.policy.spec_center and raw["policy"]["spec_mean"].abs().sum() > 0  # centred on its goals
     geo = result["goal_geometry"]["2p"]
     assert geo["visual_centred"]["common"] < geo["visual_raw"]["common"] <= 1 + 1e-6
     assert -1 <= geo["visual_centred"]["between"] <= geo["visual_centred"]["within"] <= 1
-    assert "| gcbc | textual | held_out_sr |" in (tmp_path / "lever" / "levers.md").read_text()
+    md = (tmp_path / "lever" / "levers.md").read_text()
+    assert "| gcbc | textual | held_out_sr |" in md and "| &nbsp;&nbsp;gcbc txt | held-out verb | 6 |" in md
     lever.write_text(json.dumps({"clipt": {"augment": 0.0}}))
     with pytest.raises(ValueError, match="a lever may change only"):
         lever_experiment(again, json.loads(lever.read_text()))

@@ -9,7 +9,9 @@ and follows held-out words:
 - ``goal_gain`` of the last validation pass (nats per step; 0: the goal is ignored) and its
   training loss;
 - mean SR and goal object first over the training tasks' confounded envs, told visual goals and
-  textual ones, and told every part in the split's held-out words (``held_out:all``);
+  textual ones, and told every part in the split's held-out words (``held_out:all``); the textual
+  goals are also told the experiment's other rewordings (``rewordings``: each part alone, the
+  training side, the ambiguous colours), kept in ``eval/`` for the experiment's tables;
 - the GMG test's SRG (the main intended level's decorrelated env) with textual goals.
 
 It writes ``levers.json`` (every figure per seed) and ``levers.md``. The run's own data, backbone
@@ -33,11 +35,11 @@ from nlgoals.experiments.gmg import (
     load_experiment,
     make_suite,
 )
-from nlgoals.experiments.gmg_tables import mean_se, task_sr_mean
+from nlgoals.experiments.gmg_tables import mean_se, rewording_table, task_sr_mean
 from nlgoals.experiments.stages import log
 
 #: Parts of a GMG experiment a lever may change (the rest belongs to the reused stages).
-POLICY_FIELDS = ("train", "rcbc_lr", "seeds")
+POLICY_FIELDS = ("train", "rcbc_lr", "seeds", "rewordings")
 KIND_MODALITIES = {"gcbc": ("visual", "textual"), "gcbc_mm": ("visual", "textual"), "rcbc": ("reward",)}
 
 
@@ -120,7 +122,7 @@ def run_lever(run: Path, lever_file: Path, out: Path, kinds: list[str], *, progr
     suite = make_suite(exp, nlgoals_rs.Dataset(cc).tasks)
     goals = suite_goals(suite, exp.backbone.frame_size // 8)
     main = suite.intended[0]
-    result: dict = {"lever": lever, "run": str(run), "kinds": {}}
+    result: dict = {"lever": lever, "run": str(run), "main": main, "kinds": {}}
     result["goal_geometry"] = {
         k: goal_geometry(clipt[k], cc, run / "features") for k in ("2p", "1p") if k == "2p" or "gcbc_mm" in kinds
     }
@@ -131,15 +133,18 @@ def run_lever(run: Path, lever_file: Path, out: Path, kinds: list[str], *, progr
             ckpt = _train_policy(exp, out, kind, seed, cc, clipt, progress, run / "features")
             _, _, raw = load_checkpoint(ckpt)
             val = (raw.get("validation") or [{}])[-1]
-            entry = {"seed": seed, "epoch_loss": raw.get("epoch_loss")}
+            entry: dict = {"seed": seed, "epoch_loss": raw.get("epoch_loss")}
             for modality in KIND_MODALITIES[kind]:
                 log(f"lever: evaluating {kind} seed {seed} ({modality})")
                 ev = _evaluate_policy(suite, goals, ckpt, modality, out / "eval" / f"{kind}-s{seed}-{modality}.json")
                 rw = None
                 if modality == "textual":
                     path = out / "eval" / f"{kind}-s{seed}-rewordings.json"
-                    rw = _evaluate_rewordings(suite, goals, ckpt, ("held_out:all",), path)
+                    names = tuple(dict.fromkeys(["held_out:all", *exp.rewordings]))
+                    rw = _evaluate_rewordings(suite, goals, ckpt, names, path)
+                    entry["rewordings"] = rw
                 entry[modality] = {**score(ev, rw, main), "goal_gain": val.get(modality, {}).get("goal_gain")}
+                entry.setdefault("eval", {})[modality] = ev
             per_seed.append(entry)
         result["kinds"][kind] = per_seed
     (out / "levers.json").write_text(json.dumps(result, indent=1) + "\n")
@@ -173,13 +178,24 @@ def lever_table(result: dict) -> str:
                 m, se = mean_se(values)
                 cells = " / ".join(f"{v:.3f}" for v in values)
                 lines.append(f"| {kind} | {modality} | {fig} | {cells} | {m:.3f} ± {se:.3f} |")
+    rows = {
+        f"{kind} txt": {"eval": [s["eval"]["textual"] for s in seeds], "rewordings": [s["rewordings"] for s in seeds]}
+        for kind, seeds in result["kinds"].items()
+        if all("rewordings" in s for s in seeds)
+    }
+    if rows:
+        first = next(iter(rows.values()))["eval"][0]
+        lines += ["", "Textual goals told in other words:", ""]
+        lines.append(rewording_table(rows, {}, list(first["tasks"]), result["main"]))
     return "\n".join(lines) + "\n"
 
 
 def add_arguments(p) -> None:
     """``nlgoals reproduce gmg-lever`` flags."""
     p.add_argument("--base", required=True, help="a finished reproduce gmg output directory (its stages are reused)")
-    p.add_argument("--config", required=True, help="the lever: a JSON file of train / rcbc_lr / seeds fields")
+    p.add_argument(
+        "--config", required=True, help="the lever: a JSON file of train / rcbc_lr / seeds / rewordings fields"
+    )
     p.add_argument("--out", required=True, help="output directory (policies, eval, levers.json, levers.md)")
     p.add_argument("--kinds", nargs="+", choices=sorted(KIND_MODALITIES), default=["gcbc"])
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
