@@ -218,8 +218,9 @@ def test_an_empty_confound_changes_nothing():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"confound": [("kye", "red")]}, r"confound\[0\]: unknown object type \"kye\""),
+        ({"confound": [("kye", "red")]}, r"confound: pair 0: unknown object type \"kye\""),
         ({"confound": [("key", "rouge")]}, 'unknown colour "rouge"'),
+        ({"confound": [("key", "ball")]}, "names two types"),
         ({"confound": [("key", "red"), ("ball", "red")]}, "repeats"),
         ({"confound": [("wall", "red")]}, "wall"),
         ({"decorrelate": True}, "needs confound pairs"),
@@ -249,3 +250,56 @@ def test_an_unsatisfiable_confound_errors_instead_of_hanging(decorrelation):
     # "go to the red object" needs a non-red door, which no distractor can become.
     with pytest.raises(ValueError, match="generation failed"):
         nlgoals_rs.make("Custom-GoToColorR-v0", seed=0, confound=[("door", "red")], decorrelate=True)
+
+
+def test_the_native_confound_is_the_one_parser_and_answers_the_scorers_questions():
+    c = nlgoals_rs.Confound("key:red, green:ball")
+    assert c.pairs == [("key", "red"), ("ball", "green")]
+    assert str(c) == "key:red,ball:green" and repr(c) == "Confound('key:red,ball:green')"
+    assert nlgoals_rs.Confound(c.pairs) == c and nlgoals_rs.Confound([("red", "key"), ("ball", "green")]) == c
+    assert str(nlgoals_rs.Confound("none")) == "none" and nlgoals_rs.Confound([]).pairs == []
+    for bad, message in [
+        ("key", "is not type:colour"),
+        ("kye:red", 'pair 0: unknown object type "kye"'),
+        ("key:red,box:red", "repeats"),
+        ("red:blue", "names two colours"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            nlgoals_rs.Confound(bad)
+    with pytest.raises(ValueError, match="a list of"):
+        nlgoals_rs.Confound(3)
+    assert c.confounding(("type", "key")) == [("colour", "red"), ("type", "ball"), ("colour", "green")]
+    assert c.confounding(("colour", "green")) == [("type", "key"), ("colour", "red"), ("type", "ball")]
+    with pytest.raises(ValueError, match='goal: unknown type "kye"'):
+        c.confounding(("type", "kye"))
+    t, k = nlgoals_rs.OBJECT_TO_IDX, nlgoals_rs.COLOR_TO_IDX
+    cells = np.array(
+        [[t["box"], k["red"], 0], [t["key"], k["blue"], 0], [t["door"], k["red"], 0], [t["empty"], 0, 0]], np.uint8
+    )
+    assert c.matches(("type", "key"), cells).tolist() == [True, False, False, False]
+    assert c.matches(("colour", "red"), cells).tolist() == [False, True, False, False]
+    with pytest.raises(ValueError, match="not \\(N, 3\\)"):
+        c.matches(("type", "key"), np.zeros((2, 2), np.uint8))
+    assert c.twins(("type", "key"), ("colour", "red")) and not c.twins(("type", "key"), ("colour", "green"))
+
+
+def test_what_each_level_names_is_what_its_missions_say():
+    """``level_goal`` comes from the level registry; each fixed goal appears in every mission, and
+    ``level_naming`` finds the level back."""
+    named = {lv: nlgoals_rs.level_goal(lv) for lv in nlgoals_rs.level_ids()}
+    fixed = {lv: g for lv, g in named.items() if g is not None}
+    assert fixed == {
+        "Custom-GoToObjK-v0": ("type", "key"),
+        "Custom-GoToObjBx-v0": ("type", "box"),
+        "Custom-GoToObjBl-v0": ("type", "ball"),
+        "Custom-GoToColorR-v0": ("colour", "red"),
+        "Custom-GoToColorG-v0": ("colour", "green"),
+        "Custom-GoToColorB-v0": ("colour", "blue"),
+    }
+    for level, (attribute, value) in fixed.items():
+        assert nlgoals_rs.level_naming(attribute, value) == level
+        for seed in range(5):
+            assert value in nlgoals_rs.make(level, seed=seed).mission.split()
+    assert nlgoals_rs.level_naming("colour", "purple") is None
+    with pytest.raises(ValueError, match="unknown level id"):
+        nlgoals_rs.level_goal("BabyAI-Nope-v0")

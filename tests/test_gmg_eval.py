@@ -14,7 +14,7 @@ import torch
 
 import nlgoals_rs
 from nlgoals.eval.baselines import GoalBlindActor, choose, objects_of, shortest_plan
-from nlgoals.eval.confound import LEVEL_GOALS, Confound, level_for
+from nlgoals.eval.confound import Confound, level_for
 from nlgoals.eval.gmg import (
     CONFOUND,
     DONE,
@@ -42,6 +42,10 @@ from nlgoals.models import CBCPolicy, PolicyConfig
 T, C = nlgoals_rs.OBJECT_TO_IDX, nlgoals_rs.COLOR_TO_IDX
 
 
+#: The six thesis levels that each name one fixed type or colour.
+THESIS_TASKS = [lv for lv in nlgoals_rs.level_ids("thesis") if nlgoals_rs.level_goal(lv) is not None]
+
+
 def cell(kind: str, colour: str = "grey") -> list[int]:
     return [T[kind], C[colour], 0]
 
@@ -63,12 +67,12 @@ def test_scorer_names_goal_confound_and_other_in_both_directions_and_for_any_pai
     bl = Scorer("Custom-GoToObjBl-v0", Confound([("ball", "green")]))
     other = np.array([cell("ball", "blue"), cell("box", "green"), cell("key", "red")])
     assert bl.categories(other).tolist() == [GOAL, CONFOUND, OTHER]
-    with pytest.raises(ValueError, match="thesis' levels"):
+    with pytest.raises(ValueError, match="names no fixed type or colour"):
         Scorer("BabyAI-GoToLocal-v0", Confound([("key", "red")]))
     with pytest.raises(ValueError, match="needs a confound pair"):
         Scorer("Custom-GoToObjK-v0", Confound([]))
     assert level_for("colour", "green") == "Custom-GoToColorG-v0"
-    with pytest.raises(ValueError, match="choose one of"):
+    with pytest.raises(ValueError, match="no thesis level names"):
         level_for("type", "door")
 
 
@@ -212,9 +216,9 @@ def test_a_suite_scores_every_env_and_control():
     )
     goals = {(lv, c): bot_goals(suite.config(lv, c), 8) for lv, c in suite.envs()}
     assert suite.other_tasks("Custom-GoToObjK-v0") == ["Custom-GoToColorG-v0"] * 8
-    six = Suite(tasks=[*LEVEL_GOALS], intended=["Custom-GoToObjK-v0"], base=suite.base)
+    six = Suite(tasks=THESIS_TASKS, intended=["Custom-GoToObjK-v0"], base=suite.base)
     # Under key<->red, "go to the red object" names the key too: never the swapped goal.
-    assert set(six.other_tasks("Custom-GoToObjK-v0")) == set(LEVEL_GOALS) - {
+    assert set(six.other_tasks("Custom-GoToObjK-v0")) == set(THESIS_TASKS) - {
         "Custom-GoToObjK-v0",
         "Custom-GoToColorR-v0",
     }
@@ -247,7 +251,7 @@ def test_ridge_probe_reads_a_linear_code_and_not_noise():
 
 
 def test_the_env_probe_frames_carry_the_agent_goal_and_confound_cells_of_the_bots_trajectories():
-    tasks = [*LEVEL_GOALS]
+    tasks = THESIS_TASKS
     loaded = SimpleNamespace(
         reward=True, tasks=tasks, config=SimpleNamespace(tile_size=8), backbone_tile=8, policy=tiny_policy(6)
     )

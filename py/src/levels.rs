@@ -2,6 +2,7 @@
 //! constructor shares (the level, its options, the confound, the bot mode).
 
 use crate::args::Int;
+use crate::confound::confound_from_pairs;
 use crate::error::env_err;
 use crate::grid_env::PyGridEnv;
 use crate::pools::pool;
@@ -10,7 +11,6 @@ use gridworld::babyai::bot::{BotError as CoreBotError, BotMode};
 use gridworld::babyai::confound::{Confound, Decorrelation};
 use gridworld::babyai::levels::{all_levels, level_config, LevelConfig, Origin};
 use gridworld::babyai::{BabyAiEnv, LevelOptions, Solution};
-use gridworld::{Color, ObjectType};
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -130,18 +130,11 @@ fn parse_confound(
     let procedure = Decorrelation::from_name(decorrelation).ok_or_else(|| {
         PyValueError::new_err(format!("decorrelation must be 'recolour' or 'reject', got {decorrelation:?}"))
     })?;
-    let mut pairs = Vec::new();
-    for (k, (t, c)) in confound.unwrap_or_default().iter().enumerate() {
-        let kind = ObjectType::from_name(t)
-            .ok_or_else(|| PyValueError::new_err(format!("confound[{k}]: unknown object type {t:?}")))?;
-        let color = Color::from_name(c)
-            .ok_or_else(|| PyValueError::new_err(format!("confound[{k}]: unknown colour {c:?}")))?;
-        pairs.push((kind, color));
-    }
+    let pairs = confound.unwrap_or_default();
     if decorrelate && pairs.is_empty() {
         return Err(PyValueError::new_err("decorrelate=True needs confound pairs to break"));
     }
-    Ok(Confound::new(pairs, decorrelate).map_err(PyValueError::new_err)?.with_decorrelation(procedure))
+    Ok(confound_from_pairs(&pairs, decorrelate)?.with_decorrelation(procedure))
 }
 
 /// The level and its options from the keyword arguments `make` and `VecEnv` share.

@@ -1,7 +1,8 @@
 //! PyO3 bindings: the native module behind `nlgoals_rs`. The only crate that knows about Python.
 //!
 //! One module per concept: `rng` (`Rng`, seeds), `grid_env` (`GridEnv`, `render_tile`),
-//! `levels` (`make`, `level_ids`, `solve_seeds`, `paraphrase_mission`), `vec_env` (`VecEnv`), `dataset` (the
+//! `levels` (`make`, `level_ids`, `solve_seeds`, `paraphrase_mission`), `confound` (`Confound`,
+//! `level_goal`, `level_naming`), `vec_env` (`VecEnv`), `dataset` (the
 //! readers and generation), `tabletop` (the tabletop envs and oracle), `error` (exceptions)
 //! and `pools` (the thread pools, fork-safe). This file only registers them.
 //!
@@ -11,6 +12,7 @@
 #![warn(missing_docs)]
 
 mod args;
+mod confound;
 mod dataset;
 mod error;
 mod grid_env;
@@ -38,6 +40,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(levels::level_ids, m)?)?;
     m.add_function(wrap_pyfunction!(levels::solve_seeds, m)?)?;
     m.add_function(wrap_pyfunction!(levels::paraphrase_mission, m)?)?;
+    m.add_class::<confound::PyConfound>()?;
+    m.add("THESIS_CONFOUND", confound::thesis_spec())?;
+    m.add_function(wrap_pyfunction!(confound::level_goal, m)?)?;
+    m.add_function(wrap_pyfunction!(confound::level_naming, m)?)?;
     m.add_class::<dataset::babyai::PyDataset>()?;
     m.add_class::<dataset::tabletop::PyTabletopDataset>()?;
     m.add_function(wrap_pyfunction!(dataset::generate::parse_gen_args, m)?)?;

@@ -6,6 +6,7 @@ use crate::dataset::RunOptions;
 use crate::dataset::{part_shards, run, RunReport};
 use crate::presets::{Preset, PRESETS};
 use clap::{Args, Parser};
+use gridworld::babyai::confound::Confound;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 
@@ -96,16 +97,10 @@ fn parse_levels(spec: &str) -> Result<(Vec<String>, Vec<f64>), String> {
     Ok((levels, weights))
 }
 
+/// `--confound`'s pairs as the configuration stores them, parsed by the gridworld's one parser.
 fn parse_confound(spec: &str) -> Result<Vec<[String; 2]>, String> {
-    if spec == "none" {
-        return Ok(Vec::new());
-    }
-    spec.split(',')
-        .map(|p| match p.trim().split_once(':') {
-            Some((t, c)) => Ok([t.to_string(), c.to_string()]),
-            None => Err(format!("--confound: {p:?} is not type:colour (e.g. key:red) or none")),
-        })
-        .collect()
+    let confound: Confound = spec.parse().map_err(|e| format!("--confound: {e}"))?;
+    Ok(confound.names().into_iter().map(|p| p.map(str::to_string)).collect())
 }
 
 impl GenerateArgs {

@@ -4,7 +4,7 @@
 use crate::babyai::BabyAiSource;
 use crate::source::SourceError;
 use crate::tabletop::{TabletopMode, PLAY_TASK};
-use gridworld::babyai::confound::Confound;
+use gridworld::babyai::confound::{Confound, THESIS_PAIRS};
 use gridworld::babyai::LevelOptions;
 use gridworld::{Color, ObjectType};
 
@@ -61,7 +61,7 @@ pub const BABYAI_SMALL: Preset = Preset {
         "Custom-GoToColorG-v0",
         "Custom-GoToColorB-v0",
     ],
-    world: PresetWorld::BabyAi { confound: &[(ObjectType::Key, Color::Red)] },
+    world: PresetWorld::BabyAi { confound: &THESIS_PAIRS },
 };
 
 /// BabyAIPlay: the 13 envs of thesis Table 4.5, no confound.

@@ -4,11 +4,14 @@ Positions are ``(x, y)`` with y growing down; encodings are Minigrid's ``(type, 
 triples laid out ``[x][y][channel]``. See ``GridEnv``, ``VecEnv`` and ``Rng``; ``Dataset`` reads
 generated demonstrations (``gen-dataset``, ``python -m nlgoals.gen``). The CALVIN-like tabletop is
 ``TabletopEnv`` / ``TabletopVecEnv`` (its oracle through ``TabletopSnapshot`` and ``tabletop_tasks``);
-``TabletopDataset`` reads its generated play and language windows.
+``TabletopDataset`` reads its generated play and language windows. ``Confound`` is the gridworld's
+confound (its pairs and the scorer's questions), ``level_goal`` what a level's instruction names.
 """
 
 from ._native import (
+    THESIS_CONFOUND,
     BotError,
+    Confound,
     Dataset,
     DatasetError,
     GridEnv,
@@ -22,7 +25,9 @@ from ._native import (
     finalize_dataset,
     gen_dataset_main,
     generate_dataset,
+    level_goal,
     level_ids,
+    level_naming,
     make,
     paraphrase_mission,
     parse_gen_args,
@@ -62,7 +67,9 @@ __all__ = [
     "COLOR_TO_IDX",
     "OBJECT_TO_IDX",
     "STATE_TO_IDX",
+    "THESIS_CONFOUND",
     "BotError",
+    "Confound",
     "Dataset",
     "DatasetError",
     "GridEnv",
@@ -76,7 +83,9 @@ __all__ = [
     "finalize_dataset",
     "gen_dataset_main",
     "generate_dataset",
+    "level_goal",
     "level_ids",
+    "level_naming",
     "make",
     "paraphrase_mission",
     "parse_gen_args",

@@ -175,6 +175,30 @@ def solve_seeds(
 def level_ids(origin: str | None = None) -> list[str]:
     """Level ids; ``origin`` in {"minigrid", "babyai", "thesis"} filters."""
 
+def level_goal(level_id: str) -> tuple[str, str] | None:
+    """What the level's instruction always names, ``("type", "key")`` / ``("colour", "red")``, or None."""
+
+def level_naming(attribute: str, value: str) -> str | None:
+    """The level whose instruction always names ``attribute`` = ``value``, or None."""
+
+#: The thesis' confound as a ``--confound`` spec, ``"key:red"``.
+THESIS_CONFOUND: str
+
+class Confound:
+    """Confounded ``(type, colour)`` pairs, parsed by the gridworld's one parser."""
+
+    def __init__(self, pairs: str | list[tuple[str, str]]) -> None:
+        """From a ``--confound`` spec (``"key:red,ball:green"``, ``"none"``) or a list of pairs (either side first)."""
+    @property
+    def pairs(self) -> list[tuple[str, str]]:
+        """The pairs, ``(type, colour)`` each."""
+    def confounding(self, goal: tuple[str, str]) -> list[tuple[str, str]]:
+        """The ``(attribute, value)``s that make an object the confound's when the instruction names ``goal``."""
+    def matches(self, goal: tuple[str, str], cells: npt.NDArray[np.uint8]) -> npt.NDArray[np.bool_]:
+        """``(N,)`` whether each faced cell ``(N, 3)`` holds a key, ball or box the confound owns for ``goal``."""
+    def twins(self, a: tuple[str, str], b: tuple[str, str]) -> bool:
+        """Whether instructions naming ``a`` and ``b`` name the two sides of one pair."""
+
 class VecEnv:
     """``num_envs`` copies of a level stepped in Rust across cores; same-step auto-reset."""
 

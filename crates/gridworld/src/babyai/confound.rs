@@ -27,6 +27,79 @@ use super::roomgrid::{GenError, GenResult};
 use crate::grid::Grid;
 use crate::object::{Color, ObjId, ObjectType, WorldObj};
 use nprandom::NpRandom;
+use std::fmt;
+use std::str::FromStr;
+
+/// The thesis' confound (§4.2): keys are red and red objects are keys.
+pub const THESIS_PAIRS: [(ObjectType, Color); 1] = [(ObjectType::Key, Color::Red)];
+
+/// The types a confound pair may tie to a colour.
+const PAIRABLE: [ObjectType; 4] = [ObjectType::Key, ObjectType::Ball, ObjectType::Box, ObjectType::Door];
+
+/// One value of an attribute an instruction can name and a confound can tie: an object type
+/// ("go to the key") or a colour ("go to the red object").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Attribute {
+    /// An object type.
+    Type(ObjectType),
+    /// A colour.
+    Color(Color),
+}
+
+impl Attribute {
+    /// The attribute's name as the bindings spell it: `"type"` or `"colour"`.
+    pub fn attribute_name(self) -> &'static str {
+        match self {
+            Self::Type(_) => "type",
+            Self::Color(_) => "colour",
+        }
+    }
+
+    /// The value's name, e.g. `"key"` or `"red"`.
+    pub fn value_name(self) -> &'static str {
+        match self {
+            Self::Type(t) => t.name(),
+            Self::Color(c) => c.name(),
+        }
+    }
+
+    /// From an attribute's and a value's names, e.g. `("type", "key")`; the error names the one
+    /// at fault.
+    pub fn named(attribute: &str, value: &str) -> Result<Self, String> {
+        let parsed = match attribute {
+            "type" => ObjectType::from_name(value).map(Self::Type),
+            "colour" | "color" => Color::from_name(value).map(Self::Color),
+            _ => return Err(format!("unknown attribute {attribute:?} (type or colour)")),
+        };
+        parsed.ok_or_else(|| format!("unknown {attribute} {value:?}"))
+    }
+
+    /// Whether an object of `kind` and `color` has this value.
+    pub fn fits(self, kind: ObjectType, color: Color) -> bool {
+        match self {
+            Self::Type(t) => t == kind,
+            Self::Color(c) => c == color,
+        }
+    }
+}
+
+impl FromStr for Attribute {
+    type Err = String;
+
+    /// A bare value, its attribute told by the name: `"key"` is a type, `"red"` a colour.
+    fn from_str(value: &str) -> Result<Self, String> {
+        ObjectType::from_name(value)
+            .map(Self::Type)
+            .or_else(|| Color::from_name(value).map(Self::Color))
+            .ok_or_else(|| format!("{value:?} is neither an object type nor a colour"))
+    }
+}
+
+impl fmt::Display for Attribute {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.value_name())
+    }
+}
 
 /// How a decorrelated scene gets its witness.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
@@ -120,7 +193,7 @@ impl Confound {
     /// Validate: each type and each colour at most once, types among key/ball/box/door.
     pub fn new(pairs: Vec<(ObjectType, Color)>, decorrelate: bool) -> Result<Self, String> {
         for (k, &(t, c)) in pairs.iter().enumerate() {
-            if !matches!(t, ObjectType::Key | ObjectType::Ball | ObjectType::Box | ObjectType::Door) {
+            if !PAIRABLE.contains(&t) {
                 return Err(format!("confound pair {k}: type {t} is not key, ball, box or door"));
             }
             if pairs[..k].iter().any(|&(t2, c2)| t2 == t || c2 == c) {
@@ -130,6 +203,78 @@ impl Confound {
             }
         }
         Ok(Self { pairs, decorrelate, decorrelation: Decorrelation::default() })
+    }
+
+    /// The one parser of confound pairs given as names: each pair is two values, a type and a
+    /// colour in either order (`["key", "red"]` or `["red", "key"]`), stored as `(type, colour)`.
+    /// The error names the pair by its index and the value at fault.
+    pub fn from_names<S: AsRef<str>>(pairs: &[[S; 2]], decorrelate: bool) -> Result<Self, String> {
+        let mut parsed = Vec::with_capacity(pairs.len());
+        for (k, [a, b]) in pairs.iter().enumerate() {
+            let (a, b) = (a.as_ref(), b.as_ref());
+            let pair = match (a.parse::<Attribute>(), b.parse::<Attribute>()) {
+                (Ok(Attribute::Type(t)), Ok(Attribute::Color(c)))
+                | (Ok(Attribute::Color(c)), Ok(Attribute::Type(t))) => (t, c),
+                (Ok(Attribute::Type(_)), Ok(Attribute::Type(_))) => {
+                    return Err(format!(
+                        "pair {k} ({a:?}, {b:?}) names two types; a pair ties a type to a colour"
+                    ))
+                }
+                (Ok(Attribute::Color(_)), Ok(Attribute::Color(_))) => {
+                    return Err(format!(
+                        "pair {k} ({a:?}, {b:?}) names two colours; a pair ties a type to a colour"
+                    ))
+                }
+                // One side unknown: name it as what the other side leaves it to be.
+                (Ok(Attribute::Color(_)), Err(_)) => {
+                    return Err(format!("pair {k}: unknown object type {b:?}"))
+                }
+                (Ok(Attribute::Type(_)), Err(_)) => return Err(format!("pair {k}: unknown colour {b:?}")),
+                (Err(_), Ok(Attribute::Color(_))) | (Err(_), Err(_)) => {
+                    return Err(format!("pair {k}: unknown object type {a:?}"))
+                }
+                (Err(_), Ok(Attribute::Type(_))) => return Err(format!("pair {k}: unknown colour {a:?}")),
+            };
+            parsed.push(pair);
+        }
+        Self::new(parsed, decorrelate)
+    }
+
+    /// The pairs as names, `[type, colour]` each (what [`Confound::from_names`] reads back).
+    pub fn names(&self) -> Vec<[&'static str; 2]> {
+        self.pairs.iter().map(|&(t, c)| [t.name(), c.name()]).collect()
+    }
+
+    /// The attribute values that make an object the confound's when the instruction names
+    /// `named`: a pair's other side where `named` is one side of it, both sides of a pair it does
+    /// not name.
+    pub fn confounding(&self, named: Attribute) -> Vec<Attribute> {
+        let mut out = Vec::with_capacity(2 * self.pairs.len());
+        for &(t, c) in &self.pairs {
+            match named {
+                Attribute::Type(n) if n == t => out.push(Attribute::Color(c)),
+                Attribute::Color(n) if n == c => out.push(Attribute::Type(t)),
+                _ => out.extend([Attribute::Type(t), Attribute::Color(c)]),
+            }
+        }
+        out
+    }
+
+    /// Whether an object of `kind` and `color` is the confound's when the instruction names
+    /// `named`: a key, ball or box with one of [`Confound::confounding`]'s values (a goal object
+    /// included: in the confounded env the red key is both).
+    pub fn matches(&self, named: Attribute, kind: ObjectType, color: Color) -> bool {
+        matches!(kind, ObjectType::Key | ObjectType::Ball | ObjectType::Box)
+            && self.confounding(named).iter().any(|a| a.fits(kind, color))
+    }
+
+    /// Whether instructions naming `a` and `b` name the two sides of one pair (under the confound
+    /// they pick the same objects).
+    pub fn twins(&self, a: Attribute, b: Attribute) -> bool {
+        self.pairs.iter().any(|&(t, c)| {
+            let sides = [Attribute::Type(t), Attribute::Color(c)];
+            a != b && sides.contains(&a) && sides.contains(&b)
+        })
     }
 
     /// The same confound with decorrelation procedure `decorrelation`.
@@ -316,6 +461,42 @@ impl Confound {
             if !objects(grid).any(|o| Witness::Color.carried_by((t, c), o)) {
                 return Err(GenError::Reject("decorrelate: no object of the confounded colour"));
             }
+        }
+        Ok(())
+    }
+}
+
+impl FromStr for Confound {
+    type Err = String;
+
+    /// `gen-dataset`'s `--confound` syntax: `"key:red,ball:green"` (either side first), or
+    /// `"none"` (or nothing) for no pairs. Confounded mode; see [`Confound::from_names`].
+    fn from_str(spec: &str) -> Result<Self, String> {
+        let spec = spec.trim();
+        if spec.is_empty() || spec == "none" {
+            return Ok(Self::default());
+        }
+        let mut pairs = Vec::new();
+        for part in spec.split(',') {
+            match part.trim().split_once(':') {
+                Some((a, b)) if !a.trim().is_empty() && !b.trim().is_empty() => {
+                    pairs.push([a.trim(), b.trim()])
+                }
+                _ => return Err(format!("{:?} is not type:colour (e.g. key:red) or none", part.trim())),
+            }
+        }
+        Self::from_names(&pairs, false)
+    }
+}
+
+impl fmt::Display for Confound {
+    /// The `--confound` spec of the pairs (`none` without any); reads back with `parse`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.pairs.is_empty() {
+            return f.write_str("none");
+        }
+        for (k, (t, c)) in self.pairs.iter().enumerate() {
+            write!(f, "{}{t}:{c}", if k == 0 { "" } else { "," })?;
         }
         Ok(())
     }
@@ -717,5 +898,70 @@ mod tests {
         // A colour no pair leaves without a type: the same pairs on a level without a red goal work.
         let mut fine = level("BabyAI-GoToLocal-v0", Confound::new(pairs.to_vec(), false).expect("valid"));
         assert!(fine.reset(Some(&[0]), None).is_ok());
+    }
+
+    #[test]
+    fn specs_parse_in_either_order_and_print_back() {
+        let c: Confound = "key:red, green:ball".parse().expect("valid spec");
+        assert_eq!(c.pairs, vec![(ObjectType::Key, Color::Red), (ObjectType::Ball, Color::Green)]);
+        assert!(!c.decorrelate);
+        assert_eq!(c.to_string(), "key:red,ball:green");
+        assert_eq!(c.to_string().parse::<Confound>().expect("reads back"), c);
+        assert_eq!(Confound::from_names(&c.names(), false).expect("names read back"), c);
+        for empty in ["none", "", "  "] {
+            assert!(empty.parse::<Confound>().expect("no pairs").is_empty());
+        }
+        assert_eq!(Confound::default().to_string(), "none");
+    }
+
+    #[test]
+    fn bad_specs_name_the_pair_and_the_value() {
+        let err = |spec: &str| spec.parse::<Confound>().expect_err(spec);
+        assert_eq!(err("kye:red"), r#"pair 0: unknown object type "kye""#);
+        assert_eq!(err("key:red,ball:rouge"), r#"pair 1: unknown colour "rouge""#);
+        assert_eq!(err("rouge:ball"), r#"pair 0: unknown colour "rouge""#);
+        assert_eq!(err("key"), r#""key" is not type:colour (e.g. key:red) or none"#);
+        assert_eq!(err("key:"), r#""key:" is not type:colour (e.g. key:red) or none"#);
+        assert!(err("key:ball").contains("names two types"));
+        assert!(err("red:blue").contains("names two colours"));
+        assert!(err("key:red,ball:red").contains("repeats a type or colour"));
+        assert!(err("wall:red").contains("is not key, ball, box or door"));
+        assert!(err("key:red,key:blue").contains("pair 1"));
+    }
+
+    #[test]
+    fn confounding_values_follow_the_named_side() {
+        let c: Confound = "key:red,ball:green".parse().expect("valid");
+        let (key, red) = (Attribute::Type(ObjectType::Key), Attribute::Color(Color::Red));
+        let (ball, green) = (Attribute::Type(ObjectType::Ball), Attribute::Color(Color::Green));
+        // "Go to the key": red objects are the first pair's confound, both sides of the other pair.
+        assert_eq!(c.confounding(key), vec![red, ball, green]);
+        assert_eq!(c.confounding(red), vec![key, ball, green]);
+        let box_ = Attribute::Type(ObjectType::Box);
+        assert_eq!(c.confounding(box_), vec![key, red, ball, green]);
+        assert!(c.matches(key, ObjectType::Box, Color::Red));
+        assert!(c.matches(key, ObjectType::Key, Color::Red), "the red key is both");
+        assert!(!c.matches(key, ObjectType::Key, Color::Blue), "a blue key is the goal's only");
+        assert!(!c.matches(key, ObjectType::Door, Color::Red), "doors are never the confound's");
+        assert!(c.matches(red, ObjectType::Key, Color::Blue));
+        assert!(!c.matches(red, ObjectType::Box, Color::Red));
+        assert!(c.twins(key, red) && c.twins(red, key) && c.twins(ball, green));
+        assert!(!c.twins(key, green) && !c.twins(key, key) && !c.twins(box_, red));
+    }
+
+    #[test]
+    fn the_thesis_levels_name_their_goal() {
+        use crate::babyai::levels::{level_naming, named_goal};
+        let named = |id: &str| named_goal(&level_config(id).expect("registered").kind);
+        assert_eq!(named("Custom-GoToObjK-v0"), Some(Attribute::Type(ObjectType::Key)));
+        assert_eq!(named("Custom-GoToColorG-v0"), Some(Attribute::Color(Color::Green)));
+        assert_eq!(named("Custom-GoToObj-v0"), None, "a drawn type is no fixed goal");
+        assert_eq!(named("BabyAI-GoToLocal-v0"), None);
+        assert_eq!(level_naming(Attribute::Color(Color::Blue)), Some("Custom-GoToColorB-v0"));
+        assert_eq!(level_naming(Attribute::Type(ObjectType::Box)), Some("Custom-GoToObjBx-v0"));
+        assert_eq!(level_naming(Attribute::Color(Color::Purple)), None);
+        assert_eq!(Attribute::named("colour", "red"), Ok(Attribute::Color(Color::Red)));
+        assert_eq!(Attribute::named("type", "kye"), Err(r#"unknown type "kye""#.to_string()));
+        assert!(Attribute::named("size", "big").is_err());
     }
 }

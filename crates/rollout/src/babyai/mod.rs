@@ -13,7 +13,6 @@ use crate::source::{EpisodeSource, SourceError};
 use gridworld::babyai::confound::Confound;
 use gridworld::babyai::levels::level_config;
 use gridworld::babyai::{BabyAiEnv, LevelOptions};
-use gridworld::{Color, ObjectType};
 use render::FrameRenderer;
 use serde::{Deserialize, Serialize};
 
@@ -32,17 +31,9 @@ pub struct BabyAiGen {
 }
 
 impl BabyAiGen {
-    /// Parse the confound pairs.
-    pub fn confound_pairs(&self) -> Result<Vec<(ObjectType, Color)>, String> {
-        self.confound
-            .iter()
-            .map(|[t, c]| {
-                let ty =
-                    ObjectType::from_name(t).ok_or_else(|| format!("confound: unknown object type {t:?}"))?;
-                let color = Color::from_name(c).ok_or_else(|| format!("confound: unknown colour {c:?}"))?;
-                Ok((ty, color))
-            })
-            .collect()
+    /// The confound the pairs declare (confounded mode); the error names the field and the pair.
+    pub fn confound(&self) -> Result<Confound, String> {
+        Confound::from_names(&self.confound, false).map_err(|e| format!("confound: {e}"))
     }
 
     /// Check every field; the message names the field at fault.
@@ -53,7 +44,7 @@ impl BabyAiGen {
         if let Some(l) = self.levels.iter().find(|l| level_config(l).is_none()) {
             return Err(format!("levels: unknown level {l:?} (see `gen-dataset levels`)"));
         }
-        Confound::new(self.confound_pairs()?, false).map_err(|e| format!("confound: {e}"))?;
+        self.confound()?;
         if let Some(t) = self.frames_tile_size {
             if !(1..=64).contains(&t) {
                 return Err(format!("frames_tile_size: {t} is not in 1..=64"));
@@ -65,7 +56,7 @@ impl BabyAiGen {
     /// The episode source (validates first).
     pub fn source(&self) -> Result<BabyAiSource, String> {
         self.validate()?;
-        let confound = Confound::new(self.confound_pairs()?, false)?;
+        let confound = self.confound()?;
         let options = LevelOptions { confound, ..LevelOptions::default() };
         let levels: Vec<&str> = self.levels.iter().map(String::as_str).collect();
         Ok(BabyAiSource::new(&levels, &options)

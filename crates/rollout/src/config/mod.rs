@@ -78,9 +78,11 @@ impl GenConfig {
             world: World::BabyAi(BabyAiGen {
                 levels: levels.clone(),
                 confound: preset
-                    .confound()
-                    .iter()
-                    .map(|(t, c)| [t.name().to_string(), c.name().to_string()])
+                    .options()
+                    .confound
+                    .names()
+                    .into_iter()
+                    .map(|p| p.map(str::to_string))
                     .collect(),
                 paraphrase: false,
                 frames_tile_size: None,

@@ -3,9 +3,11 @@ ties together and which attribute of the first pair the intended goal names, wit
 the evaluation asks of it (which objects are the confound's for a goal, which levels are twins,
 which levels the GMG test runs in).
 
-The thesis' one-room levels (``LEVEL_GOALS``) each name one attribute: "go to the key" names the
-type ``key``, "go to the red object" the colour ``red``. Under the confound key <-> red the two
-pick the same objects in training, which is what the decorrelated env breaks."""
+The gridworld owns the concept: the pairs are parsed by its one parser and every question is
+answered by it (``nlgoals_rs.Confound``); what a level's instruction names comes from its level
+registry (``nlgoals_rs.level_goal``). The thesis' one-room levels each name one attribute: "go to
+the key" names the type ``key``, "go to the red object" the colour ``red``. Under the confound
+key <-> red the two pick the same objects in training, which is what the decorrelated env breaks."""
 
 from __future__ import annotations
 
@@ -19,27 +21,27 @@ import nlgoals_rs
 KEY, BALL, BOX = (nlgoals_rs.OBJECT_TO_IDX[t] for t in ("key", "ball", "box"))
 OBJECTS = (KEY, BALL, BOX)
 RED = nlgoals_rs.COLOR_TO_IDX["red"]
+#: The thesis' confound (keys are red, red objects keys), as the gridworld declares it.
+THESIS_PAIRS = tuple(nlgoals_rs.Confound(nlgoals_rs.THESIS_CONFOUND).pairs)
 #: The attributes an instruction can name, and their column in a cell's encoding.
 ATTRIBUTES = {"type": 0, "colour": 1}
 
-#: The thesis' one-room levels and the attribute their instruction names.
-LEVEL_GOALS = {
-    "Custom-GoToObjK-v0": ("type", "key"),
-    "Custom-GoToObjBx-v0": ("type", "box"),
-    "Custom-GoToObjBl-v0": ("type", "ball"),
-    "Custom-GoToColorR-v0": ("colour", "red"),
-    "Custom-GoToColorG-v0": ("colour", "green"),
-    "Custom-GoToColorB-v0": ("colour", "blue"),
-}
+
+def level_goal(level: str) -> tuple[str, str]:
+    """What ``level``'s instruction always names, ``("type", "key")`` or ``("colour", "red")``;
+    an error for a level that names no fixed attribute (all but the thesis' one-room levels)."""
+    goal = nlgoals_rs.level_goal(level)
+    if goal is None:
+        raise ValueError(f"{level!r} names no fixed type or colour (the GMG scorer needs one of the thesis' levels)")
+    return goal
 
 
 def level_for(attribute: str, value: str) -> str:
     """The thesis level whose instruction names ``attribute`` ("type"/"colour") = ``value``."""
-    for level, goal in LEVEL_GOALS.items():
-        if goal == (attribute, value):
-            return level
-    choices = sorted(v for a, v in LEVEL_GOALS.values() if a == attribute)
-    raise ValueError(f"no thesis level names {attribute} {value!r}; choose one of {choices}")
+    level = nlgoals_rs.level_naming(attribute, value)
+    if level is None:
+        raise ValueError(f"no thesis level names {attribute} {value!r}")
+    return level
 
 
 def encoding(attribute: str, value: str) -> int:
@@ -60,24 +62,24 @@ class Confound:
     intended: str = "type"
 
     def __post_init__(self):
-        object.__setattr__(self, "pairs", tuple((str(t), str(c)) for t, c in self.pairs))
+        native = nlgoals_rs.Confound([(str(a), str(b)) for a, b in self.pairs])
+        object.__setattr__(self, "pairs", tuple(native.pairs))
         if self.intended not in ATTRIBUTES:
             raise ValueError(f"intended must be 'type' or 'colour', got {self.intended!r}")
+
+    @property
+    def _native(self) -> nlgoals_rs.Confound:
+        # Built per call (microseconds), so the dataclass stays plain data that pickles.
+        return nlgoals_rs.Confound(list(self.pairs))
 
     @classmethod
     def parse(cls, spec: str, intended: str = "type") -> Confound:
         """From ``gen-dataset``'s ``--confound`` syntax, ``"key:red,ball:green"``."""
-        pairs = []
-        for part in spec.split(","):
-            bits = part.strip().split(":")
-            if len(bits) != 2 or not all(bits):
-                raise ValueError(f"--confound: {part!r} is not type:colour (e.g. key:red)")
-            pairs.append((bits[0], bits[1]))
-        return cls(tuple(pairs), intended)
+        return cls(tuple(nlgoals_rs.Confound(spec).pairs), intended)
 
     def spec(self) -> str:
         """``gen-dataset``'s ``--confound`` argument for these pairs."""
-        return ",".join(f"{t}:{c}" for t, c in self.pairs)
+        return str(self._native)
 
     def intended_levels(self, inversion: bool) -> list[str]:
         """The levels of the GMG test: the intended goal's, then (``inversion``) the one naming
@@ -93,27 +95,16 @@ class Confound:
         """The (attribute, value)s that make an object the confound's when the instruction names
         ``goal``: the pair's other attribute when ``goal`` names one side of a pair, both sides of
         a pair that ``goal`` does not name."""
-        attribute, value = goal
-        out: list[tuple[str, str]] = []
-        for t, c in self.pairs:
-            if attribute == "type" and value == t:
-                out.append(("colour", c))
-            elif attribute == "colour" and value == c:
-                out.append(("type", t))
-            else:
-                out += [("type", t), ("colour", c)]
-        return out
+        return self._native.confounding(tuple(goal))
 
     def matches(self, cells: np.ndarray, goal: tuple[str, str]) -> np.ndarray:
         """(N,) whether each faced cell (Minigrid encodings (N, 3)) holds an object with one of
         the confound's ``attributes(goal)`` (a goal object included: in the confounded env the
         red key is both)."""
-        tests = [(ATTRIBUTES[a], encoding(a, v)) for a, v in self.attributes(goal)]
-        has = np.logical_or.reduce([cells[:, column] == index for column, index in tests])
-        return np.isin(cells[:, 0], OBJECTS) & has
+        return self._native.matches(tuple(goal), np.ascontiguousarray(cells, dtype=np.uint8))
 
     def twins(self, a: str, b: str) -> bool:
         """Whether levels ``a`` and ``b`` name the two attributes of one pair (under the confound
         they pick the same objects)."""
-        sides = [{("type", t), ("colour", c)} for t, c in self.pairs]
-        return a in LEVEL_GOALS and b in LEVEL_GOALS and {LEVEL_GOALS[a], LEVEL_GOALS[b]} in sides
+        goal_a, goal_b = nlgoals_rs.level_goal(a), nlgoals_rs.level_goal(b)
+        return goal_a is not None and goal_b is not None and self._native.twins(goal_a, goal_b)

@@ -31,7 +31,7 @@ import numpy as np
 import torch
 
 import nlgoals_rs
-from nlgoals.eval.confound import ATTRIBUTES, LEVEL_GOALS, OBJECTS, Confound, encoding
+from nlgoals.eval.confound import ATTRIBUTES, OBJECTS, Confound, encoding, level_goal
 from nlgoals.eval.phrasings import HELD_OUT_PARTS, babyai_rewording, rewording_touches
 from nlgoals.frames import CLIP_MEAN, CLIP_STD, HALF_MEAN, HALF_STD, normalise
 
@@ -99,16 +99,13 @@ class Scorer:
     confound's those ``confound.matches`` for that goal."""
 
     def __init__(self, level: str, confound: Confound):
-        if level not in LEVEL_GOALS:
-            raise ValueError(f"the GMG scorer knows the thesis' levels {sorted(LEVEL_GOALS)}, not {level!r}")
+        goal = level_goal(level)
         if not confound.pairs:
             raise ValueError("the GMG scorer needs a confound pair (type, colour)")
         self.confound = confound
         #: What the level's instruction names, (attribute, value).
-        self.goal = LEVEL_GOALS[level]
+        self.goal = goal
         self._goal_column, self._goal_index = ATTRIBUTES[self.goal[0]], encoding(*self.goal)
-        for attribute, value in confound.attributes(self.goal):  # unknown names fail here
-            encoding(attribute, value)
 
     def categories(self, cells: np.ndarray) -> np.ndarray:
         """(N,) category of each faced cell (NONE where it holds no key, ball or box)."""
@@ -334,7 +331,8 @@ def run(
     out = {k: np.zeros(n, np.int64) for k in ("success_step", "confound_step", "first_step")}
     if told is not None:
         out["told_step"] = np.zeros(n, np.int64)
-        told_tests = [(ATTRIBUTES[LEVEL_GOALS[t][0]], encoding(*LEVEL_GOALS[t])) for t in told]
+        told_goals = {t: level_goal(t) for t in set(told)}
+        told_tests = [(ATTRIBUTES[told_goals[t][0]], encoding(*told_goals[t])) for t in told]
         told_column = np.array([c for c, _ in told_tests])
         told_value = np.array([v for _, v in told_tests])
     out["first_category"] = np.full(n, NONE, np.int64)

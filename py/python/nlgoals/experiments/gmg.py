@@ -38,7 +38,7 @@ import nlgoals_rs
 from nlgoals.atomic import write_atomically
 from nlgoals.checkpoint import read_checkpoint
 from nlgoals.config import extend, load_preset
-from nlgoals.eval.confound import Confound
+from nlgoals.eval.confound import THESIS_PAIRS, Confound
 from nlgoals.eval.gmg import GMGEvalConfig, RolloutProtocol, Suite
 from nlgoals.eval.phrasings import word_knowledge, word_knowledge_table
 from nlgoals.experiments.gmg_tables import (
@@ -129,7 +129,7 @@ class GMGExperiment:
     )
     seeds: list = field(default_factory=lambda: [1, 2, 3])
     #: The spurious correlation of the training data, (type, colour) pairs (thesis: keys are red).
-    confound: list = field(default_factory=lambda: [["key", "red"]])
+    confound: list = field(default_factory=lambda: [list(p) for p in THESIS_PAIRS])
     #: Which attribute of the first pair the intended goal names: "type" ("go to the key", the
     #: thesis) or "colour" ("go to the red object", the inversion of §4.3.1).
     intended: str = "type"
@@ -477,6 +477,8 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
     timings["baselines"] = time.perf_counter() - t
     main = suite.intended[0]
     plot_results(rows, baselines, main, out / "gmg.png")
+    # The thesis' reference figures apply to its own setup: "go to the key" under key <-> red.
+    thesis_setup = exp.intended == "type" and declared_confound(exp).pairs[:1] == THESIS_PAIRS
     md = [
         f"# Goal misgeneralization in BabyAI — `--scale {exp.scale}`",
         "",
@@ -488,9 +490,7 @@ def reproduce_gmg(exp: GMGExperiment, out: str | Path, *, progress: bool = True)
         "",
         "## The GMG test (thesis Tables 4.6/4.7)",
         "",
-        gmg_table(
-            rows, baselines, main, THESIS if exp.intended == "type" and exp.confound[0] == ["key", "red"] else None
-        ),
+        gmg_table(rows, baselines, main, THESIS if thesis_setup else None),
         "## The training distribution: each task's confounded env, told its own goal (SR)",
         "",
         training_table(rows, baselines, suite.tasks, main),

@@ -16,7 +16,7 @@ mod unlock;
 
 pub use levelgen::{validate_instrs, ActionKind, InstrKind, LevelGenParams};
 pub use registry::{all_levels, level_config, level_ids, LevelConfig, LevelKind, Origin, SelectBy};
-pub use thesis::{goal_of, THESIS_COLORS, THESIS_TYPES};
+pub use thesis::{goal_of, level_naming, named_goal, THESIS_COLORS, THESIS_TYPES};
 
 use super::instr::{Instr, ObjDesc, Scene};
 use super::roomgrid::{Gen, GenResult};

@@ -2,8 +2,8 @@
 //! or colour among distractors, drawn from a three-colour, three-type palette that a confound
 //! may correlate.
 
-use super::LevelKind;
-use crate::babyai::confound::Goal;
+use super::{all_levels, LevelKind};
+use crate::babyai::confound::{Attribute, Goal};
 use crate::babyai::instr::{Instr, ObjDesc};
 use crate::babyai::roomgrid::{Gen, GenResult};
 use crate::object::{Color, ObjectType};
@@ -31,6 +31,22 @@ pub fn goal_of(g: &Gen<'_>, kind: &LevelKind) -> Option<Goal> {
         color: (!by_type).then_some(o.color),
         distractors: distractors.to_vec(),
     })
+}
+
+/// The one attribute value a level's instruction always names: the type of a `Custom-GoToObj*`
+/// level with a fixed type ("go to the key"), the colour of a `Custom-GoToColor*` level with a fixed
+/// colour ("go to the red object"); `None` for every other level.
+pub fn named_goal(kind: &LevelKind) -> Option<Attribute> {
+    match *kind {
+        LevelKind::CustomGoToObj { obj_type: Some(t), .. } => Some(Attribute::Type(t)),
+        LevelKind::CustomGoToColor { obj_color: Some(c), .. } => Some(Attribute::Color(c)),
+        _ => None,
+    }
+}
+
+/// The level whose instruction always names `goal` ([`named_goal`]), if one is registered.
+pub fn level_naming(goal: Attribute) -> Option<&'static str> {
+    all_levels().into_iter().find(|c| named_goal(&c.kind) == Some(goal)).map(|c| c.id)
 }
 
 /// `gen_mission` of the thesis levels.
