@@ -177,7 +177,7 @@ def test_vec_env_equals_single_envs_seeded_seed_plus_i():
 
 
 def test_vec_env_without_autoreset_per_env_seeds_and_front_cells_equal_minigrid():
-    # Evaluation's view of a VecEnv: arbitrary seeds, envs that stay ended, and the faced cell.
+    # Evaluation's view of a VecEnv: arbitrary seeds, envs that stay ended, the faced cell and where.
     seeds = [7, 1_000_000_000, 3, 123_456]
     vec = nlgoals_rs.VecEnv("BabyAI-GoToLocal-v0", len(seeds), autoreset=False, max_steps=30)
     assert not vec.autoreset
@@ -192,7 +192,8 @@ def test_vec_env_without_autoreset_per_env_seeds_and_front_cells_equal_minigrid(
     for _ in range(40):
         a = rng.integers(0, 7, size=len(seeds))
         o, r, te, tr, _ = vec.step(a)
-        fronts = vec.front_cells()
+        fronts, where = vec.front_cells(), vec.front_positions()
+        assert where.shape == (len(seeds), 2) and where.dtype == np.int64
         for i, env in enumerate(refs):
             obs_i, ri, tei, tri, _ = env.step(int(a[i]))
             np.testing.assert_array_equal(o["image"][i], obs_i["image"])
@@ -200,6 +201,7 @@ def test_vec_env_without_autoreset_per_env_seeds_and_front_cells_equal_minigrid(
             cell = env.grid.get(*env.front_pos)
             expected = cell.encode() if cell is not None else (1, 0, 0)
             assert tuple(fronts[i]) == tuple(expected)
+            assert tuple(where[i]) == tuple(int(v) for v in env.front_pos)
             ended += int(tei or tri)
     assert ended > 0, "some episode must end (and stay ended)"
     with pytest.raises(ValueError, match="not both"):

@@ -271,6 +271,24 @@ impl PyVecEnv {
         Ok(out)
     }
 
+    /// The grid position `(x, y)` of the cell each agent faces, (num_envs, 2) int64; fills `out`
+    /// if given.
+    #[pyo3(signature = (out=None))]
+    fn front_positions<'py>(
+        &self,
+        py: Python<'py>,
+        out: Option<Bound<'py, PyArray2<i64>>>,
+    ) -> PyResult<Bound<'py, PyArray2<i64>>> {
+        let n = self.inner.len();
+        let out = out_or_zeros(py, out, [n, 2])?;
+        {
+            let mut rw = write(&out, "out")?;
+            let buf = rw.as_slice_mut().map_err(|_| PyValueError::new_err("out must be C-contiguous"))?;
+            self.inner.front_positions(buf);
+        }
+        Ok(out)
+    }
+
     /// Whether ended episodes reset within `step` (see the constructor's `autoreset`).
     #[getter]
     fn autoreset(&self) -> bool {

@@ -240,6 +240,8 @@ class VecEnv:
         """Every env's full frame (num_envs, H, W, 3), in parallel; Minigrid's ``get_frame`` per env."""
     def front_cells(self, out: npt.NDArray[np.uint8] | None = None) -> npt.NDArray[np.uint8]:
         """Minigrid's (type, colour, state) encoding of the cell each agent faces, (num_envs, 3)."""
+    def front_positions(self, out: npt.NDArray[np.int64] | None = None) -> npt.NDArray[np.int64]:
+        """The grid position ``(x, y)`` of the cell each agent faces, (num_envs, 2)."""
     def bot_error(self, i: int) -> str | None:
         """Why the bot failed on env ``i`` this episode, or None."""
 

@@ -5,6 +5,7 @@ pub mod bot;
 pub mod confound;
 pub mod instr;
 pub mod levels;
+pub mod region;
 pub mod roomgrid;
 pub mod vec_env;
 

@@ -170,6 +170,16 @@ impl VecEnv {
         }
     }
 
+    /// The grid position `(x, y)` of the cell in front of each agent, into `out` (`num_envs * 2`):
+    /// where the agent faces, e.g. to score reaching a region.
+    pub fn front_positions(&self, out: &mut [i64]) {
+        assert_eq!(out.len(), 2 * self.envs.len(), "front_positions: buffer length must be 2 x num_envs");
+        for (env, slot) in self.envs.iter().zip(out.chunks_mut(2)) {
+            let (x, y) = env.env.front_pos();
+            slot.copy_from_slice(&[x, y]);
+        }
+    }
+
     /// Reset every env (env `i` with `seed + i` if a seed is given), in parallel; observations go
     /// to `obs` (`num_envs * V * V * 3`) if given.
     pub fn reset(&mut self, seed: Option<u128>, obs: Option<&mut [u8]>) -> Result<(), EnvError> {
