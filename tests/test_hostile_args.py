@@ -100,6 +100,9 @@ FUNCTIONS = {
     "make": nlgoals_rs.make,
     "solve_seeds": nlgoals_rs.solve_seeds,
     "level_ids": nlgoals_rs.level_ids,
+    "level_goal": nlgoals_rs.level_goal,
+    "level_naming": nlgoals_rs.level_naming,
+    "Confound": nlgoals_rs.Confound,
     "render_tile": nlgoals_rs.render_tile,
     "tabletop_instructions": nlgoals_rs.tabletop_instructions,
     "part_shards": nlgoals_rs.part_shards,
@@ -156,7 +159,18 @@ def _rng():
     return nlgoals_rs.Rng(0)
 
 
-OBJECTS = {"GridEnv": _grid, "VecEnv": _vec, "TabletopEnv": _tabletop, "TabletopVecEnv": _tabletop_vec, "Rng": _rng}
+def _confound():
+    return nlgoals_rs.Confound("key:red,ball:green")
+
+
+OBJECTS = {
+    "GridEnv": _grid,
+    "VecEnv": _vec,
+    "TabletopEnv": _tabletop,
+    "TabletopVecEnv": _tabletop_vec,
+    "Rng": _rng,
+    "Confound": _confound,
+}
 METHODS = [(kind, m) for kind, make in OBJECTS.items() for m in sorted(_methods(make()))]
 
 
