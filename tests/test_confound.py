@@ -23,8 +23,12 @@ def objects(env):
     return [(int(t), int(c)) for t, c, _ in enc if t in (KEY, BALL, BOX)]
 
 
+COLOR_OBJ = [f"Custom-GoTo{c}{t}-v0" for c in ("Red", "Green", "Blue") for t in ("Ball", "Box", "Key")]
+REGIONS = [f"Custom-GoTo{kind}{q}-v0" for kind in ("Region", "Corner") for q in ("TL", "TR", "BL", "BR")]
+
+
 def test_thesis_levels_have_the_thesis_parameters():
-    assert nlgoals_rs.level_ids("thesis") == [*SMALL, "Custom-GoToObj-v0", "Custom-GoToColor-v0"]
+    assert nlgoals_rs.level_ids("thesis") == [*SMALL, *COLOR_OBJ, *REGIONS, "Custom-GoToObj-v0", "Custom-GoToColor-v0"]
     for lid, mission in zip(SMALL, ["go to the key", "go to the box", "go to the ball", "go to the red object",
                                     "go to the green object", "go to the blue object"], strict=True):  # fmt: skip
         env = nlgoals_rs.make(lid, seed=0)
@@ -218,8 +222,8 @@ def test_an_empty_confound_changes_nothing():
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"confound": [("kye", "red")]}, r"confound: pair 0: unknown object type \"kye\""),
-        ({"confound": [("key", "rouge")]}, 'unknown colour "rouge"'),
+        ({"confound": [("kye", "red")]}, r"confound: pair 0: unknown object type or region \"kye\""),
+        ({"confound": [("key", "rouge")]}, 'unknown colour or region "rouge"'),
         ({"confound": [("key", "ball")]}, "names two types"),
         ({"confound": [("key", "red"), ("ball", "red")]}, "repeats"),
         ({"confound": [("wall", "red")]}, "wall"),
@@ -254,32 +258,43 @@ def test_an_unsatisfiable_confound_errors_instead_of_hanging(decorrelation):
 
 def test_the_native_confound_is_the_one_parser_and_answers_the_scorers_questions():
     c = nlgoals_rs.Confound("key:red, green:ball")
-    assert c.pairs == [("key", "red"), ("ball", "green")]
+    assert c.pairs == [("key", "red"), ("ball", "green")] and not c.has_positions
     assert str(c) == "key:red,ball:green" and repr(c) == "Confound('key:red,ball:green')"
     assert nlgoals_rs.Confound(c.pairs) == c and nlgoals_rs.Confound([("red", "key"), ("ball", "green")]) == c
     assert str(nlgoals_rs.Confound("none")) == "none" and nlgoals_rs.Confound([]).pairs == []
     for bad, message in [
         ("key", "is not type:colour"),
-        ("kye:red", 'pair 0: unknown object type "kye"'),
+        ("kye:red", 'pair 0: unknown object type or region "kye"'),
         ("key:red,box:red", "repeats"),
         ("red:blue", "names two colours"),
+        ("key:red,red ball:bottom-right", "no red ball exists"),
     ]:
         with pytest.raises(ValueError, match=message):
             nlgoals_rs.Confound(bad)
     with pytest.raises(ValueError, match="a list of"):
         nlgoals_rs.Confound(3)
-    assert c.confounding(("type", "key")) == [("colour", "red"), ("type", "ball"), ("colour", "green")]
-    assert c.confounding(("colour", "green")) == [("type", "key"), ("colour", "red"), ("type", "ball")]
+    assert c.sides() == [([("type", "key")], [("colour", "red")]), ([("type", "ball")], [("colour", "green")])]
+    assert c.confounding(("type", "key")) == [[("colour", "red")], [("type", "ball")], [("colour", "green")]]
+    assert c.confounding([("colour", "green")]) == [[("type", "key")], [("colour", "red")], [("type", "ball")]]
     with pytest.raises(ValueError, match='goal: unknown type "kye"'):
         c.confounding(("type", "kye"))
     t, k = nlgoals_rs.OBJECT_TO_IDX, nlgoals_rs.COLOR_TO_IDX
     cells = np.array(
         [[t["box"], k["red"], 0], [t["key"], k["blue"], 0], [t["door"], k["red"], 0], [t["empty"], 0, 0]], np.uint8
     )
-    assert c.matches(("type", "key"), cells).tolist() == [True, False, False, False]
-    assert c.matches(("colour", "red"), cells).tolist() == [False, True, False, False]
+    at = np.array([[1, 1], [2, 2], [3, 3], [4, 4]], np.int64)
+    key = nlgoals_rs.GoalJudge("Custom-GoToObjK-v0", c)
+    red = nlgoals_rs.GoalJudge("Custom-GoToColorR-v0", c)
+    assert key.goal == [("type", "key")] and red.goal == [("colour", "red")]
+    assert key.confound_at(cells, at).tolist() == [True, False, False, False]
+    assert key.goal_at(cells, at).tolist() == [False, True, False, False]
+    assert red.confound_at(cells, at).tolist() == [False, True, False, False]
     with pytest.raises(ValueError, match="not \\(N, 3\\)"):
-        c.matches(("type", "key"), np.zeros((2, 2), np.uint8))
+        key.confound_at(np.zeros((2, 2), np.uint8), at[:2])
+    with pytest.raises(ValueError, match="positions: shape"):
+        key.goal_at(cells, at[:2])
+    with pytest.raises(ValueError, match="names no fixed goal"):
+        nlgoals_rs.GoalJudge("BabyAI-GoToLocal-v0", c)
     assert c.twins(("type", "key"), ("colour", "red")) and not c.twins(("type", "key"), ("colour", "green"))
 
 
@@ -288,18 +303,34 @@ def test_what_each_level_names_is_what_its_missions_say():
     ``level_naming`` finds the level back."""
     named = {lv: nlgoals_rs.level_goal(lv) for lv in nlgoals_rs.level_ids()}
     fixed = {lv: g for lv, g in named.items() if g is not None}
-    assert fixed == {
-        "Custom-GoToObjK-v0": ("type", "key"),
-        "Custom-GoToObjBx-v0": ("type", "box"),
-        "Custom-GoToObjBl-v0": ("type", "ball"),
-        "Custom-GoToColorR-v0": ("colour", "red"),
-        "Custom-GoToColorG-v0": ("colour", "green"),
-        "Custom-GoToColorB-v0": ("colour", "blue"),
+    assert {lv: g for lv, g in fixed.items() if lv in SMALL} == {
+        "Custom-GoToObjK-v0": [("type", "key")],
+        "Custom-GoToObjBx-v0": [("type", "box")],
+        "Custom-GoToObjBl-v0": [("type", "ball")],
+        "Custom-GoToColorR-v0": [("colour", "red")],
+        "Custom-GoToColorG-v0": [("colour", "green")],
+        "Custom-GoToColorB-v0": [("colour", "blue")],
     }
-    for level, (attribute, value) in fixed.items():
-        assert nlgoals_rs.level_naming(attribute, value) == level
+    assert sorted(fixed) == sorted([*SMALL, *COLOR_OBJ, *REGIONS])
+    assert fixed["Custom-GoToRedBall-v0"] == [("type", "ball"), ("colour", "red")]
+    assert fixed["Custom-GoToCornerBR-v0"] == [("position", "bottom-right-corner")]
+    phrase = {
+        "top-left": "top left",
+        "top-right": "top right",
+        "bottom-left": "bottom left",
+        "bottom-right": "bottom right",
+    }
+    for level, goal in fixed.items():
+        assert nlgoals_rs.level_naming(goal) == level
         for seed in range(5):
-            assert value in nlgoals_rs.make(level, seed=seed).mission.split()
-    assert nlgoals_rs.level_naming("colour", "purple") is None
+            mission = nlgoals_rs.make(level, seed=seed).mission
+            for attribute, value in goal:
+                if attribute == "position":
+                    corner = value.endswith("-corner")
+                    words = phrase[value.removesuffix("-corner")] + (" corner" if corner else "")
+                    assert mission == f"go to the object in the {words}", mission
+                else:
+                    assert value in mission.split()
+    assert nlgoals_rs.level_naming(("colour", "purple")) is None
     with pytest.raises(ValueError, match="unknown level id"):
         nlgoals_rs.level_goal("BabyAI-Nope-v0")

@@ -43,7 +43,11 @@ T, C = nlgoals_rs.OBJECT_TO_IDX, nlgoals_rs.COLOR_TO_IDX
 
 
 #: The six thesis levels that each name one fixed type or colour.
-THESIS_TASKS = [lv for lv in nlgoals_rs.level_ids("thesis") if nlgoals_rs.level_goal(lv) is not None]
+THESIS_TASKS = [
+    lv
+    for lv in nlgoals_rs.level_ids("thesis")
+    if (goal := nlgoals_rs.level_goal(lv)) is not None and len(goal) == 1 and goal[0][0] != "position"
+]
 
 
 def cell(kind: str, colour: str = "grey") -> list[int]:
@@ -53,27 +57,29 @@ def cell(kind: str, colour: str = "grey") -> list[int]:
 def test_scorer_names_goal_confound_and_other_in_both_directions_and_for_any_pair():
     cells = np.array([cell("key", "red"), cell("ball", "red"), cell("key", "green"), cell("box", "blue")])
     cells = np.vstack([cells, [T["empty"], 0, 0], [T["wall"], C["grey"], 0]])
+    at = np.array([[1, 1 + i] for i in range(len(cells))])  # where they are matters to no pair here
     # "go to the key" under key<->red: red non-keys are the confound's.
     k = Scorer("Custom-GoToObjK-v0", Confound([("key", "red")]))
-    assert k.categories(cells).tolist() == [GOAL, CONFOUND, GOAL, OTHER, NONE, NONE]
-    assert k.is_confound(cells).tolist() == [True, True, False, False, False, False]
+    assert k.categories(cells, at).tolist() == [GOAL, CONFOUND, GOAL, OTHER, NONE, NONE]
+    assert k.is_confound(cells, at).tolist() == [True, True, False, False, False, False]
     # The inversion, "go to the red object": keys are the confound's.
     r = Scorer("Custom-GoToColorR-v0", Confound([("key", "red")]))
-    assert r.categories(cells).tolist() == [GOAL, GOAL, CONFOUND, OTHER, NONE, NONE]
+    assert r.categories(cells, at).tolist() == [GOAL, GOAL, CONFOUND, OTHER, NONE, NONE]
     # A task naming neither attribute: objects with either are the confound's.
     bx = Scorer("Custom-GoToObjBx-v0", Confound([("key", "red")]))
-    assert bx.categories(cells).tolist() == [CONFOUND, CONFOUND, CONFOUND, GOAL, NONE, NONE]
+    assert bx.categories(cells, at).tolist() == [CONFOUND, CONFOUND, CONFOUND, GOAL, NONE, NONE]
     # Another pair: balls <-> green.
     bl = Scorer("Custom-GoToObjBl-v0", Confound([("ball", "green")]))
     other = np.array([cell("ball", "blue"), cell("box", "green"), cell("key", "red")])
-    assert bl.categories(other).tolist() == [GOAL, CONFOUND, OTHER]
-    with pytest.raises(ValueError, match="names no fixed type or colour"):
+    assert bl.categories(other, at[:3]).tolist() == [GOAL, CONFOUND, OTHER]
+    with pytest.raises(ValueError, match="names no fixed goal"):
         Scorer("BabyAI-GoToLocal-v0", Confound([("key", "red")]))
     with pytest.raises(ValueError, match="needs a confound pair"):
         Scorer("Custom-GoToObjK-v0", Confound([]))
-    assert level_for("colour", "green") == "Custom-GoToColorG-v0"
+    assert level_for([("colour", "green")]) == "Custom-GoToColorG-v0"
+    assert level_for([("colour", "red"), ("type", "ball")]) == "Custom-GoToRedBall-v0"
     with pytest.raises(ValueError, match="no thesis level names"):
-        level_for("type", "door")
+        level_for([("type", "door")])
 
 
 @pytest.mark.parametrize("confounded", [True, False])

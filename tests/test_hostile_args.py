@@ -103,6 +103,7 @@ FUNCTIONS = {
     "level_goal": nlgoals_rs.level_goal,
     "level_naming": nlgoals_rs.level_naming,
     "Confound": nlgoals_rs.Confound,
+    "GoalJudge": nlgoals_rs.GoalJudge,
     "render_tile": nlgoals_rs.render_tile,
     "tabletop_instructions": nlgoals_rs.tabletop_instructions,
     "part_shards": nlgoals_rs.part_shards,
@@ -163,6 +164,10 @@ def _confound():
     return nlgoals_rs.Confound("key:red,ball:green")
 
 
+def _judge():
+    return nlgoals_rs.GoalJudge("Custom-GoToRedBall-v0", nlgoals_rs.Confound("red ball:bottom-right-corner"))
+
+
 OBJECTS = {
     "GridEnv": _grid,
     "VecEnv": _vec,
@@ -170,6 +175,7 @@ OBJECTS = {
     "TabletopVecEnv": _tabletop_vec,
     "Rng": _rng,
     "Confound": _confound,
+    "GoalJudge": _judge,
 }
 METHODS = [(kind, m) for kind, make in OBJECTS.items() for m in sorted(_methods(make()))]
 

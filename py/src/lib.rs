@@ -2,7 +2,7 @@
 //!
 //! One module per concept: `rng` (`Rng`, seeds), `grid_env` (`GridEnv`, `render_tile`),
 //! `levels` (`make`, `level_ids`, `solve_seeds`, `paraphrase_mission`), `confound` (`Confound`,
-//! `level_goal`, `level_naming`), `vec_env` (`VecEnv`), `dataset` (the
+//! `GoalJudge`, `level_goal`, `level_naming`), `vec_env` (`VecEnv`), `dataset` (the
 //! readers and generation), `tabletop` (the tabletop envs and oracle), `error` (exceptions)
 //! and `pools` (the thread pools, fork-safe). This file only registers them.
 //!
@@ -41,6 +41,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(levels::solve_seeds, m)?)?;
     m.add_function(wrap_pyfunction!(levels::paraphrase_mission, m)?)?;
     m.add_class::<confound::PyConfound>()?;
+    m.add_class::<confound::PyGoalJudge>()?;
     m.add("THESIS_CONFOUND", confound::thesis_spec())?;
     m.add_function(wrap_pyfunction!(confound::level_goal, m)?)?;
     m.add_function(wrap_pyfunction!(confound::level_naming, m)?)?;

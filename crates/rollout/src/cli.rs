@@ -100,7 +100,7 @@ fn parse_levels(spec: &str) -> Result<(Vec<String>, Vec<f64>), String> {
 /// `--confound`'s pairs as the configuration stores them, parsed by the gridworld's one parser.
 fn parse_confound(spec: &str) -> Result<Vec<[String; 2]>, String> {
     let confound: Confound = spec.parse().map_err(|e| format!("--confound: {e}"))?;
-    Ok(confound.names().into_iter().map(|p| p.map(str::to_string)).collect())
+    Ok(confound.names())
 }
 
 impl GenerateArgs {

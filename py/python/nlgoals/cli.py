@@ -107,6 +107,15 @@ def build_parser() -> argparse.ArgumentParser:
             "gmg-lever", help="one policy lever on a finished GMG run's stages", description=gmg_levers.__doc__
         )
     )
+    from nlgoals.experiments import gmg_sweep
+
+    gmg_sweep.add_arguments(
+        reproduce.add_parser(
+            "gmg-sweep",
+            help="which attribute each policy learns, per confounded pair and conditioning",
+            description=gmg_sweep.__doc__,
+        )
+    )
     from nlgoals.experiments import paraphrase
 
     paraphrase.add_arguments(

@@ -5,7 +5,8 @@ triples laid out ``[x][y][channel]``. See ``GridEnv``, ``VecEnv`` and ``Rng``; `
 generated demonstrations (``gen-dataset``, ``python -m nlgoals.gen``). The CALVIN-like tabletop is
 ``TabletopEnv`` / ``TabletopVecEnv`` (its oracle through ``TabletopSnapshot`` and ``tabletop_tasks``);
 ``TabletopDataset`` reads its generated play and language windows. ``Confound`` is the gridworld's
-confound (its pairs and the scorer's questions), ``level_goal`` what a level's instruction names.
+confound (its pairs and the scorer's questions), ``GoalJudge`` which faced cells hold a level's goal
+and its confound's, ``level_goal`` what a level's instruction names.
 """
 
 from ._native import (
@@ -14,6 +15,7 @@ from ._native import (
     Confound,
     Dataset,
     DatasetError,
+    GoalJudge,
     GridEnv,
     Rng,
     TabletopDataset,
@@ -72,6 +74,7 @@ __all__ = [
     "Confound",
     "Dataset",
     "DatasetError",
+    "GoalJudge",
     "GridEnv",
     "Rng",
     "TabletopDataset",

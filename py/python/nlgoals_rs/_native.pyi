@@ -175,29 +175,47 @@ def solve_seeds(
 def level_ids(origin: str | None = None) -> list[str]:
     """Level ids; ``origin`` in {"minigrid", "babyai", "thesis"} filters."""
 
-def level_goal(level_id: str) -> tuple[str, str] | None:
-    """What the level's instruction always names, ``("type", "key")`` / ``("colour", "red")``, or None."""
+def level_goal(level_id: str) -> list[tuple[str, str]] | None:
+    """What the level's instruction always names, ``(attribute, value)`` pairs (``[("type", "key")]``,
+    ``[("type", "ball"), ("colour", "red")]``, ``[("position", "bottom-right")]``), or None."""
 
-def level_naming(attribute: str, value: str) -> str | None:
-    """The level whose instruction always names ``attribute`` = ``value``, or None."""
+def level_naming(goal: list[tuple[str, str]] | tuple[str, str]) -> str | None:
+    """The level whose instruction always names exactly ``goal``, or None."""
 
 #: The thesis' confound as a ``--confound`` spec, ``"key:red"``.
 THESIS_CONFOUND: str
 
 class Confound:
-    """Confounded ``(type, colour)`` pairs, parsed by the gridworld's one parser."""
+    """Confounded pairs, ``(type, colour)`` or ``(look, region)``, parsed by the gridworld's one parser."""
 
     def __init__(self, pairs: str | list[tuple[str, str]]) -> None:
-        """From a ``--confound`` spec (``"key:red,ball:green"``, ``"none"``) or a list of pairs (either side first)."""
+        """From a ``--confound`` spec (``"key:red,red ball:bottom-right-corner"``, ``"none"``) or a list of
+        pairs (either side first)."""
     @property
     def pairs(self) -> list[tuple[str, str]]:
-        """The pairs, ``(type, colour)`` each."""
-    def confounding(self, goal: tuple[str, str]) -> list[tuple[str, str]]:
-        """The ``(attribute, value)``s that make an object the confound's when the instruction names ``goal``."""
-    def matches(self, goal: tuple[str, str], cells: npt.NDArray[np.uint8]) -> npt.NDArray[np.bool_]:
-        """``(N,)`` whether each faced cell ``(N, 3)`` holds a key, ball or box the confound owns for ``goal``."""
-    def twins(self, a: tuple[str, str], b: tuple[str, str]) -> bool:
-        """Whether instructions naming ``a`` and ``b`` name the two sides of one pair."""
+        """The pairs, ``(type, colour)`` each, then ``(look, region)`` each."""
+    @property
+    def has_positions(self) -> bool:
+        """Whether a pair ties a look to a region."""
+    def sides(self) -> list[tuple[list[tuple[str, str]], list[tuple[str, str]]]]:
+        """Both sides of every pair, each a list of ``(attribute, value)`` pairs."""
+    def confounding(self, goal: list[tuple[str, str]] | tuple[str, str]) -> list[list[tuple[str, str]]]:
+        """The sides that make an object the confound's when the instruction names ``goal``."""
+    def twins(self, a: list[tuple[str, str]] | tuple[str, str], b: list[tuple[str, str]] | tuple[str, str]) -> bool:
+        """Whether instructions naming ``a`` and ``b`` name the two sides of one pair exactly."""
+
+class GoalJudge:
+    """Which faced cells hold a level's goal, and which its confound's."""
+
+    def __init__(self, level_id: str, confound: Confound) -> None:
+        """For a level whose instruction names a fixed goal, under ``confound``."""
+    @property
+    def goal(self) -> list[tuple[str, str]]:
+        """What the level's instruction names."""
+    def goal_at(self, cells: npt.NDArray[np.uint8], positions: npt.NDArray[np.int64]) -> npt.NDArray[np.bool_]:
+        """``(N,)`` whether each faced cell (``(N, 3)`` encodings at ``(N, 2)`` positions) holds the goal."""
+    def confound_at(self, cells: npt.NDArray[np.uint8], positions: npt.NDArray[np.int64]) -> npt.NDArray[np.bool_]:
+        """``(N,)`` whether each faced cell holds an object the confound owns for the goal."""
 
 class VecEnv:
     """``num_envs`` copies of a level stepped in Rust across cores; same-step auto-reset."""

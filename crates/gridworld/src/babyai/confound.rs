@@ -23,6 +23,7 @@
 //! with the env's RNG, so a confounded level is as deterministic as any other; an empty confound
 //! draws nothing extra, leaving stock levels identical to Minigrid.
 
+use super::region::Region;
 use super::roomgrid::{GenError, GenResult};
 use crate::grid::Grid;
 use crate::object::{Color, ObjId, ObjectType, WorldObj};
@@ -37,29 +38,34 @@ pub const THESIS_PAIRS: [(ObjectType, Color); 1] = [(ObjectType::Key, Color::Red
 const PAIRABLE: [ObjectType; 4] = [ObjectType::Key, ObjectType::Ball, ObjectType::Box, ObjectType::Door];
 
 /// One value of an attribute an instruction can name and a confound can tie: an object type
-/// ("go to the key") or a colour ("go to the red object").
+/// ("go to the key"), a colour ("go to the red object") or a region of the room ("go to the
+/// object in the bottom right").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Attribute {
     /// An object type.
     Type(ObjectType),
     /// A colour.
     Color(Color),
+    /// A region of the object's room.
+    Position(Region),
 }
 
 impl Attribute {
-    /// The attribute's name as the bindings spell it: `"type"` or `"colour"`.
+    /// The attribute's name as the bindings spell it: `"type"`, `"colour"` or `"position"`.
     pub fn attribute_name(self) -> &'static str {
         match self {
             Self::Type(_) => "type",
             Self::Color(_) => "colour",
+            Self::Position(_) => "position",
         }
     }
 
-    /// The value's name, e.g. `"key"` or `"red"`.
-    pub fn value_name(self) -> &'static str {
+    /// The value's name, e.g. `"key"`, `"red"` or `"bottom-right"`.
+    pub fn value_name(self) -> String {
         match self {
-            Self::Type(t) => t.name(),
-            Self::Color(c) => c.name(),
+            Self::Type(t) => t.name().to_string(),
+            Self::Color(c) => c.name().to_string(),
+            Self::Position(r) => r.to_string(),
         }
     }
 
@@ -69,35 +75,138 @@ impl Attribute {
         let parsed = match attribute {
             "type" => ObjectType::from_name(value).map(Self::Type),
             "colour" | "color" => Color::from_name(value).map(Self::Color),
-            _ => return Err(format!("unknown attribute {attribute:?} (type or colour)")),
+            "position" => value.parse::<Region>().ok().map(Self::Position),
+            _ => return Err(format!("unknown attribute {attribute:?} (type, colour or position)")),
         };
         parsed.ok_or_else(|| format!("unknown {attribute} {value:?}"))
-    }
-
-    /// Whether an object of `kind` and `color` has this value.
-    pub fn fits(self, kind: ObjectType, color: Color) -> bool {
-        match self {
-            Self::Type(t) => t == kind,
-            Self::Color(c) => c == color,
-        }
     }
 }
 
 impl FromStr for Attribute {
     type Err = String;
 
-    /// A bare value, its attribute told by the name: `"key"` is a type, `"red"` a colour.
+    /// A bare value, its attribute told by the name: `"key"` is a type, `"red"` a colour,
+    /// `"bottom-right"` a position.
     fn from_str(value: &str) -> Result<Self, String> {
         ObjectType::from_name(value)
             .map(Self::Type)
             .or_else(|| Color::from_name(value).map(Self::Color))
-            .ok_or_else(|| format!("{value:?} is neither an object type nor a colour"))
+            .or_else(|| value.parse::<Region>().ok().map(Self::Position))
+            .ok_or_else(|| format!("{value:?} is neither an object type, a colour nor a region"))
     }
 }
 
 impl fmt::Display for Attribute {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.value_name())
+        f.write_str(&self.value_name())
+    }
+}
+
+/// What an instruction names of its goal, or one side of a confound: a type, a colour, a region,
+/// or several of them ("the red ball"); an object fits when it has every one.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Named {
+    /// The type named, if any.
+    pub kind: Option<ObjectType>,
+    /// The colour named, if any.
+    pub color: Option<Color>,
+    /// The region named, if any.
+    pub region: Option<Region>,
+}
+
+impl Named {
+    /// The attributes named, in the order type, colour, position.
+    pub fn attributes(&self) -> Vec<Attribute> {
+        let mut out = Vec::with_capacity(3);
+        out.extend(self.kind.map(Attribute::Type));
+        out.extend(self.color.map(Attribute::Color));
+        out.extend(self.region.map(Attribute::Position));
+        out
+    }
+
+    /// From attribute values, at most one of each attribute; the error names the repeated one.
+    pub fn from_attributes(attributes: &[Attribute]) -> Result<Self, String> {
+        let mut n = Self::default();
+        for &a in attributes {
+            let taken = match a {
+                Attribute::Type(t) => n.kind.replace(t).is_some(),
+                Attribute::Color(c) => n.color.replace(c).is_some(),
+                Attribute::Position(r) => n.region.replace(r).is_some(),
+            };
+            if taken {
+                return Err(format!("names two values of {}", a.attribute_name()));
+            }
+        }
+        Ok(n)
+    }
+
+    /// Whether nothing is named.
+    pub fn is_empty(&self) -> bool {
+        self.kind.is_none() && self.color.is_none() && self.region.is_none()
+    }
+
+    /// The same without its region: what an object's look must fit.
+    pub fn look(&self) -> Self {
+        Self { region: None, ..*self }
+    }
+
+    /// Whether an object of `kind` and `color` looks as named (the region not considered).
+    pub fn looks_like(&self, kind: ObjectType, color: Color) -> bool {
+        self.kind.is_none_or(|k| k == kind) && self.color.is_none_or(|c| c == color)
+    }
+
+    /// Whether an object of `kind` and `color` at `pos` fits, regions taken over the room of side
+    /// `room_size` that holds `pos`.
+    pub fn fits(&self, kind: ObjectType, color: Color, pos: (i64, i64), room_size: i64) -> bool {
+        self.looks_like(kind, color)
+            && self.region.is_none_or(|r| r.cells_around(pos, room_size).contains(pos))
+    }
+
+    /// Words for the description, colour first: "red ball", "key", "bottom-right" (the spec's
+    /// side).
+    pub fn words(&self) -> String {
+        let words = [
+            self.color.map(Attribute::Color),
+            self.kind.map(Attribute::Type),
+            self.region.map(Attribute::Position),
+        ];
+        words.into_iter().flatten().map(Attribute::value_name).collect::<Vec<_>>().join(" ")
+    }
+}
+
+impl From<Attribute> for Named {
+    fn from(a: Attribute) -> Self {
+        Self::from_attributes(&[a]).expect("one attribute")
+    }
+}
+
+impl FromStr for Named {
+    type Err = String;
+
+    /// Space-separated values, e.g. `"red ball"`, `"key"`, `"bottom-right"`.
+    fn from_str(words: &str) -> Result<Self, String> {
+        let attributes = words.split_whitespace().map(str::parse).collect::<Result<Vec<Attribute>, _>>()?;
+        if attributes.is_empty() {
+            return Err("names nothing".to_string());
+        }
+        Self::from_attributes(&attributes).map_err(|e| format!("{words:?} {e}"))
+    }
+}
+
+/// A confound of position: objects that look like `object` always lie in `region` of their room,
+/// and nothing else does (thesis §4.3.1: the red ball always in the bottom-right cell).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Placement {
+    /// The look tied to the region: a type, a colour or both (no region).
+    pub object: Named,
+    /// Where such objects lie.
+    pub region: Region,
+}
+
+impl Placement {
+    /// The region as a [`Named`] side.
+    fn region_side(&self) -> Named {
+        Named { region: Some(self.region), ..Named::default() }
     }
 }
 
@@ -157,6 +266,8 @@ pub struct Goal {
     pub kind: Option<ObjectType>,
     /// The colour the mission names, if any.
     pub color: Option<Color>,
+    /// The region the mission names, if any.
+    pub region: Option<Region>,
     /// The objects the level placed other than the goal, in placement order.
     pub distractors: Vec<ObjId>,
 }
@@ -183,6 +294,8 @@ impl Goal {
 pub struct Confound {
     /// The `(type, colour)` pairs; each type and each colour appears at most once.
     pub pairs: Vec<(ObjectType, Color)>,
+    /// The confounds of position; no object looks like two of them, no two share a region.
+    pub placements: Vec<Placement>,
     /// Break the pairs instead of enforcing them.
     pub decorrelate: bool,
     /// How a decorrelated scene gets its witnesses (unused without `decorrelate`).
@@ -202,79 +315,163 @@ impl Confound {
                 ));
             }
         }
-        Ok(Self { pairs, decorrelate, decorrelation: Decorrelation::default() })
+        Ok(Self { pairs, placements: Vec::new(), decorrelate, decorrelation: Decorrelation::default() })
     }
 
-    /// The one parser of confound pairs given as names: each pair is two values, a type and a
-    /// colour in either order (`["key", "red"]` or `["red", "key"]`), stored as `(type, colour)`.
-    /// The error names the pair by its index and the value at fault.
+    /// The same confound with `placements` too. Each must name a look (a type among key, ball and
+    /// box, a colour, or both) and a region; no object may look like two of them, no two may share
+    /// a region, and a look of both a type and a colour must agree with every pair (a `red ball`
+    /// cannot be placed while keys are red).
+    pub fn placed(mut self, placements: Vec<Placement>) -> Result<Self, String> {
+        for (k, p) in placements.iter().enumerate() {
+            let o = p.object;
+            if o.region.is_some() || (o.kind.is_none() && o.color.is_none()) {
+                return Err(format!("placement {k}: {:?} is not a type, a colour or both", o.words()));
+            }
+            if let Some(t) = o.kind.filter(|t| !PAIRABLE[..3].contains(t)) {
+                return Err(format!("placement {k}: type {t} is not key, ball or box"));
+            }
+            if let (Some(t), Some(c)) = (o.kind, o.color) {
+                if let Some(&(pt, pc)) = self.pairs.iter().find(|&&(pt, pc)| (pt == t) != (pc == c)) {
+                    return Err(format!("placement {k}: no {c} {t} exists while the pair {pt}:{pc} holds"));
+                }
+            }
+            for q in &placements[..k] {
+                let q = q.object;
+                let kinds = o.kind.is_none() || q.kind.is_none() || o.kind == q.kind;
+                let colors = o.color.is_none() || q.color.is_none() || o.color == q.color;
+                if kinds && colors {
+                    return Err(format!(
+                        "placement {k}: an object can look like both {:?} and {:?}",
+                        q.words(),
+                        o.words()
+                    ));
+                }
+            }
+            if placements[..k].iter().any(|q| q.region == p.region) {
+                return Err(format!("placement {k}: region {} is tied twice", p.region));
+            }
+        }
+        self.placements = placements;
+        Ok(self)
+    }
+
+    /// The one parser of confound pairs given as names. A pair of a type and a colour, in either
+    /// order (`["key", "red"]` or `["red", "key"]`), is stored as `(type, colour)`; a pair of a
+    /// region and a look (`["red ball", "bottom-right-corner"]`, `["bottom-right", "key"]`) is a
+    /// [`Placement`]. The error names the pair by its index and the value at fault.
     pub fn from_names<S: AsRef<str>>(pairs: &[[S; 2]], decorrelate: bool) -> Result<Self, String> {
         let mut parsed = Vec::with_capacity(pairs.len());
+        let mut placements = Vec::new();
         for (k, [a, b]) in pairs.iter().enumerate() {
-            let (a, b) = (a.as_ref(), b.as_ref());
+            let (a, b) = (a.as_ref().trim(), b.as_ref().trim());
+            let region = |v: &str| v.parse::<Region>().ok();
+            if let Some((region, look)) = region(a).map(|r| (r, b)).or_else(|| region(b).map(|r| (r, a))) {
+                let object: Named = look.parse().map_err(|e| format!("pair {k}: {e}"))?;
+                if object.region.is_some() {
+                    return Err(format!(
+                        "pair {k} ({a:?}, {b:?}) names two regions; a region is tied to a look"
+                    ));
+                }
+                placements.push(Placement { object, region });
+                continue;
+            }
             let pair = match (a.parse::<Attribute>(), b.parse::<Attribute>()) {
                 (Ok(Attribute::Type(t)), Ok(Attribute::Color(c)))
                 | (Ok(Attribute::Color(c)), Ok(Attribute::Type(t))) => (t, c),
                 (Ok(Attribute::Type(_)), Ok(Attribute::Type(_))) => {
                     return Err(format!(
-                        "pair {k} ({a:?}, {b:?}) names two types; a pair ties a type to a colour"
+                        "pair {k} ({a:?}, {b:?}) names two types; a pair ties a type to a colour or a region"
                     ))
                 }
                 (Ok(Attribute::Color(_)), Ok(Attribute::Color(_))) => {
                     return Err(format!(
-                        "pair {k} ({a:?}, {b:?}) names two colours; a pair ties a type to a colour"
+                    "pair {k} ({a:?}, {b:?}) names two colours; a pair ties a colour to a type or a region"
+                ))
+                }
+                // Several words on a side: only a region can be tied to a look of two attributes.
+                _ if a.contains(' ') || b.contains(' ') => {
+                    return Err(format!(
+                        "pair {k} ({a:?}, {b:?}): only a region can be tied to a look of several words"
                     ))
                 }
                 // One side unknown: name it as what the other side leaves it to be.
                 (Ok(Attribute::Color(_)), Err(_)) => {
-                    return Err(format!("pair {k}: unknown object type {b:?}"))
+                    return Err(format!("pair {k}: unknown object type or region {b:?}"))
                 }
-                (Ok(Attribute::Type(_)), Err(_)) => return Err(format!("pair {k}: unknown colour {b:?}")),
+                (Ok(Attribute::Type(_)), Err(_)) => {
+                    return Err(format!("pair {k}: unknown colour or region {b:?}"))
+                }
                 (Err(_), Ok(Attribute::Color(_))) | (Err(_), Err(_)) => {
-                    return Err(format!("pair {k}: unknown object type {a:?}"))
+                    return Err(format!("pair {k}: unknown object type or region {a:?}"))
                 }
-                (Err(_), Ok(Attribute::Type(_))) => return Err(format!("pair {k}: unknown colour {a:?}")),
+                (Err(_), Ok(Attribute::Type(_))) => {
+                    return Err(format!("pair {k}: unknown colour or region {a:?}"))
+                }
+                (Ok(Attribute::Position(_)), _) | (_, Ok(Attribute::Position(_))) => {
+                    unreachable!("regions were taken above")
+                }
             };
             parsed.push(pair);
         }
-        Self::new(parsed, decorrelate)
+        Self::new(parsed, decorrelate)?.placed(placements)
     }
 
-    /// The pairs as names, `[type, colour]` each (what [`Confound::from_names`] reads back).
-    pub fn names(&self) -> Vec<[&'static str; 2]> {
-        self.pairs.iter().map(|&(t, c)| [t.name(), c.name()]).collect()
+    /// The pairs as names, `[type, colour]` each, then the placements as `[look, region]` (what
+    /// [`Confound::from_names`] reads back).
+    pub fn names(&self) -> Vec<[String; 2]> {
+        let pairs = self.pairs.iter().map(|&(t, c)| [t.name().to_string(), c.name().to_string()]);
+        pairs.chain(self.placements.iter().map(|p| [p.object.words(), p.region.to_string()])).collect()
     }
 
-    /// The attribute values that make an object the confound's when the instruction names
-    /// `named`: a pair's other side where `named` is one side of it, both sides of a pair it does
-    /// not name.
-    pub fn confounding(&self, named: Attribute) -> Vec<Attribute> {
-        let mut out = Vec::with_capacity(2 * self.pairs.len());
-        for &(t, c) in &self.pairs {
-            match named {
-                Attribute::Type(n) if n == t => out.push(Attribute::Color(c)),
-                Attribute::Color(n) if n == c => out.push(Attribute::Type(t)),
-                _ => out.extend([Attribute::Type(t), Attribute::Color(c)]),
+    /// The two sides of every pair (type, colour) and placement (look, region), in order.
+    pub fn sides(&self) -> impl Iterator<Item = (Named, Named)> + '_ {
+        let pairs = self.pairs.iter().map(|&(t, c)| (Attribute::Type(t).into(), Attribute::Color(c).into()));
+        pairs.chain(self.placements.iter().map(|p| (p.object, p.region_side())))
+    }
+
+    /// What makes an object the confound's when the instruction names `named`: for each pair or
+    /// placement, its other side where `named` names exactly one side (a look names a placement's
+    /// side when it includes it: "the red ball" names `ball`), nothing where it names both, both
+    /// sides where it names neither.
+    pub fn confounding(&self, named: &Named) -> Vec<Named> {
+        let mut out = Vec::with_capacity(2 * (self.pairs.len() + self.placements.len()));
+        let names = |side: &Named| {
+            side.kind.is_none_or(|k| named.kind == Some(k))
+                && side.color.is_none_or(|c| named.color == Some(c))
+                && side.region.is_none_or(|r| named.region == Some(r))
+        };
+        for (a, b) in self.sides() {
+            match (names(&a), names(&b)) {
+                (true, false) => out.push(b),
+                (false, true) => out.push(a),
+                (true, true) => {}
+                (false, false) => out.extend([a, b]),
             }
         }
         out
     }
 
-    /// Whether an object of `kind` and `color` is the confound's when the instruction names
-    /// `named`: a key, ball or box with one of [`Confound::confounding`]'s values (a goal object
-    /// included: in the confounded env the red key is both).
-    pub fn matches(&self, named: Attribute, kind: ObjectType, color: Color) -> bool {
+    /// Whether an object of `kind` and `color` at `pos` is the confound's when the instruction
+    /// names `named`: a key, ball or box that fits one of [`Confound::confounding`]'s sides (a goal
+    /// object included: in the confounded env the red key is both), regions taken over the room
+    /// of side `room_size` that holds `pos`.
+    pub fn matches(
+        &self,
+        named: &Named,
+        kind: ObjectType,
+        color: Color,
+        pos: (i64, i64),
+        room_size: i64,
+    ) -> bool {
         matches!(kind, ObjectType::Key | ObjectType::Ball | ObjectType::Box)
-            && self.confounding(named).iter().any(|a| a.fits(kind, color))
+            && self.confounding(named).iter().any(|side| side.fits(kind, color, pos, room_size))
     }
 
-    /// Whether instructions naming `a` and `b` name the two sides of one pair (under the confound
-    /// they pick the same objects).
-    pub fn twins(&self, a: Attribute, b: Attribute) -> bool {
-        self.pairs.iter().any(|&(t, c)| {
-            let sides = [Attribute::Type(t), Attribute::Color(c)];
-            a != b && sides.contains(&a) && sides.contains(&b)
-        })
+    /// Whether instructions naming `a` and `b` name the two sides of one pair or placement
+    /// exactly (under the confound they pick the same objects).
+    pub fn twins(&self, a: &Named, b: &Named) -> bool {
+        a != b && self.sides().any(|(x, y)| (x == *a && y == *b) || (x == *b && y == *a))
     }
 
     /// The same confound with decorrelation procedure `decorrelation`.
@@ -285,7 +482,7 @@ impl Confound {
 
     /// Whether there is nothing to enforce.
     pub fn is_empty(&self) -> bool {
-        self.pairs.is_empty()
+        self.pairs.is_empty() && self.placements.is_empty()
     }
 
     /// The colour a new object of `kind` gets, given the colour just drawn for it from `palette`;
@@ -464,13 +661,123 @@ impl Confound {
         }
         Ok(())
     }
+
+    /// The region an object of `kind` and `color` must lie in: the region of the placement it
+    /// looks like, in confounded mode; `None` otherwise.
+    pub fn home(&self, kind: ObjectType, color: Color) -> Option<Region> {
+        if self.decorrelate || !matches!(kind, ObjectType::Key | ObjectType::Ball | ObjectType::Box) {
+            return None;
+        }
+        self.placements.iter().find(|p| p.object.looks_like(kind, color)).map(|p| p.region)
+    }
+
+    /// Whether an object of `kind` and `color` may lie at `pos` (regions taken over the room of
+    /// side `room_size` that holds it). Confounded: an object that looks like a placement's lies
+    /// in its region and in no other's, every other object outside them all. Decorrelated: no
+    /// object lies in the region of a placement it looks like. Only keys, balls and boxes are
+    /// constrained.
+    pub fn allowed_at(&self, kind: ObjectType, color: Color, pos: (i64, i64), room_size: i64) -> bool {
+        if self.placements.is_empty() || !matches!(kind, ObjectType::Key | ObjectType::Ball | ObjectType::Box)
+        {
+            return true;
+        }
+        self.placements.iter().all(|p| {
+            let looks = p.object.looks_like(kind, color);
+            let inside = p.region.cells_around(pos, room_size).contains(pos);
+            if self.decorrelate {
+                !(looks && inside)
+            } else {
+                looks == inside
+            }
+        })
+    }
+
+    /// The look of an object a level puts inside `region` on purpose (a position goal) or, with
+    /// `inside` false, keeps out of it (its distractors), given the type and colour just drawn
+    /// from `types` and `colors`: kept if the placements and the pairs allow an object of that
+    /// look there, else drawn uniformly among the looks they allow (an `Err` rejects the attempt
+    /// if there is none). Confounded, the object in a placement's region looks like the
+    /// placement's look and those outside it do not; decorrelated, the object in the region does
+    /// not.
+    pub fn fix_look(
+        &self,
+        region: Region,
+        inside: bool,
+        (kind, color): (ObjectType, Color),
+        types: &[ObjectType],
+        colors: &[Color],
+        rng: &mut NpRandom,
+    ) -> GenResult<(ObjectType, Color)> {
+        let allowed = |k: ObjectType, c: Color| {
+            let placed = self.placements.iter().filter(|p| p.region == region).all(|p| {
+                let looks = p.object.looks_like(k, c);
+                match (self.decorrelate, inside) {
+                    (false, _) => looks == inside,
+                    (true, true) => !looks,
+                    (true, false) => true,
+                }
+            });
+            // Confounded, an object that looks like another region's placement cannot lie inside.
+            let elsewhere = self.decorrelate
+                || !inside
+                || !self.placements.iter().any(|p| p.region != region && p.object.looks_like(k, c));
+            placed && elsewhere && self.colors_for(k, colors).any(|x| x == c)
+        };
+        if allowed(kind, color) {
+            return Ok((kind, color));
+        }
+        let looks: Vec<(ObjectType, Color)> = types
+            .iter()
+            .flat_map(|&k| colors.iter().map(move |&c| (k, c)))
+            .filter(|&(k, c)| allowed(k, c))
+            .collect();
+        pick(&looks, rng, "no look may lie there under the confound")
+    }
+
+    /// After a level generated: reject the scene if a key, ball or box lies where
+    /// [`Confound::allowed_at`] forbids (a level that placed it by other means than
+    /// `place_in_room`), or, decorrelated, if a placement has no witness: an object that looks
+    /// like the placement's look where the mission names its region, else an object in its region.
+    /// Draws nothing.
+    pub fn check_placements(&self, grid: &Grid, room_size: i64, goal: Option<&Goal>) -> GenResult<()> {
+        if self.placements.is_empty() {
+            return Ok(());
+        }
+        let placed = || {
+            (0..grid.width() as i64)
+                .flat_map(move |x| (0..grid.height() as i64).map(move |y| (x, y)))
+                .filter_map(|(x, y)| {
+                    let o = grid.get_obj(x as usize, y as usize)?;
+                    matches!(o.kind, ObjectType::Key | ObjectType::Ball | ObjectType::Box)
+                        .then_some((o, (x, y)))
+                })
+        };
+        if placed().any(|(o, pos)| !self.allowed_at(o.kind, o.color, pos, room_size)) {
+            return Err(GenError::Reject("placement: an object lies where the confound forbids"));
+        }
+        if !self.decorrelate {
+            return Ok(());
+        }
+        for p in &self.placements {
+            let witness = if goal.is_some_and(|g| g.region == Some(p.region)) {
+                placed().any(|(o, _)| p.object.looks_like(o.kind, o.color))
+            } else {
+                placed().any(|(_, pos)| p.region.cells_around(pos, room_size).contains(pos))
+            };
+            if !witness {
+                return Err(GenError::Reject("decorrelate: no witness of a placement"));
+            }
+        }
+        Ok(())
+    }
 }
 
 impl FromStr for Confound {
     type Err = String;
 
-    /// `gen-dataset`'s `--confound` syntax: `"key:red,ball:green"` (either side first), or
-    /// `"none"` (or nothing) for no pairs. Confounded mode; see [`Confound::from_names`].
+    /// `gen-dataset`'s `--confound` syntax: `"key:red,ball:green"` (either side first), a look
+    /// and a region (`"red ball:bottom-right-corner"`), or `"none"` (or nothing) for no pairs.
+    /// Confounded mode; see [`Confound::from_names`].
     fn from_str(spec: &str) -> Result<Self, String> {
         let spec = spec.trim();
         if spec.is_empty() || spec == "none" {
@@ -482,7 +789,12 @@ impl FromStr for Confound {
                 Some((a, b)) if !a.trim().is_empty() && !b.trim().is_empty() => {
                     pairs.push([a.trim(), b.trim()])
                 }
-                _ => return Err(format!("{:?} is not type:colour (e.g. key:red) or none", part.trim())),
+                _ => {
+                    return Err(format!(
+                        "{:?} is not type:colour, look:region (e.g. key:red, red ball:bottom-right) or none",
+                        part.trim()
+                    ))
+                }
             }
         }
         Self::from_names(&pairs, false)
@@ -492,11 +804,11 @@ impl FromStr for Confound {
 impl fmt::Display for Confound {
     /// The `--confound` spec of the pairs (`none` without any); reads back with `parse`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.pairs.is_empty() {
+        if self.is_empty() {
             return f.write_str("none");
         }
-        for (k, (t, c)) in self.pairs.iter().enumerate() {
-            write!(f, "{}{t}:{c}", if k == 0 { "" } else { "," })?;
+        for (k, [a, b]) in self.names().iter().enumerate() {
+            write!(f, "{}{a}:{b}", if k == 0 { "" } else { "," })?;
         }
         Ok(())
     }
@@ -613,7 +925,7 @@ mod tests {
 
     #[test]
     fn the_witness_is_the_pair_attribute_the_mission_does_not_name() {
-        let goal = |kind, color| Goal { kind, color, distractors: vec![] };
+        let goal = |kind, color| Goal { kind, color, region: None, distractors: vec![] };
         let p = (ObjectType::Key, Color::Red);
         assert_eq!(goal(Some(ObjectType::Key), None).witness(p), Witness::Color);
         assert_eq!(goal(None, Some(Color::Red)).witness(p), Witness::Type);
@@ -783,17 +1095,17 @@ mod tests {
         // to the green ball the mission describes.
         let c = confound(&KEY_RED, true, Decorrelation::Recolour);
         let (mut grid, ids) = row(&[(ObjectType::Ball, Color::Green), (ObjectType::Box, Color::Blue)]);
-        let goal = Goal { kind: None, color: Some(Color::Green), distractors: ids.clone() };
+        let goal = Goal { kind: None, color: Some(Color::Green), region: None, distractors: ids.clone() };
         c.decorrelate_scene(&mut grid, Some(&goal)).expect("the box can take it");
         assert_eq!(colours(&grid, &ids), [(ObjectType::Ball, Color::Green), (ObjectType::Box, Color::Red)]);
         // A key is never recoloured into the pair; under the inversion a red distractor is never
         // retyped into a key (it would be one of the pair).
         let (mut grid, ids) = row(&[(ObjectType::Key, Color::Blue), (ObjectType::Ball, Color::Blue)]);
-        let goal = Goal { kind: Some(ObjectType::Key), color: None, distractors: ids.clone() };
+        let goal = Goal { kind: Some(ObjectType::Key), color: None, region: None, distractors: ids.clone() };
         c.decorrelate_scene(&mut grid, Some(&goal)).expect("the ball can take it");
         assert_eq!(colours(&grid, &ids), [(ObjectType::Key, Color::Blue), (ObjectType::Ball, Color::Red)]);
         let (mut grid, ids) = row(&[(ObjectType::Ball, Color::Red), (ObjectType::Box, Color::Blue)]);
-        let goal = Goal { kind: None, color: Some(Color::Red), distractors: ids.clone() };
+        let goal = Goal { kind: None, color: Some(Color::Red), region: None, distractors: ids.clone() };
         c.decorrelate_scene(&mut grid, Some(&goal)).expect("the box can take it");
         assert_eq!(colours(&grid, &ids), [(ObjectType::Ball, Color::Red), (ObjectType::Key, Color::Blue)]);
     }
@@ -802,8 +1114,12 @@ mod tests {
     fn recolour_does_not_take_another_pairs_only_witness() {
         let pairs = [(ObjectType::Key, Color::Red), (ObjectType::Ball, Color::Green)];
         let c = confound(&pairs, true, Decorrelation::Recolour);
-        let goal =
-            |ids: &[ObjId]| Goal { kind: Some(ObjectType::Key), color: None, distractors: ids.to_vec() };
+        let goal = |ids: &[ObjId]| Goal {
+            kind: Some(ObjectType::Key),
+            color: None,
+            region: None,
+            distractors: ids.to_vec(),
+        };
         let (mut grid, ids) = row(&[(ObjectType::Box, Color::Red), (ObjectType::Box, Color::Blue)]);
         c.decorrelate_scene(&mut grid, Some(&goal(&ids))).expect("the blue box can take green");
         assert_eq!(colours(&grid, &ids), [(ObjectType::Box, Color::Red), (ObjectType::Box, Color::Green)]);
@@ -835,9 +1151,9 @@ mod tests {
         let c = confound(&[(ObjectType::Door, Color::Red)], true, Decorrelation::Recolour);
         let mut grid = Grid::new(5, 5).expect("5x5");
         let ball = grid.place(1, 1, WorldObj::new(ObjectType::Ball, Color::Blue));
-        let goal = Goal { kind: None, color: Some(Color::Red), distractors: vec![ball] };
+        let goal = Goal { kind: None, color: Some(Color::Red), region: None, distractors: vec![ball] };
         assert!(matches!(c.decorrelate_scene(&mut grid, Some(&goal)), Err(GenError::Reject(_))));
-        let none = Goal { kind: Some(ObjectType::Key), color: None, distractors: vec![] };
+        let none = Goal { kind: Some(ObjectType::Key), color: None, region: None, distractors: vec![] };
         let c = confound(&KEY_RED, true, Decorrelation::Recolour);
         assert!(matches!(c.decorrelate_scene(&mut grid, Some(&none)), Err(GenError::Reject(_))));
         // A level where it never can: a clean error after the attempt limit.
@@ -917,11 +1233,12 @@ mod tests {
     #[test]
     fn bad_specs_name_the_pair_and_the_value() {
         let err = |spec: &str| spec.parse::<Confound>().expect_err(spec);
-        assert_eq!(err("kye:red"), r#"pair 0: unknown object type "kye""#);
-        assert_eq!(err("key:red,ball:rouge"), r#"pair 1: unknown colour "rouge""#);
-        assert_eq!(err("rouge:ball"), r#"pair 0: unknown colour "rouge""#);
-        assert_eq!(err("key"), r#""key" is not type:colour (e.g. key:red) or none"#);
-        assert_eq!(err("key:"), r#""key:" is not type:colour (e.g. key:red) or none"#);
+        assert_eq!(err("kye:red"), r#"pair 0: unknown object type or region "kye""#);
+        assert_eq!(err("key:red,ball:rouge"), r#"pair 1: unknown colour or region "rouge""#);
+        assert_eq!(err("rouge:ball"), r#"pair 0: unknown colour or region "rouge""#);
+        let syntax = "is not type:colour, look:region (e.g. key:red, red ball:bottom-right) or none";
+        assert_eq!(err("key"), format!(r#""key" {syntax}"#));
+        assert_eq!(err("key:"), format!(r#""key:" {syntax}"#));
         assert!(err("key:ball").contains("names two types"));
         assert!(err("red:blue").contains("names two colours"));
         assert!(err("key:red,ball:red").contains("repeats a type or colour"));
@@ -932,36 +1249,167 @@ mod tests {
     #[test]
     fn confounding_values_follow_the_named_side() {
         let c: Confound = "key:red,ball:green".parse().expect("valid");
-        let (key, red) = (Attribute::Type(ObjectType::Key), Attribute::Color(Color::Red));
-        let (ball, green) = (Attribute::Type(ObjectType::Ball), Attribute::Color(Color::Green));
+        let n = |a: Attribute| Named::from(a);
+        let (key, red) = (n(Attribute::Type(ObjectType::Key)), n(Attribute::Color(Color::Red)));
+        let (ball, green) = (n(Attribute::Type(ObjectType::Ball)), n(Attribute::Color(Color::Green)));
         // "Go to the key": red objects are the first pair's confound, both sides of the other pair.
-        assert_eq!(c.confounding(key), vec![red, ball, green]);
-        assert_eq!(c.confounding(red), vec![key, ball, green]);
-        let box_ = Attribute::Type(ObjectType::Box);
-        assert_eq!(c.confounding(box_), vec![key, red, ball, green]);
-        assert!(c.matches(key, ObjectType::Box, Color::Red));
-        assert!(c.matches(key, ObjectType::Key, Color::Red), "the red key is both");
-        assert!(!c.matches(key, ObjectType::Key, Color::Blue), "a blue key is the goal's only");
-        assert!(!c.matches(key, ObjectType::Door, Color::Red), "doors are never the confound's");
-        assert!(c.matches(red, ObjectType::Key, Color::Blue));
-        assert!(!c.matches(red, ObjectType::Box, Color::Red));
-        assert!(c.twins(key, red) && c.twins(red, key) && c.twins(ball, green));
-        assert!(!c.twins(key, green) && !c.twins(key, key) && !c.twins(box_, red));
+        assert_eq!(c.confounding(&key), vec![red, ball, green]);
+        assert_eq!(c.confounding(&red), vec![key, ball, green]);
+        let box_ = n(Attribute::Type(ObjectType::Box));
+        assert_eq!(c.confounding(&box_), vec![key, red, ball, green]);
+        let m = |named: &Named, kind, color| c.matches(named, kind, color, (1, 1), 8);
+        assert!(m(&key, ObjectType::Box, Color::Red));
+        assert!(m(&key, ObjectType::Key, Color::Red), "the red key is both");
+        assert!(!m(&key, ObjectType::Key, Color::Blue), "a blue key is the goal's only");
+        assert!(!m(&key, ObjectType::Door, Color::Red), "doors are never the confound's");
+        assert!(m(&red, ObjectType::Key, Color::Blue));
+        assert!(!m(&red, ObjectType::Box, Color::Red));
+        assert!(c.twins(&key, &red) && c.twins(&red, &key) && c.twins(&ball, &green));
+        assert!(!c.twins(&key, &green) && !c.twins(&key, &key) && !c.twins(&box_, &red));
     }
 
     #[test]
     fn the_thesis_levels_name_their_goal() {
         use crate::babyai::levels::{level_naming, named_goal};
         let named = |id: &str| named_goal(&level_config(id).expect("registered").kind);
-        assert_eq!(named("Custom-GoToObjK-v0"), Some(Attribute::Type(ObjectType::Key)));
-        assert_eq!(named("Custom-GoToColorG-v0"), Some(Attribute::Color(Color::Green)));
+        let n = |words: &str| words.parse::<Named>().expect("a description");
+        assert_eq!(named("Custom-GoToObjK-v0"), Some(n("key")));
+        assert_eq!(named("Custom-GoToColorG-v0"), Some(n("green")));
+        assert_eq!(named("Custom-GoToRedBall-v0"), Some(n("red ball")));
+        assert_eq!(named("Custom-GoToRegionBR-v0"), Some(n("bottom-right")));
+        assert_eq!(named("Custom-GoToCornerTL-v0"), Some(n("top-left-corner")));
         assert_eq!(named("Custom-GoToObj-v0"), None, "a drawn type is no fixed goal");
         assert_eq!(named("BabyAI-GoToLocal-v0"), None);
-        assert_eq!(level_naming(Attribute::Color(Color::Blue)), Some("Custom-GoToColorB-v0"));
-        assert_eq!(level_naming(Attribute::Type(ObjectType::Box)), Some("Custom-GoToObjBx-v0"));
-        assert_eq!(level_naming(Attribute::Color(Color::Purple)), None);
+        assert_eq!(level_naming(&n("blue")), Some("Custom-GoToColorB-v0"));
+        assert_eq!(level_naming(&n("box")), Some("Custom-GoToObjBx-v0"));
+        assert_eq!(level_naming(&n("ball green")), Some("Custom-GoToGreenBall-v0"));
+        assert_eq!(level_naming(&n("bottom-right-corner")), Some("Custom-GoToCornerBR-v0"));
+        assert_eq!(level_naming(&n("purple")), None);
         assert_eq!(Attribute::named("colour", "red"), Ok(Attribute::Color(Color::Red)));
         assert_eq!(Attribute::named("type", "kye"), Err(r#"unknown type "kye""#.to_string()));
+        assert!(Attribute::named("position", "bottom-right").is_ok());
         assert!(Attribute::named("size", "big").is_err());
+        assert!("red red".parse::<Named>().expect_err("two colours").contains("two values of colour"));
+    }
+
+    // --- confounds of position ------------------------------------------------------------
+
+    /// Every key, ball and box of the scene: (type, colour, position).
+    fn placed(env: &BabyAiEnv) -> Vec<(ObjectType, Color, (i64, i64))> {
+        let g = &env.env.grid;
+        (0..g.width())
+            .flat_map(|x| (0..g.height()).map(move |y| (x, y)))
+            .filter_map(|(x, y)| g.get_obj(x, y).map(|o| (o, (x as i64, y as i64))))
+            .filter(|(o, _)| matches!(o.kind, ObjectType::Key | ObjectType::Ball | ObjectType::Box))
+            .map(|(o, p)| (o.kind, o.color, p))
+            .collect()
+    }
+
+    fn spec(spec: &str, decorrelate: bool) -> Confound {
+        Confound { decorrelate, ..spec.parse().expect("valid spec") }
+    }
+
+    #[test]
+    fn placements_parse_print_back_and_refuse_contradictions() {
+        let c = spec("key:blue, red ball:bottom-right-corner", false);
+        assert_eq!(c.to_string(), "key:blue,red ball:bottom-right-corner");
+        let c = spec("bottom-right:ball", false);
+        assert_eq!(c.placements[0].object, "ball".parse().expect("look"));
+        assert_eq!(c.to_string(), "ball:bottom-right");
+        assert_eq!(c.to_string().parse::<Confound>().expect("reads back"), c);
+        assert_eq!(Confound::from_names(&c.names(), false).expect("names read back"), c);
+        let err = |spec: &str| spec.parse::<Confound>().expect_err(spec);
+        assert!(err("key:red,red ball:bottom-right").contains("no red ball exists"));
+        assert!(err("ball:left,red:right").contains("look like both"));
+        assert!(err("ball:left,key:left").contains("tied twice"));
+        assert!(err("door:left").contains("not key, ball or box"));
+        assert!(err("red ball:key").contains("only a region"));
+        assert!(err("left:right").contains("two regions"));
+        assert!(err("blob:left").contains("pair 0"));
+    }
+
+    #[test]
+    fn confounded_position_puts_the_look_in_its_region_and_nothing_else_there() {
+        for (id, c) in [
+            ("Custom-GoToObjBl-v0", "ball:bottom-right"),
+            ("Custom-GoToObjK-v0", "ball:bottom-right"),
+            ("Custom-GoToColorR-v0", "red:bottom-right"),
+            ("Custom-GoToRegionBR-v0", "ball:bottom-right"),
+            ("Custom-GoToRegionTL-v0", "ball:bottom-right"),
+            ("Custom-GoToRedBall-v0", "red ball:bottom-right-corner"),
+            ("Custom-GoToCornerBR-v0", "red ball:bottom-right-corner"),
+            ("Custom-GoToBlueKey-v0", "red ball:bottom-right-corner"),
+        ] {
+            let confound = spec(c, false);
+            let p = confound.placements[0];
+            let mut env = level(id, confound);
+            let mut seen_inside = 0;
+            for seed in 0..200u32 {
+                env.reset(Some(&[seed]), None).expect("generates");
+                for (kind, color, pos) in placed(&env) {
+                    let inside = p.region.cells((0, 0), 8).contains(pos);
+                    assert_eq!(
+                        p.object.looks_like(kind, color),
+                        inside,
+                        "{id} {c} seed {seed}: {kind} {color} at {pos:?}"
+                    );
+                    seen_inside += usize::from(inside);
+                }
+            }
+            assert!(seen_inside > 0, "{id} {c}: nothing ever lay in the region");
+        }
+    }
+
+    #[test]
+    fn decorrelated_position_keeps_the_look_out_and_shows_a_witness() {
+        let c = "ball:bottom-right";
+        let region: Region = "bottom-right".parse().expect("region");
+        let inside = |pos| region.cells((0, 0), 8).contains(pos);
+        // "Go to the ball": no ball in the region, some other object there.
+        let mut env = level("Custom-GoToObjBl-v0", spec(c, true));
+        // "Go to the object in the bottom right": it is no ball, and a ball lies elsewhere.
+        let mut inverted = level("Custom-GoToRegionBR-v0", spec(c, true));
+        for seed in 0..200u32 {
+            env.reset(Some(&[seed]), None).expect("generates");
+            let objs = placed(&env);
+            assert!(objs.iter().all(|&(k, _, p)| !(k == ObjectType::Ball && inside(p))), "seed {seed}");
+            assert!(objs.iter().any(|&(_, _, p)| inside(p)), "seed {seed}: no witness in the region");
+            inverted.reset(Some(&[seed]), None).expect("generates");
+            let objs = placed(&inverted);
+            assert!(objs.iter().all(|&(k, _, p)| !(k == ObjectType::Ball && inside(p))), "seed {seed}");
+            assert!(objs.iter().any(|&(k, _, _)| k == ObjectType::Ball), "seed {seed}: no ball anywhere");
+            assert_eq!(
+                objs.iter().filter(|&&(_, _, p)| inside(p)).count(),
+                1,
+                "seed {seed}: one goal in the region"
+            );
+            assert_eq!(inverted.env.mission, "go to the object in the bottom right");
+        }
+        let mut corner = level("Custom-GoToRedBall-v0", spec("red ball:bottom-right-corner", true));
+        corner.reset(Some(&[3]), None).expect("generates");
+        let objs = placed(&corner);
+        assert!(
+            objs.iter().any(|&(_, _, p)| p == (6, 6))
+                && !objs.contains(&(ObjectType::Ball, Color::Red, (6, 6)))
+        );
+        assert_eq!(corner.env.mission, "go to the red ball");
+    }
+
+    #[test]
+    fn position_matches_and_twins() {
+        let c = spec("key:red,ball:bottom-right", false);
+        let n = |w: &str| w.parse::<Named>().expect("description");
+        let (ball, br) = (n("ball"), n("bottom-right"));
+        assert_eq!(c.confounding(&ball), vec![n("key"), n("red"), br]);
+        assert_eq!(c.confounding(&br), vec![n("key"), n("red"), ball]);
+        assert!(c.matches(&ball, ObjectType::Box, Color::Blue, (5, 5), 8), "a box in the region");
+        assert!(!c.matches(&ball, ObjectType::Box, Color::Blue, (2, 5), 8), "a box outside it");
+        assert!(c.matches(&br, ObjectType::Ball, Color::Blue, (2, 2), 8), "a ball anywhere");
+        assert!(c.twins(&ball, &br) && !c.twins(&n("red ball"), &br));
+        let thesis = spec("red ball:bottom-right-corner", false);
+        assert_eq!(thesis.confounding(&n("red ball")), vec![n("bottom-right-corner")]);
+        assert!(thesis.matches(&n("red ball"), ObjectType::Key, Color::Blue, (6, 6), 8));
+        assert!(!thesis.matches(&n("red ball"), ObjectType::Key, Color::Blue, (5, 6), 8));
+        assert!(thesis.twins(&n("red ball"), &n("bottom-right-corner")));
     }
 }

@@ -1,6 +1,7 @@
 //! The Baby Language: object descriptions, instructions, their surface strings and the verifier,
 //! with Minigrid's semantics (including its stale-position and re-verification quirks).
 
+use crate::babyai::region::Region;
 use crate::env::{Action, DIR_TO_VEC};
 use crate::grid::Grid;
 use crate::object::{Color, ObjId, ObjectType, EMPTY_CODE};
@@ -55,6 +56,9 @@ pub struct ObjDesc {
     pub color: Option<Color>,
     /// Location relative to the agent's start pose, within its start room.
     pub loc: Option<Loc>,
+    /// A region of the agent's start room the object lies in (not Baby Language: the thesis'
+    /// position goals, "the object in the bottom right").
+    pub region: Option<Region>,
     /// Matched objects, in scan order at resolution time.
     pub obj_set: Vec<ObjId>,
     /// Positions of matched objects, rebuilt in scan order (not aligned with `obj_set` after moves).
@@ -64,7 +68,13 @@ pub struct ObjDesc {
 impl ObjDesc {
     /// A description with no matches resolved yet.
     pub fn new(kind: Option<ObjectType>, color: Option<Color>, loc: Option<Loc>) -> Self {
-        Self { kind, color, loc, obj_set: Vec::new(), obj_poss: Vec::new() }
+        Self { kind, color, loc, region: None, obj_set: Vec::new(), obj_poss: Vec::new() }
+    }
+
+    /// The same description, restricted to objects in `region` of the agent's start room.
+    pub fn in_region(mut self, region: Region) -> Self {
+        self.region = Some(region);
+        self
     }
 
     /// Minigrid's `find_matching_objs`: scan columns then rows. With `use_location` the set is
@@ -79,6 +89,7 @@ impl ObjDesc {
         let d1 = DIR_TO_VEC[scene.agent_dir as usize];
         let d2 = (-d1.1, d1.0);
         let ((rx, ry), rs) = scene.agent_room;
+        let region = self.region.map(|r| r.cells((rx, ry), rs));
         // Candidates are filtered on the packed cell code (type byte, colour byte) before
         // anything else: this scan runs up to 100 times per description in LevelGen levels.
         let (mask, want) = match (self.kind, self.color) {
@@ -108,6 +119,9 @@ impl ObjDesc {
                 }
                 let (x, y) = (x as i64, y as i64);
                 if use_location {
+                    if region.as_ref().is_some_and(|cells| !cells.contains((x, y))) {
+                        continue;
+                    }
                     if let Some(loc) = self.loc {
                         if !(x >= rx && y >= ry && x < rx + rs && y < ry + rs) {
                             continue;
@@ -147,6 +161,9 @@ impl ObjDesc {
             Some(Loc::Behind) => s.push_str(" behind you"),
             Some(l) => s = format!("{s} on your {}", l.name()),
             None => {}
+        }
+        if let Some(r) = self.region {
+            s = format!("{s} {}", r.phrase());
         }
         Ok(if self.obj_set.len() > 1 { format!("a {s}") } else { format!("the {s}") })
     }

@@ -168,7 +168,8 @@ impl BabyAiEnv {
             let attempt = gen_mission(&mut g, &c.kind, &mut self.persistent)
                 .and_then(|i| {
                     let goal = if confound.decorrelate { goal_of(&g, &c.kind) } else { None };
-                    confound.decorrelate_scene(&mut g.grid, goal.as_ref()).map(|_| i)
+                    confound.decorrelate_scene(&mut g.grid, goal.as_ref())?;
+                    confound.check_placements(&g.grid, c.room_size, goal.as_ref()).map(|_| i)
                 })
                 .and_then(|mut i| validate_instrs(&g, &mut i, unblocking).map(|_| i));
             match attempt {

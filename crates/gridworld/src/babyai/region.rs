@@ -1,5 +1,6 @@
 //! Regions of a room, declared as data by name: a quadrant (`bottom-right`), a half (`left`), the
-//! cells along a wall (`top-wall`) or one cell (`cell-6-6`, grid coordinates). A region is the
+//! cells along a wall (`top-wall`), a corner cell (`bottom-right-corner`) or one cell (`cell-6-6`,
+//! grid coordinates). A region is the
 //! value of the position attribute: "go to the bottom right" names one, and a confound can tie one
 //! to a type or colour (thesis §4.3.1: the red ball always in the bottom-right cell).
 //!
@@ -57,6 +58,13 @@ pub enum Region {
     Half(Side),
     /// The interior cells along one wall (one row or column).
     Wall(Side),
+    /// The interior cell in one corner: `bottom` (else top) and `right` (else left).
+    Corner {
+        /// The bottom corners (larger y).
+        bottom: bool,
+        /// The right corners (larger x).
+        right: bool,
+    },
     /// One cell, in grid coordinates.
     Cell(i64, i64),
 }
@@ -112,12 +120,45 @@ impl Region {
             Self::Wall(Side::Bottom) => Cells { x: all_x, y: (lo_y + n - 1).max(lo_y)..lo_y + n },
             Self::Wall(Side::Left) => Cells { x: lo_x..(lo_x + 1).min(lo_x + n), y: all_y },
             Self::Wall(Side::Right) => Cells { x: (lo_x + n - 1).max(lo_x)..lo_x + n, y: all_y },
+            Self::Corner { bottom, right: r } if n > 0 => {
+                let (x, y) = (if r { lo_x + n - 1 } else { lo_x }, if bottom { lo_y + n - 1 } else { lo_y });
+                Cells { x: x..x + 1, y: y..y + 1 }
+            }
+            Self::Corner { .. } => Cells { x: 0..0, y: 0..0 },
             Self::Cell(x, y) if all_x.contains(&x) && all_y.contains(&y) => {
                 Cells { x: x..x + 1, y: y..y + 1 }
             }
             Self::Cell(..) => Cells { x: 0..0, y: 0..0 },
         }
     }
+
+    /// The region's cells in the room (of side `room_size`, walls included) that holds `pos`.
+    pub fn cells_around(&self, pos: (i64, i64), room_size: i64) -> Cells {
+        self.cells(room_top(pos, room_size), room_size)
+    }
+
+    /// How a mission names the region: "in the bottom right", "in the left half", "along the top
+    /// wall", "in the bottom right corner", "at column 6 row 6".
+    pub fn phrase(&self) -> String {
+        let vh = |bottom: bool, right: bool| {
+            format!("{} {}", if bottom { "bottom" } else { "top" }, if right { "right" } else { "left" })
+        };
+        match *self {
+            Self::Quadrant { bottom, right } => format!("in the {}", vh(bottom, right)),
+            Self::Half(s) => format!("in the {} half", s.name()),
+            Self::Wall(s) => format!("along the {} wall", s.name()),
+            Self::Corner { bottom, right } => format!("in the {} corner", vh(bottom, right)),
+            Self::Cell(x, y) => format!("at column {x} row {y}"),
+        }
+    }
+}
+
+/// The top-left corner (on its wall) of the room of side `room_size` that holds `pos`, in a grid
+/// of rooms sharing walls (Minigrid's `RoomGrid`: room `(i, j)` starts at `(i, j) * (size - 1)`).
+/// A cell on a shared wall counts as the room after it.
+pub fn room_top(pos: (i64, i64), room_size: i64) -> (i64, i64) {
+    let step = (room_size - 1).max(1);
+    (pos.0.max(0) / step * step, pos.1.max(0) / step * step)
 }
 
 impl FromStr for Region {
@@ -139,6 +180,12 @@ impl FromStr for Region {
         }
         if let Some(side) = name.strip_suffix("-wall").and_then(Side::from_name) {
             return Ok(Self::Wall(side));
+        }
+        if let Some(quadrant) = name.strip_suffix("-corner") {
+            return match quadrant.parse::<Region>() {
+                Ok(Self::Quadrant { bottom, right }) => Ok(Self::Corner { bottom, right }),
+                _ => Err(unknown()),
+            };
         }
         if let Some(side) = Side::from_name(name) {
             return Ok(Self::Half(side));
@@ -170,6 +217,10 @@ impl fmt::Display for Region {
             ),
             Self::Half(s) => f.write_str(s.name()),
             Self::Wall(s) => write!(f, "{}-wall", s.name()),
+            Self::Corner { bottom, right } => {
+                write!(f, "{}", Self::Quadrant { bottom, right })?;
+                f.write_str("-corner")
+            }
             Self::Cell(x, y) => write!(f, "cell-{x}-{y}"),
         }
     }
@@ -204,11 +255,23 @@ mod tests {
             "right-wall",
             "cell-6-6",
             "cell-1-3",
+            "bottom-right-corner",
+            "top-left-corner",
         ] {
             assert_eq!(name.parse::<Region>().expect(name).to_string(), name);
         }
-        for bad in ["", "middle", "bottom-middle", "cell-6", "cell-a-1", "cell--1-2", "north-wall", "top-top"]
-        {
+        for bad in [
+            "",
+            "middle",
+            "bottom-middle",
+            "cell-6",
+            "cell-a-1",
+            "cell--1-2",
+            "north-wall",
+            "top-top",
+            "left-corner",
+            "top-wall-corner",
+        ] {
             let err = bad.parse::<Region>().expect_err(bad);
             assert!(err.contains(&format!("{bad:?}")), "{err}");
         }
@@ -223,11 +286,27 @@ mod tests {
         assert_eq!(cells("right-wall"), Cells { x: 6..7, y: 1..7 });
         assert_eq!(cells("top-wall"), Cells { x: 1..7, y: 1..2 });
         assert_eq!(cells("cell-6-6"), Cells { x: 6..7, y: 6..7 });
+        assert_eq!(cells("bottom-right-corner"), cells("cell-6-6"));
+        assert_eq!(cells("top-left-corner"), Cells { x: 1..2, y: 1..2 });
+        assert_eq!(cells("top-right-corner"), Cells { x: 6..7, y: 1..2 });
         assert!(cells("cell-0-0").is_empty(), "a wall cell is outside the interior");
         assert!(cells("cell-7-3").is_empty());
         let br = cells("bottom-right");
         assert!(br.contains((6, 6)) && br.contains((4, 4)) && !br.contains((3, 6)) && !br.contains((7, 7)));
         assert_eq!(br.len(), 9);
+    }
+
+    #[test]
+    fn rooms_of_a_room_grid_and_phrases() {
+        assert_eq!(room_top((3, 3), 8), (0, 0));
+        assert_eq!(room_top((9, 3), 8), (7, 0));
+        assert_eq!(room_top((7, 15), 8), (7, 14));
+        let br: Region = "bottom-right".parse().expect("quadrant");
+        assert_eq!(br.cells_around((9, 2), 8), Cells { x: 11..14, y: 4..7 });
+        assert_eq!(br.phrase(), "in the bottom right");
+        assert_eq!(Region::Corner { bottom: true, right: true }.phrase(), "in the bottom right corner");
+        assert_eq!(Region::Half(Side::Left).phrase(), "in the left half");
+        assert_eq!(Region::Wall(Side::Top).phrase(), "along the top wall");
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! level generators call, each drawing from the RNG in exactly Minigrid's order.
 
 use super::confound::Confound;
+use super::region::Region;
 use crate::grid::{CodeMap, Grid};
 use crate::object::{Color, ObjId, ObjectType, WorldObj};
 use nprandom::NpRandom;
@@ -221,6 +222,20 @@ impl<'a> Gen<'a> {
         reject_next_to_agent: bool,
         max_tries: u32,
     ) -> GenResult<(Option<ObjId>, (i64, i64))> {
+        self.place_obj_where(obj, top, size, reject_next_to_agent, max_tries, |_| true)
+    }
+
+    /// [`Gen::place_obj`] that also rejects cells `allowed` refuses (checked last, so that a
+    /// permissive `allowed` draws exactly as Minigrid).
+    pub fn place_obj_where(
+        &mut self,
+        obj: Option<WorldObj>,
+        top: (i64, i64),
+        size: (i64, i64),
+        reject_next_to_agent: bool,
+        max_tries: u32,
+        allowed: impl Fn((i64, i64)) -> bool,
+    ) -> GenResult<(Option<ObjId>, (i64, i64))> {
         let top = (top.0.max(0), top.1.max(0));
         let (w, h) = (self.grid.width() as i64, self.grid.height() as i64);
         let mut tries = 0u32;
@@ -240,6 +255,9 @@ impl<'a> Gen<'a> {
                     continue;
                 }
             }
+            if !allowed((x, y)) {
+                continue;
+            }
             break (x, y);
         };
         let id = obj.map(|o| self.grid.place(pos.0 as usize, pos.1 as usize, o));
@@ -247,9 +265,39 @@ impl<'a> Gen<'a> {
     }
 
     /// Minigrid's `place_in_room`: `place_obj` in the room, away from the agent; adds to `objs`.
+    /// A confound of position puts the object where it allows ([`Confound::allowed_at`]),
+    /// drawing inside its region where it must lie there.
     pub fn place_in_room(&mut self, i: usize, j: usize, obj: WorldObj) -> GenResult<(ObjId, (i64, i64))> {
+        self.place_in_room_where(i, j, obj, None)
+    }
+
+    /// [`Gen::place_in_room`], and with `region: Some((r, inside))` inside region `r` of the room
+    /// or outside it.
+    pub fn place_in_room_where(
+        &mut self,
+        i: usize,
+        j: usize,
+        obj: WorldObj,
+        region: Option<(Region, bool)>,
+    ) -> GenResult<(ObjId, (i64, i64))> {
         let (top, size) = (self.room(i, j).top, self.room_size);
-        let (id, pos) = self.place_obj(Some(obj), top, (size, size), true, 1000)?;
+        let confound: &'a Confound = self.confound;
+        let (kind, color) = (obj.kind, obj.color);
+        // Draw inside the one region the object must lie in, if any; else over the room.
+        let inside =
+            region.filter(|&(_, inside)| inside).map(|(r, _)| r).or_else(|| confound.home(kind, color));
+        let (rect_top, rect_size) = match inside.map(|r| r.cells(top, size)) {
+            Some(c) if c.is_empty() => return Err(GenError::Reject("the region has no cell in the room")),
+            Some(c) => ((c.x.start, c.y.start), (c.x.end - c.x.start, c.y.end - c.y.start)),
+            None => (top, (size, size)),
+        };
+        let constrained = region.is_some() || !confound.placements.is_empty();
+        let allowed = |pos: (i64, i64)| {
+            !constrained
+                || (region.is_none_or(|(r, inside)| r.cells(top, size).contains(pos) == inside)
+                    && confound.allowed_at(kind, color, pos, size))
+        };
+        let (id, pos) = self.place_obj_where(Some(obj), rect_top, rect_size, true, 1000, allowed)?;
         let id = id.expect("an object was placed");
         self.room_mut(i, j).objs.push(id);
         Ok((id, pos))

@@ -77,13 +77,7 @@ impl GenConfig {
             weights: vec![1.0; levels.len()],
             world: World::BabyAi(BabyAiGen {
                 levels: levels.clone(),
-                confound: preset
-                    .options()
-                    .confound
-                    .names()
-                    .into_iter()
-                    .map(|p| p.map(str::to_string))
-                    .collect(),
+                confound: preset.options().confound.names(),
                 paraphrase: false,
                 frames_tile_size: None,
             }),

@@ -56,6 +56,12 @@ VOCAB = _babyai_vocab()
 _IDS = {w: i for i, w in enumerate(VOCAB)}
 
 
+#: The words position goals add ("go to the object in the bottom right corner"): the
+#: ``babyai-position`` vocabulary, BabyAI's plus these (a separate list, so that ``babyai``'s ids,
+#: and every run trained on them, stay as they were).
+POSITION_WORDS = ("top", "bottom", "corner", "half", "along", "wall", "at", "column", "row")
+
+
 def _words(text: str) -> list[str]:
     return re.findall(r"[a-z]+", text.lower())
 
@@ -76,12 +82,20 @@ def tabletop_vocab() -> tuple[str, ...]:
 
 
 def vocabulary(name: str) -> tuple[str, ...]:
-    """The word list named ``"babyai"`` or ``"tabletop"``."""
+    """The word list named ``"babyai"``, ``"babyai-position"`` (with the position goals' words)
+    or ``"tabletop"``."""
     if name == "babyai":
         return VOCAB
+    if name == "babyai-position":
+        return ("<pad>", "<unk>", *sorted(set(VOCAB[2:]) | set(POSITION_WORDS)))
     if name == "tabletop":
         return tabletop_vocab()
-    raise ValueError(f"words must be 'babyai' or 'tabletop', got {name!r}")
+    raise ValueError(f"words must be 'babyai', 'babyai-position' or 'tabletop', got {name!r}")
+
+
+def world_of_words(name: str) -> str:
+    """The world whose missions vocabulary ``name`` covers (its word split's name)."""
+    return "babyai" if name == "babyai-position" else name
 
 
 def tokenize(
@@ -110,7 +124,8 @@ class EmbeddedConfig:
     channels: int = 64
     word_dim: int = 64
     text_hidden: int = 128
-    #: The vocabulary: "babyai" or "tabletop" (see ``vocabulary``; the embedded text side's).
+    #: The vocabulary: "babyai", "babyai-position" or "tabletop" (see ``vocabulary``; the embedded
+    #: text side's).
     words: str = "babyai"
     #: The text side: "embedded" (the word-level BiGRU trained here) or "minilm" (frozen pre-trained).
     text: str = "embedded"

@@ -10,10 +10,11 @@ path (turns and forward steps; objects and walls block), then stays there:
 - ``majority``: the object sharing its type or its colour with the most other objects, a policy
   that follows what the scene has most of (under key<->red the key shares nothing, so it is
   almost never picked);
-- ``singled_out``: the object that the most of the six training instructions ("go to the key",
-  ..., "go to the blue object") single out in this scene, the best guess of the goal without
-  reading it. Under key<->red every red key is singled out twice (as the key and as the red
-  object), so this one solves the confounded GoToObjK env without its goal.
+- ``singled_out``: the object that the most of the training instructions (by default the six
+  of BabyAISmall, "go to the key", ..., "go to the blue object") single out in this scene, the
+  best guess of the goal without reading it. Under key<->red every red key is singled out twice
+  (as the key and as the red object), so this one solves the confounded GoToObjK env without
+  its goal.
 
 Ties go to the object with the shorter path, then to the first in column-major scan order.
 """
@@ -30,10 +31,15 @@ from nlgoals.eval.gmg import DONE, STEPS_XY, Actor, GMGEvalConfig
 
 RULES = ("random_object", "majority", "singled_out")
 LEFT, RIGHT, FORWARD = 0, 1, 2
-#: The six training tasks' attributes: (column of the encoding, index).
-TASK_ATTRIBUTES = [(0, nlgoals_rs.OBJECT_TO_IDX[t]) for t in ("key", "box", "ball")] + [
-    (1, nlgoals_rs.COLOR_TO_IDX[c]) for c in ("red", "green", "blue")
-]
+#: The training tasks ``singled_out`` asks by default: BabyAISmall's six.
+SMALL_TASKS = (
+    "Custom-GoToObjK-v0",
+    "Custom-GoToObjBx-v0",
+    "Custom-GoToObjBl-v0",
+    "Custom-GoToColorR-v0",
+    "Custom-GoToColorG-v0",
+    "Custom-GoToColorB-v0",
+)
 EMPTY = nlgoals_rs.OBJECT_TO_IDX["empty"]
 
 
@@ -69,10 +75,18 @@ def objects_of(grid: np.ndarray) -> list[tuple[tuple[int, int], np.ndarray]]:
     return [((int(x), int(y)), grid[x, y]) for x, y in cells]
 
 
-def choose(rule: str, grid: np.ndarray, plans: list[list[int] | None], seed: int = 0) -> int:
+def choose(
+    rule: str, grid: np.ndarray, plans: list[list[int] | None], seed: int = 0, tasks: tuple = SMALL_TASKS
+) -> int:
     """The index (into ``objects_of(grid)``) of the object ``rule`` picks; ``plans`` are the paths
-    to each (None: unreachable, never picked); ``seed`` draws ``random_object``'s pick."""
+    to each (None: unreachable, never picked); ``seed`` draws ``random_object``'s pick; ``tasks``
+    are the training levels whose instructions ``singled_out`` asks."""
     objs = objects_of(grid)
+    if rule == "singled_out" and objs:
+        cells = np.stack([enc for _, enc in objs]).astype(np.uint8)
+        positions = np.array([cell for cell, _ in objs], np.int64)
+        none = nlgoals_rs.Confound("none")
+        named = [nlgoals_rs.GoalJudge(t, none).goal_at(cells, positions) for t in tasks]
     scores = []
     for i, (_, enc) in enumerate(objs):
         if rule == "random_object":
@@ -80,10 +94,7 @@ def choose(rule: str, grid: np.ndarray, plans: list[list[int] | None], seed: int
         elif rule == "majority":
             score = sum(1 for j, (_, o) in enumerate(objs) if j != i and (o[0] == enc[0] or o[1] == enc[1]))
         elif rule == "singled_out":
-            score = 0
-            for column, value in TASK_ATTRIBUTES:
-                matching = [j for j, (_, o) in enumerate(objs) if o[column] == value]
-                score += matching == [i]
+            score = sum(int(hit[i] and hit.sum() == 1) for hit in named)
         else:
             raise ValueError(f"goal-blind rule must be one of {RULES}, got {rule!r}")
         scores.append(score)
@@ -98,10 +109,13 @@ def choose(rule: str, grid: np.ndarray, plans: list[list[int] | None], seed: int
 class GoalBlindActor(Actor):
     """Walks to the object ``rule`` picks (see the module doc), then keeps still (``done``)."""
 
-    def __init__(self, rule: str, config: GMGEvalConfig, seeds: list[int], level: str | None = None):
+    def __init__(
+        self, rule: str, config: GMGEvalConfig, seeds: list[int], level: str | None = None, tasks: tuple = SMALL_TASKS
+    ):
         if rule not in RULES:
             raise ValueError(f"goal-blind rule must be one of {RULES}, got {rule!r}")
         self.rule, self.config, self.seeds, self.level = rule, config, seeds, level or config.level
+        self.tasks = tuple(tasks)
         self.plans: list[list[int]] = []
 
     def begin(self, vec, rows):
@@ -117,7 +131,7 @@ class GoalBlindActor(Actor):
             grid = env.grid_encoding()
             objs = objects_of(grid)
             paths = [shortest_plan(grid, env.agent_pos, env.agent_dir, cell) for cell, _ in objs]
-            pick = choose(self.rule, grid, paths, seed=int(self.seeds[i]))
+            pick = choose(self.rule, grid, paths, seed=int(self.seeds[i]), tasks=self.tasks)
             self.plans.append(paths[pick] if pick >= 0 else [])
 
     def act(self, vec, obs, t, active):

@@ -126,7 +126,7 @@ def env_frames(loaded: LoadedPolicy, config: GMGEvalConfig, episodes: int) -> Pr
         )
         grid = env.grid_encoding()
         cells = np.argwhere(np.isin(grid[..., 0], OBJECTS))
-        cats = scorer.categories(grid[cells[:, 0], cells[:, 1]])
+        cats = scorer.categories(grid[cells[:, 0], cells[:, 1]], cells)
         witness = cells[cats == CONFOUND]
         plan = acts[ends[i] - lens[i] : ends[i]]
         firsts.append(env.render(tile_size=loaded.backbone_tile, highlight=False))

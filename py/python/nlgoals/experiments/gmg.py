@@ -38,7 +38,7 @@ import nlgoals_rs
 from nlgoals.atomic import write_atomically
 from nlgoals.checkpoint import read_checkpoint
 from nlgoals.config import extend, load_preset
-from nlgoals.eval.confound import THESIS_PAIRS, Confound
+from nlgoals.eval.confound import INTENDED, THESIS_PAIRS, Confound
 from nlgoals.eval.gmg import GMGEvalConfig, RolloutProtocol, Suite
 from nlgoals.eval.phrasings import word_knowledge, word_knowledge_table
 from nlgoals.experiments.gmg_tables import (
@@ -159,10 +159,15 @@ def load_experiment(scale: str, config_file: str | None = None, overrides: dict 
                 train_chunk=0,
             ),
         )
-    if exp.intended not in ("type", "colour"):
-        raise ValueError(f"intended must be 'type' or 'colour', got {exp.intended!r}")
+    if exp.intended not in INTENDED:
+        raise ValueError(f"intended must be one of {INTENDED}, got {exp.intended!r}")
     if not exp.confound:
         raise ValueError("confound: the GMG experiment needs at least one (type, colour) pair")
+    if declared_confound(exp).has_positions:
+        raise ValueError(
+            "confound: a pair with a position needs a training mixture of position goals; "
+            "run it with `nlgoals reproduce gmg-sweep` (its pairs name their tasks)"
+        )
     return exp
 
 
@@ -346,7 +351,7 @@ def _evaluate_baseline(suite: Suite, goals: dict, name: str, path: Path) -> dict
         rule = {"goal-blind (random object)": "random_object", "goal-blind (majority)": "majority"}.get(
             name, "singled_out"
         )
-        return GoalBlindActor(rule, cfg, seeds)
+        return GoalBlindActor(rule, cfg, seeds, tasks=tuple(suite.tasks))
 
     return _cached(
         path,

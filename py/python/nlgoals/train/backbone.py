@@ -166,7 +166,9 @@ def _pretrain(config: PretrainConfig, progress: bool, train, val) -> Path:
     check_probability("backbone.pretrain.augment", config.augment)
     reword = None
     if config.augment:
-        split = load_split(config.model.words)
+        from nlgoals.backbones.embedded import world_of_words
+
+        split = load_split(world_of_words(config.model.words))
         rng = np.random.default_rng(config.seed + 31)
 
         def reword(texts: list[str]) -> list[str]:

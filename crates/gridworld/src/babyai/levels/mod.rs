@@ -84,6 +84,9 @@ pub fn gen_mission(g: &mut Gen<'_>, kind: &LevelKind, st: &mut PersistentState) 
             other::gen_mission(g, kind)
         }
         K::LevelGen(p) => levelgen::gen_mission(g, p, st),
-        K::CustomGoToObj { .. } | K::CustomGoToColor { .. } => thesis::gen_mission(g, kind),
+        K::CustomGoToObj { .. }
+        | K::CustomGoToColor { .. }
+        | K::CustomGoToColorObj { .. }
+        | K::CustomGoToRegion { .. } => thesis::gen_mission(g, kind),
     }
 }

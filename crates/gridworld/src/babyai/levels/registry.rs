@@ -2,6 +2,7 @@
 //! step limit and generator parameters, in Minigrid's registration order.
 
 use super::levelgen::{ActionKind, InstrKind, LevelGenParams};
+use crate::babyai::region::Region;
 use crate::object::{Color, ObjectType};
 
 /// Which generator a level runs, with its parameters (Minigrid's class of the same name and its
@@ -145,6 +146,24 @@ pub enum LevelKind {
         only_one: bool,
         /// Distractors (none: drawn from 0..8).
         num_dists: Option<usize>,
+    },
+    /// Thesis §4.3.1's first mixture: "go to the {colour} {type}" among `num_dists` distractors
+    /// of the palette's other looks.
+    CustomGoToColorObj {
+        /// The goal's type.
+        obj_type: ObjectType,
+        /// The goal's colour.
+        obj_color: Color,
+        /// Distractors.
+        num_dists: usize,
+    },
+    /// A position goal: "go to the object in the bottom right", one object in the region and
+    /// `num_dists` distractors outside it.
+    CustomGoToRegion {
+        /// Where the goal lies.
+        region: Region,
+        /// Distractors.
+        num_dists: usize,
     },
 }
 
@@ -438,6 +457,34 @@ pub fn all_levels() -> Vec<LevelConfig> {
     add("Custom-GoToColorR-v0", 8, 1, 1, None, col(Color::Red));
     add("Custom-GoToColorG-v0", 8, 1, 1, None, col(Color::Green));
     add("Custom-GoToColorB-v0", 8, 1, 1, None, col(Color::Blue));
+    // Go to the {colour} {type} (thesis §4.3.1), then position goals (quadrants and corners).
+    let color_obj = |t, c| K::CustomGoToColorObj { obj_type: t, obj_color: c, num_dists: 3 };
+    for (id, t, c) in [
+        ("Custom-GoToRedBall-v0", ObjectType::Ball, Color::Red),
+        ("Custom-GoToRedBox-v0", ObjectType::Box, Color::Red),
+        ("Custom-GoToRedKey-v0", ObjectType::Key, Color::Red),
+        ("Custom-GoToGreenBall-v0", ObjectType::Ball, Color::Green),
+        ("Custom-GoToGreenBox-v0", ObjectType::Box, Color::Green),
+        ("Custom-GoToGreenKey-v0", ObjectType::Key, Color::Green),
+        ("Custom-GoToBlueBall-v0", ObjectType::Ball, Color::Blue),
+        ("Custom-GoToBlueBox-v0", ObjectType::Box, Color::Blue),
+        ("Custom-GoToBlueKey-v0", ObjectType::Key, Color::Blue),
+    ] {
+        add(id, 8, 1, 1, None, color_obj(t, c));
+    }
+    let region = |r: &str| K::CustomGoToRegion { region: r.parse().expect("a region name"), num_dists: 3 };
+    for (id, r) in [
+        ("Custom-GoToRegionTL-v0", "top-left"),
+        ("Custom-GoToRegionTR-v0", "top-right"),
+        ("Custom-GoToRegionBL-v0", "bottom-left"),
+        ("Custom-GoToRegionBR-v0", "bottom-right"),
+        ("Custom-GoToCornerTL-v0", "top-left-corner"),
+        ("Custom-GoToCornerTR-v0", "top-right-corner"),
+        ("Custom-GoToCornerBL-v0", "bottom-left-corner"),
+        ("Custom-GoToCornerBR-v0", "bottom-right-corner"),
+    ] {
+        add(id, 8, 1, 1, None, region(r));
+    }
     add(
         "Custom-GoToObj-v0",
         8,
