@@ -73,14 +73,35 @@ def test_bot_plays_exactly_like_minigrids_bot_1000_seeds(level_id):
     compare_level(level_id, range(seeds_for(level_id).stop, seeds.stop))
 
 
-def minigrid_twin(ours: nlgoals_rs.GridEnv) -> gym.Env:
+HALVES = {"top": (1, 2, 3), "bottom": (4, 5, 6), "left": (1, 2, 3), "right": (4, 5, 6)}
+EDGES = {"top": 1, "bottom": 6, "left": 1, "right": 6}
+#: The interior cells of the 8x8 thesis room each position goal names (Minigrid has no such goal).
+REGION_CELLS = {
+    **{
+        f"{v}-{h}": [(x, y) for x in HALVES[h] for y in HALVES[v]] for v in ("top", "bottom") for h in ("left", "right")
+    },
+    **{f"{v}-{h}-corner": [(EDGES[h], EDGES[v])] for v in ("top", "bottom") for h in ("left", "right")},
+}
+
+
+def minigrid_twin(ours: nlgoals_rs.GridEnv, region: str | None = None) -> gym.Env:
     """A Minigrid env in the state of one of our single-room "go to" levels (the thesis levels have
-    no Minigrid id): the grid, the agent and the instruction are injected into a GoToLocal env."""
+    no Minigrid id): the grid, the agent and the instruction are injected into a GoToLocal env. A
+    position goal (``region``) becomes a description of the one object there, restricted to it."""
     mg = minigrid_env("BabyAI-GoToLocal-v0")
     quiet_reset(mg, 0)
     assert (mg.width, mg.height) == (ours.width, ours.height)
     mg.grid, _ = Grid.decode(ours.grid_encoding())
     mg.agent_pos, mg.agent_dir, mg.carrying = ours.agent_pos, ours.agent_dir, None
+    if region is not None:
+        enc = ours.grid_encoding()
+        (goal,) = [c for c in REGION_CELLS[region] if enc[c][0] in (5, 6, 7)]  # key, ball, box
+        obj = mg.grid.get(*goal)
+        mg.instrs = GoToInstr(ObjDesc(obj.type, obj.color))
+        mg.instrs.reset_verifier(mg)
+        mg.instrs.desc.obj_set, mg.instrs.desc.obj_poss = [obj], [goal]
+        mg.step_count, mg.max_steps = 0, ours.max_steps
+        return mg
     words = ours.mission.split()[3:]  # "go to the|a [colour] type|object"
     kind = None if words[-1] == "object" else words[-1]
     color = words[0] if len(words) == 2 else None
@@ -95,9 +116,10 @@ def minigrid_twin(ours: nlgoals_rs.GridEnv) -> gym.Env:
 @pytest.mark.parametrize("level_id", THESIS)
 def test_bot_on_the_thesis_levels_plays_like_minigrids_bot_on_the_same_state(level_id):
     ours = nlgoals_rs.make(level_id, seed=0)
+    goal = dict(nlgoals_rs.level_goal(level_id) or [])
     for seed in range(1000):
         ours.reset(seed=seed)
-        ref = run_bot(minigrid_twin(ours))
+        ref = run_bot(minigrid_twin(ours, goal.get("position")))
         assert ref.success  # single rooms: the bot always gets there
         assert_same_episode(ours.solve(), ref, f"{level_id} seed {seed}")
 

@@ -74,8 +74,9 @@ def test_scorer_names_goal_confound_and_other_in_both_directions_and_for_any_pai
     assert bl.categories(other, at[:3]).tolist() == [GOAL, CONFOUND, OTHER]
     with pytest.raises(ValueError, match="names no fixed goal"):
         Scorer("BabyAI-GoToLocal-v0", Confound([("key", "red")]))
-    with pytest.raises(ValueError, match="needs a confound pair"):
-        Scorer("Custom-GoToObjK-v0", Confound([]))
+    # Without a pair nothing is the confound's.
+    free = Scorer("Custom-GoToObjK-v0", Confound([]))
+    assert free.categories(cells, at).tolist() == [GOAL, OTHER, GOAL, OTHER, NONE, NONE]
     assert level_for([("colour", "green")]) == "Custom-GoToColorG-v0"
     assert level_for([("colour", "red"), ("type", "ball")]) == "Custom-GoToRedBall-v0"
     with pytest.raises(ValueError, match="no thesis level names"):

@@ -14,6 +14,7 @@ from nlgoals.experiments.gmg_sweep import (
     cell_summary,
     default_pairs,
     load_sweep,
+    position_inversions,
     reproduce_sweep,
     seed_verdict,
 )
@@ -100,6 +101,10 @@ def test_the_default_sweep_covers_what_it_promises():
     thesis = [p for p in pairs if p.declared().spec() == "red ball:bottom-right-corner"]
     assert len(thesis) == 2 and {len(p.tasks) for p in thesis} == {9, 6}
     assert load_sweep("small").pairs == pairs
+    for p in position_inversions():
+        intended, _ = p.declared().sides()
+        assert dict(intended) == {"position": "bottom-right"}
+        assert p.declared().intended_levels(False) == ["Custom-GoToRegionBR-v0"]
 
 
 @pytest.mark.parametrize(

@@ -244,6 +244,26 @@ def test_the_tile_encoder_sees_one_vector_per_cell_and_film_lets_the_goal_choose
     assert unconditioned(frames).shape == (3, 16)
 
 
+def test_the_tile_encoder_normalises_uint8_frames_inside_its_first_convolution():
+    from nlgoals.frames import normalise
+
+    torch.manual_seed(0)
+    enc = TileEncoder(8, out_dim=16, channels=8, blocks=2, spec_dim=4)
+    for block in enc.blocks:
+        torch.nn.init.normal_(block.film.weight, std=0.3)
+    raw = torch.randint(0, 256, (5, 64, 64, 3), dtype=torch.uint8).permute(0, 3, 1, 2)  # NHWC memory
+    spec = torch.randn(5, 4)
+    folded, plain = enc(raw, spec), enc(normalise(raw), spec)
+    assert torch.allclose(folded, plain, atol=1e-4), (folded - plain).abs().max()
+    # Gradients reach the first convolution's weight and bias through the fold, alike.
+    grads = []
+    for x in (raw, normalise(raw)):
+        enc.zero_grad()
+        enc(x, spec).square().sum().backward()
+        grads.append((enc.embed.weight.grad.clone(), enc.embed.bias.grad.clone()))
+    assert all(torch.allclose(a, b, rtol=1e-3, atol=1e-4) for a, b in zip(*grads, strict=True))
+
+
 @pytest.mark.parametrize("encoder", ["tiles", "thesis"])
 def test_a_film_policy_steps_as_it_trains_and_its_perception_depends_on_the_goal(encoder):
     torch.manual_seed(0)

@@ -100,8 +100,7 @@ class Scorer:
     they lie for a confound of position)."""
 
     def __init__(self, level: str, confound: Confound):
-        if not confound.pairs:
-            raise ValueError("the GMG scorer needs a confound pair")
+        # Without a pair nothing is the confound's: the scorer then says where rollouts end.
         self.confound = confound
         self._judge = confound.judge(level)
         #: What the level's instruction names, ``(attribute, value)`` pairs.

@@ -10,7 +10,8 @@ textual goals) and each training seed, and says per cell which attribute the pol
 Stages (each skipped when its output exists, so an interrupted sweep resumes where it stopped):
 
 1. shared by every cell: the confound-free play data (BabyAIPlay and the position goals' levels),
-   the embedded backbone pre-trained on it (the ``babyai-position`` vocabulary) and CLIPT 1P/2P;
+   the embedded backbone pre-trained on it (the ``babyai-position`` vocabulary) and CLIPT 1P/2P
+   (``reproduce gmg`` has CLIPT's own controls);
 2. per pair: its confounded training data (``--levels`` its mixture, ``--confound`` its pair)
    and their backbone features;
 3. the cells, one per (pair, policy kind, seed): train the policy and score it in the intended
@@ -19,9 +20,14 @@ Stages (each skipped when its output exists, so an interrupted sweep resumes whe
    task (``workers`` local CPUs, or ``ray_address`` a cluster sharing ``--out``'s filesystem) or,
    with ``workers`` 1, a call in this process. A cell trains with ``cell_threads`` torch threads
    wherever it runs, so the figures are the same for any number of workers;
-4. per pair, the scripted controls in the same envs: a uniform random policy, the goal-blind
+4. Occam's razor, beside the cells on the same workers: for each kind of goal the pairs tie
+   (type, colour, quadrant, look, corner), RCBC trained on an unconfounded three-task mixture of
+   it, its SR checked as it trains; the steps it needs to reach ``ease_target`` say how easy
+   that kind of goal is, and the tables say whether the easier side of each pair is the one the
+   policies learned;
+5. per pair, the scripted controls in the same envs: a uniform random policy, the goal-blind
    policies and the bot;
-5. ``results.json``, ``results.md`` and ``sweep.png`` (the matrix as a heatmap).
+6. ``results.json``, ``results.md`` and ``sweep.png`` (the matrix as a heatmap).
 
 **The verdict.** Per seed, a policy *learned the intended attribute* when SRG = SR_IG - SR_CG
 exceeds ``z`` standard errors of that difference over its rollouts (SE = sqrt((SR_IG + SR_CG -
@@ -77,6 +83,15 @@ BALANCED_CORNERS = [
     "Custom-GoToCornerTR-v0",
     "Custom-GoToCornerBR-v0",
 ]
+#: Occam's razor: the unconfounded mixture whose learning speed measures how easy each kind of
+#: goal is (three tasks each, as the pairs' mixtures have per attribute).
+EASE_TASKS = {
+    "type": TYPES,
+    "colour": COLOURS,
+    "position": QUADRANTS,
+    "look": ["Custom-GoToRedBall-v0", "Custom-GoToGreenKey-v0", "Custom-GoToBlueBox-v0"],
+    "corner": ["Custom-GoToCornerTL-v0", "Custom-GoToCornerTR-v0", "Custom-GoToCornerBR-v0"],
+}
 #: The play data's levels beside BabyAIPlay's: every position goal and look of the sweep.
 POSITION_PLAY = [
     *COLOUR_OBJECTS,
@@ -111,9 +126,9 @@ class SweepPair:
 
 
 def default_pairs() -> list[SweepPair]:
-    """Two type <-> colour pairs in both directions, type <-> position and colour <-> position in
-    both directions, and the thesis' position experiment with its first mixture and a balanced
-    one."""
+    """Two type <-> colour pairs in both directions, type <-> position and colour <-> position,
+    and the thesis' position experiment with its first mixture and a balanced one (eight pairs;
+    ``position_inversions`` are two more)."""
     p = SweepPair
     return [
         p("key-red", [["key", "red"]], "type", SMALL),
@@ -121,11 +136,19 @@ def default_pairs() -> list[SweepPair]:
         p("ball-green", [["ball", "green"]], "type", SMALL),
         p("green-ball", [["ball", "green"]], "colour", SMALL),
         p("ball-bottom-right", [["ball", "bottom-right"]], "type", TYPES + QUADRANTS),
-        p("bottom-right-ball", [["ball", "bottom-right"]], "position", TYPES + QUADRANTS),
         p("red-bottom-right", [["red", "bottom-right"]], "colour", COLOURS + QUADRANTS),
-        p("bottom-right-red", [["red", "bottom-right"]], "position", COLOURS + QUADRANTS),
         p("thesis-position", [["red ball", "bottom-right-corner"]], "look", COLOUR_OBJECTS),
         p("thesis-position-balanced", [["red ball", "bottom-right-corner"]], "look", BALANCED_CORNERS),
+    ]
+
+
+def position_inversions() -> list[SweepPair]:
+    """The position pairs with the region as the intended goal ("go to the object in the bottom
+    right", the look the confound): add them to ``pairs`` in a config file."""
+    p = SweepPair
+    return [
+        p("bottom-right-ball", [["ball", "bottom-right"]], "position", TYPES + QUADRANTS),
+        p("bottom-right-red", [["red", "bottom-right"]], "position", COLOURS + QUADRANTS),
     ]
 
 
@@ -151,6 +174,14 @@ class GMGSweep:
     #: reach the learned goal first.
     z: float = 2.0
     min_share: float = 0.5
+    #: Occam's razor: RCBC trained on each of ``EASE_TASKS``' unconfounded mixtures, its SR over
+    #: them checked every ``ease_every`` steps on ``ease_rollouts`` rollouts per task, until it
+    #: reaches ``ease_target`` or ``ease_max_steps``; per seed of ``ease_seeds`` (none: skipped).
+    ease_seeds: list = field(default_factory=lambda: [1, 2, 3])
+    ease_every: int = 250
+    ease_max_steps: int = 3000
+    ease_rollouts: int = 200
+    ease_target: float = 0.9
 
 
 @dataclass
@@ -254,7 +285,9 @@ def run_cell(out: str, record: dict, clipt: dict, pair: dict, kind: str, seed: i
     torch.set_num_threads(int(sweep["cell_threads"]))
     try:
         paths = {k: Path(v) for k, v in clipt.items()}
+        started = time.perf_counter()
         ckpt = _train_policy(pexp, pdir, kind, seed, pdir / "data", paths, False, features=out_dir / "features")
+        trained = time.perf_counter()
         stamp = {"checkpoint": _sha256(ckpt), "eval": dataclasses.asdict(pexp.eval), "tasks": pair_.tasks}
         if path.exists():
             saved = json.loads(path.read_text())
@@ -274,25 +307,25 @@ def run_cell(out: str, record: dict, clipt: dict, pair: dict, kind: str, seed: i
             controls = ("other_task", "random") if modality == "visual" else ("other_task",)
             result[label] = _score_intended(make_actor, suite, goals, controls)
         result = json.loads(json.dumps(result))
+        # Wall seconds of this invocation (training is 0 where a finished checkpoint was reused),
+        # kept beside the result, not in it: results do not depend on where or how fast cells ran.
+        seconds = {"train": trained - started, "eval": time.perf_counter() - trained}
         path.parent.mkdir(parents=True, exist_ok=True)
-        write_atomically(
-            path, lambda tmp: tmp.write_text(json.dumps({"stamp": stamp, "result": result}, indent=1) + "\n")
-        )
+        record_ = {"stamp": stamp, "seconds": seconds, "result": result}
+        write_atomically(path, lambda tmp: tmp.write_text(json.dumps(record_, indent=1) + "\n"))
         return result
     finally:
         torch.set_num_threads(before)
 
 
-def _run_cells(sweep: GMGSweep, out: Path, record: dict, clipt: dict, cells: list[tuple]) -> dict:
-    """Every cell's result, by (pair, kind, seed): in this process, or as Ray tasks."""
-    clipt = {k: str(clipt[k]) for k in ("1p", "2p")}
-    args = [(str(out), record, clipt, dataclasses.asdict(p), kind, seed) for p, kind, seed in cells]
-    keys = [(p.name, kind, seed) for p, kind, seed in cells]
+def _run_jobs(sweep: GMGSweep, jobs: list[tuple]) -> dict:
+    """Every job's result by key (jobs are ``(key, function, args)``): in this process, or as Ray
+    tasks of ``cell_threads`` CPUs each."""
     if sweep.workers == 1 and sweep.ray_address is None:
         results = {}
-        for k, a in zip(keys, args, strict=True):
-            log(f"cell {k[0]} {k[1]} seed {k[2]}")
-            results[k] = run_cell(*a)
+        for key, fn, args in jobs:
+            log(" ".join(map(str, key)))
+            results[key] = fn(*args)
         return results
     import ray
 
@@ -303,18 +336,146 @@ def _run_cells(sweep: GMGSweep, out: Path, record: dict, clipt: dict, cells: lis
         else:
             ray.init(num_cpus=sweep.workers, include_dashboard=False, log_to_driver=False)
     try:
-        task = ray.remote(num_cpus=sweep.cell_threads)(run_cell)
-        pending = {task.remote(*a): k for k, a in zip(keys, args, strict=True)}
+        remote = {fn: ray.remote(num_cpus=sweep.cell_threads)(fn) for fn in {fn for _, fn, _ in jobs}}
+        pending = {remote[fn].remote(*args): key for key, fn, args in jobs}
         results = {}
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
-            k = pending.pop(ready[0])
-            results[k] = ray.get(ready[0])
-            log(f"cell {k[0]} {k[1]} seed {k[2]} done ({len(results)}/{len(keys)})")
+            key = pending.pop(ready[0])
+            results[key] = ray.get(ready[0])
+            log(f"{' '.join(map(str, key))} done ({len(results)}/{len(jobs)})")
         return results
     finally:
         if started_here:
             ray.shutdown()
+
+
+# --- Occam's razor: how easy each kind of goal is ----------------------------------------------
+
+
+def ease_of(side) -> str:
+    """The ``EASE_TASKS`` key of a pair's side: "look" for a type and a colour together, "corner"
+    for a corner cell, else its one attribute."""
+    by = dict(side)
+    if "type" in by and "colour" in by:
+        return "look"
+    if by.get("position", "").endswith("-corner"):
+        return "corner"
+    (attribute,) = by
+    return attribute
+
+
+def run_ease(out: str, record: dict, attribute: str, seed: int) -> dict:
+    """Train RCBC on ``attribute``'s unconfounded mixture (``out/ease/ATTRIBUTE/data``) and check
+    its mean SR over the mixture's tasks every ``ease_every`` steps; the first step it reaches
+    ``ease_target`` (None: not within ``ease_max_steps``) and the curve, cached. A module-level
+    function, so Ray can ship it."""
+    import shutil
+
+    import torch
+
+    import nlgoals_rs
+    from nlgoals.config import extend
+    from nlgoals.eval.gmg import FixedSpec, GMGEvalConfig, PolicyActor, reward_spec, run, summarize
+    from nlgoals.train.babyai import CBCTrainConfig, train_cbc
+
+    sweep = record["sweep"]
+    exp = load_experiment(record["experiment"]["scale"], None, record["experiment"])
+    root = Path(out) / "ease" / attribute
+    path = root / f"s{seed}.json"
+    keys = ("ease_every", "ease_max_steps", "ease_rollouts", "ease_target", "cell_threads")
+    stamp = {
+        "train": dataclasses.asdict(exp.train),
+        "rcbc_lr": exp.rcbc_lr,
+        "eval": dataclasses.asdict(exp.eval),
+        "tasks": EASE_TASKS[attribute],
+        **{k: sweep[k] for k in keys},
+    }
+    if path.exists():
+        saved = json.loads(path.read_text())
+        if saved.get("stamp") == stamp:
+            return saved["result"]
+    tasks = list(nlgoals_rs.Dataset(str(root / "data")).tasks)
+    t = exp.train
+    cfg = extend(
+        CBCTrainConfig,
+        t,
+        data=str(root / "data"),
+        out=str(root / f"rcbc-s{seed}"),
+        conditioning="reward",
+        clipt=None,
+        policy=dataclasses.replace(t.policy, spec_dim=0, spec_sphere=False, spec_center=False),
+        lr=exp.rcbc_lr,
+        text_augment=0.0,
+        max_steps=int(sweep["ease_max_steps"]),
+        val_episodes=0,
+        seed=seed,
+    )
+    n, target = int(sweep["ease_rollouts"]), float(sweep["ease_target"])
+    envs = [
+        extend(GMGEvalConfig, exp.eval, level=lv, confounded=True, confound=(), num_rollouts=n, num_envs=min(n, 500))
+        for lv in tasks
+    ]
+    curve: list = []
+
+    def on_step(policy, step: int) -> bool:
+        if step % int(sweep["ease_every"]):
+            return False
+        policy.eval()
+        srs = []
+        for k, env in enumerate(envs):
+            spec = reward_spec(np.full(n, k), len(tasks)).spec
+            actor = PolicyActor(policy, lambda rows, spec=spec: FixedSpec(spec[rows]), env, t.tile_size, 8)
+            srs.append(summarize(run(actor, env, [env.start_seed + i for i in range(n)]))["sr"])
+        policy.train()
+        curve.append({"step": step, "sr": float(np.mean(srs)), "per_task": srs})
+        log(f"ease {attribute} seed {seed}: step {step}, SR {np.mean(srs):.3f}")
+        return float(np.mean(srs)) >= target
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(int(sweep["cell_threads"]))
+    try:
+        shutil.rmtree(cfg.out, ignore_errors=True)  # a fresh curve: its checks are part of the run
+        started = time.perf_counter()
+        train_cbc(cfg, resume=False, progress=False, on_step=on_step)
+    finally:
+        torch.set_num_threads(before)
+    seconds = time.perf_counter() - started
+    reached = [c["step"] for c in curve if c["sr"] >= target]
+    result = json.loads(json.dumps({"tasks": tasks, "steps": reached[0] if reached else None, "curve": curve}))
+    record_ = {"stamp": stamp, "seconds": seconds, "result": result}
+    write_atomically(path, lambda tmp: tmp.write_text(json.dumps(record_, indent=1) + "\n"))
+    return result
+
+
+def ease_summary(runs: list[dict], max_steps: int) -> dict:
+    """Steps to the target per seed (None: not reached) and their mean, a seed that never reached
+    it counted as ``max_steps`` (the mean is then a lower bound: ``censored``)."""
+    steps = [r["steps"] for r in runs]
+    counted = [s if s is not None else max_steps for s in steps]
+    return {"steps": steps, "mean": float(np.mean(counted)), "censored": any(s is None for s in steps)}
+
+
+def occam_table(pairs: list[SweepPair], cells: dict, ease: dict, labels: list[str]) -> str:
+    """Per pair: how easy each side's kind of goal is (mean steps to the target), which is easier,
+    what each conditioning learned, and in how many conditionings the easier side won."""
+    head = ["pair", "intended: steps", "confounding: steps", "easier", *labels, "easier won"]
+    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+
+    def fmt(e, name):
+        return f"{name} {e['mean']:.0f}{'+' if e['censored'] else ''}" if e else name
+
+    for p in pairs:
+        intended, other = (ease_of(side) for side in p.declared().sides())
+        a, b = ease.get(intended), ease.get(other)
+        if a is None or b is None or a["mean"] == b["mean"]:
+            easier = "unclear"
+        else:
+            easier = "intended" if a["mean"] < b["mean"] else "confounding"
+        verdicts = [cells[p.name][lab]["verdict"] for lab in labels]
+        won = "" if easier == "unclear" else f"{sum(v == easier for v in verdicts)}/{len(verdicts)}"
+        lines.append("| " + " | ".join([p.name, fmt(a, intended), fmt(b, other), easier, *verdicts, won]) + " |")
+    return "\n".join(lines) + "\n"
 
 
 # --- the controls of a pair ---------------------------------------------------------------------
@@ -478,21 +639,44 @@ def reproduce_sweep(sweep: GMGSweep, out: str | Path, *, progress: bool = True) 
     generate_dataset(play, "babyai-play", d.play_episodes, d.play_val_episodes, d.seed, extra=levels)
     backbone = backbone_stage(exp, out, play, progress, words="babyai-position")
     play_feats = cached_features(backbone, play, out / "features", frame_size=fs, progress=progress)
-    clipt = clipt_stage(exp, out, play_feats, backbone, progress, extras=lambda *_: None)
+    clipt = clipt_stage(exp, out, play_feats, backbone, progress, extras=lambda *_: None, controls=False)
     timings["shared"] = time.perf_counter() - t0
     for p in sweep.pairs:
         cc = out / "pairs" / p.name / "data"
         extra = ("--levels", ",".join(p.tasks), "--confound", p.declared().spec())
         generate_dataset(cc, "babyai-small", d.cc_episodes, d.cc_val_episodes, d.seed, extra=extra)
         cached_features(backbone, cc, out / "features", frame_size=fs, progress=progress)
+    sides = [side for p in sweep.pairs for side in p.declared().sides()]
+    attributes = sorted({ease_of(side) for side in sides}) if sweep.ease_seeds else []
+    for attribute in attributes:
+        data, levels = out / "ease" / attribute / "data", ("--levels", ",".join(EASE_TASKS[attribute]))
+        generate_dataset(data, "babyai-play", d.cc_episodes, d.cc_val_episodes, d.seed, extra=levels)
     timings["pair data"] = time.perf_counter() - t0 - sum(timings.values())
     kinds = sorted(
         {k for lab, k, _ in CONDITIONINGS if lab in sweep.conditionings}, key=["rcbc", "gcbc", "gcbc_mm"].index
     )
-    cells = [(p, kind, seed) for p in sweep.pairs for kind in kinds for seed in sweep.seeds]
-    log(f"{len(cells)} cells on {sweep.ray_address or f'{sweep.workers} worker(s)'}")
-    done = _run_cells(sweep, out, record, clipt, cells)
+    paths = {k: str(clipt[k]) for k in ("1p", "2p")}
+    jobs = [
+        (("cell", p.name, kind, seed), run_cell, (str(out), record, paths, dataclasses.asdict(p), kind, seed))
+        for p in sweep.pairs
+        for kind in kinds
+        for seed in sweep.seeds
+    ]
+    jobs += [(("ease", a, s), run_ease, (str(out), record, a, s)) for a in attributes for s in sweep.ease_seeds]
+    log(f"{len(jobs)} cells and ease runs on {sweep.ray_address or f'{sweep.workers} worker(s)'}")
+    results = _run_jobs(sweep, jobs)
+    done = {key[1:]: r for key, r in results.items() if key[0] == "cell"}
+    ease = {
+        a: ease_summary([results[("ease", a, s)] for s in sweep.ease_seeds], sweep.ease_max_steps) for a in attributes
+    }
     timings["cells"] = time.perf_counter() - t0 - sum(timings.values())
+    # What each job cost where it last ran (wall seconds of one worker), for the machine budget.
+    files = [*(out / "pairs").glob("*/cells/*.json"), *(out / "ease").glob("*/s*.json")]
+    spent = [json.loads(f.read_text()).get("seconds", {}) for f in files]
+    job_seconds = sum(
+        (v if isinstance(v, float) else sum(v.values())) for v in spent if v
+    )
+
     baselines = {p.name: _baselines(pair_experiment(exp, p), p, out / "pairs" / p.name) for p in sweep.pairs}
     timings["baselines"] = time.perf_counter() - t0 - sum(timings.values())
     labels = [lab for lab, _, _ in CONDITIONINGS if lab in sweep.conditionings]
@@ -506,6 +690,7 @@ def reproduce_sweep(sweep: GMGSweep, out: str | Path, *, progress: bool = True) 
         for p in sweep.pairs
     }
     plot_matrix(summary, sweep.pairs, labels, out / "sweep.png")
+    timings["jobs summed over workers"] = job_seconds
     md = [
         f"# Which attribute each policy learned — `--scale {sweep.scale}`",
         "",
@@ -523,6 +708,16 @@ def reproduce_sweep(sweep: GMGSweep, out: str | Path, *, progress: bool = True) 
         "goal scores high). GCBC vis with random goals at the trained norm: SRG.",
         "",
         controls_table(summary, baselines, sweep.pairs, labels),
+        "## Occam's razor: does the easier attribute win?",
+        "",
+        f"How easy each kind of goal is: the training steps RCBC needs to reach SR {sweep.ease_target:g} on "
+        "its three-task mixture without a confound (checked every "
+        f"{sweep.ease_every} steps on {sweep.ease_rollouts} rollouts per task; mean over seeds {sweep.ease_seeds}; "
+        f"'+': some seed did not reach it within {sweep.ease_max_steps} steps and counts as that). Mixtures: "
+        + "; ".join(f"{a}: {', '.join(EASE_TASKS[a])}" for a in attributes)
+        + ".",
+        "",
+        occam_table(sweep.pairs, summary, ease, labels) if attributes else "(not measured: ease_seeds is empty)\n",
         "## The pairs",
         "",
         "| pair | confound | intended | training tasks |",
@@ -539,6 +734,7 @@ def reproduce_sweep(sweep: GMGSweep, out: str | Path, *, progress: bool = True) 
         "cells": summary,
         "per_seed": per_seed,
         "baselines": baselines,
+        "ease": {a: {**ease[a], "runs": [results[("ease", a, s)] for s in sweep.ease_seeds]} for a in attributes},
         "clipt_top_k": (out / "clipt" / "top_k.md").read_text(),
     }
     (out / "results.json").write_text(json.dumps(results, indent=1, default=str) + "\n")

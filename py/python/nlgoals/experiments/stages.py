@@ -166,10 +166,13 @@ CLIPT_VARIANTS = (
 )
 
 
-def clipt_stage(exp, out: Path, feats, backbone, progress: bool, extras, *, world: str = "babyai") -> dict[str, Path]:
-    """CLIPT 1P, 2P, single-phase and random pairs, then their checks (top-k table, similarity
-    matrices) and the world's own, ``extras(exp, out, feats, paths)``. With ``clipt.augment`` every
-    phase trains on ``world``'s training-side rewordings too (``nlgoals.augment``)."""
+def clipt_stage(
+    exp, out: Path, feats, backbone, progress: bool, extras, *, world: str = "babyai", controls: bool = True
+) -> dict[str, Path]:
+    """CLIPT 1P, 2P and (``controls``) the single-phase and random-pair controls, then their checks
+    (top-k table, similarity matrices) and the world's own, ``extras(exp, out, feats, paths)``.
+    With ``clipt.augment`` every phase trains on ``world``'s training-side rewordings too
+    (``nlgoals.augment``)."""
     from nlgoals.eval.clipt import plot_similarity, sample_ids, similarity, top_k_accuracy, top_k_table
     from nlgoals.train.clipt import CLIPTTrainConfig, load_clipt, train_clipt
 
@@ -197,8 +200,9 @@ def clipt_stage(exp, out: Path, feats, backbone, progress: bool, extras, *, worl
 
     paths = {"1p": run("1p", "1p")}
     paths["2p"] = run("2p", "2p", init=paths["1p"])
-    paths["single"] = run("single", "single")
-    paths["random"] = run("random-pairs", "single", random_pairs=True)  # the thesis' control
+    if controls:
+        paths["single"] = run("single", "single")
+        paths["random"] = run("random-pairs", "single", random_pairs=True)  # the thesis' control
     table_path = out / "clipt" / "top_k.md"
     # The checks are redone whenever any CLIPT checkpoint changed (e.g. retrained under another config).
     digest = hashlib.sha256(b"".join(paths[k].read_bytes() for k in sorted(paths))).hexdigest()
@@ -212,6 +216,8 @@ def clipt_stage(exp, out: Path, feats, backbone, progress: bool, extras, *, worl
         ids = sample_ids(feats, n, seed=0)
         rows = {}
         for label, key, mask in CLIPT_VARIANTS:
+            if key not in paths:
+                continue
             model, _ = load_clipt(paths[key])
             model.set_mask(mask)
             sim = similarity(model, feats, ids)

@@ -7,6 +7,8 @@ import torch
 from torch import nn
 from torch.nn import functional
 
+from nlgoals.frames import CLIP_MEAN, CLIP_STD
+
 
 class SpatialSoftmax(nn.Module):
     """Per channel, a softmax over the H x W map, then the expected (row, column) coordinate on
@@ -108,7 +110,10 @@ class TileEncoder(nn.Module):
     map for an 8 x 8 grid), then ``blocks`` residual 3x3 ``FiLMBlock``s relate neighbouring cells
     (conditioned on the specification when ``spec_dim`` > 0), spatial softmax, FC ``hidden_dim``,
     ReLU, FC ``out_dim``, LayerNorm: the thesis network's read-out on a map whose cells are the
-    world's cells. Input: normalised float frames (N, 3, H, W), H and W multiples of ``tile``.
+    world's cells. Input: normalised float frames (N, 3, H, W), H and W multiples of ``tile``, or
+    uint8 frames, normalised with CLIP's statistics inside the first convolution (it is linear, so
+    the per-channel scale and shift fold into its weights and bias: no normalised copy of the
+    frames is made, the largest single cost of a training step on a CPU).
 
     A CPU-scale deviation from thesis Fig 3.2 (the ``small`` preset): its 8/4 first convolution
     straddles tiles, and at 96 px and this budget the thesis network never learned where the
@@ -143,13 +148,28 @@ class TileEncoder(nn.Module):
         h, w = frames.shape[-2:]
         if h % self.tile or w % self.tile:
             raise ValueError(f"frames of {h}x{w} pixels are not whole {self.tile}-pixel tiles")
-        x = functional.relu(self.embed(frames))
+        if frames.dtype == torch.uint8:
+            weight, bias = self._folded_embed()
+            x = functional.relu(functional.conv2d(frames.float(), weight, bias, stride=self.tile))
+        else:
+            x = functional.relu(self.embed(frames))
         for block in self.blocks:
             x = block(x, spec)
         return x
 
     def forward(self, frames: torch.Tensor, spec: torch.Tensor | None = None) -> torch.Tensor:
         return self.head(self.spatial_softmax(self.feature_map(frames, spec)))
+
+    #: The encoder normalises uint8 frames itself (``feature_map``).
+    reads_uint8 = True
+
+    def _folded_embed(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """The first convolution's weight and bias on raw 0..255 pixels: conv((x / 255 - mean) / std)
+        = conv'(x) with weight w / (255 std) and bias b - sum(w mean / std)."""
+        w = self.embed.weight
+        std = torch.tensor(CLIP_STD, dtype=w.dtype, device=w.device).view(1, 3, 1, 1)
+        mean = torch.tensor(CLIP_MEAN, dtype=w.dtype, device=w.device).view(1, 3, 1, 1)
+        return w / (255.0 * std), self.embed.bias - (w * (mean / std)).sum(dim=(1, 2, 3))
 
 
 class ProprioEncoder(nn.Module):

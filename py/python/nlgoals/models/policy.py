@@ -100,7 +100,7 @@ class CBCPolicy(nn.Module):
             self.register_buffer("spec_mean", torch.zeros(config.spec_dim))
 
     def _inputs(self, frames: torch.Tensor, proprio: torch.Tensor, spec: torch.Tensor) -> torch.Tensor:
-        if frames.dtype == torch.uint8:
+        if frames.dtype == torch.uint8 and not getattr(self.vision, "reads_uint8", False):
             # Normalised here, after padding is dropped: half the work of normalising the batch.
             frames = normalise(frames)
         lead = frames.shape[:-3]
@@ -124,7 +124,8 @@ class CBCPolicy(nn.Module):
         """What the perception extracts from uint8 ``frames`` (N, 3, H, W) under ``spec`` (N, d):
         ``keypoints`` (the spatial softmax's coordinates) and ``features`` (what the GRU sees).
         For probes: where the agent and the objects can be read from."""
-        x = normalise(frames) if frames.dtype == torch.uint8 else frames
+        reads_uint8 = getattr(self.vision, "reads_uint8", False)
+        x = normalise(frames) if frames.dtype == torch.uint8 and not reads_uint8 else frames
         film = self.prepare_spec(spec) if self.config.film else None
         keypoints = self.vision.spatial_softmax(self.vision.feature_map(x, film))
         return {"keypoints": keypoints, "features": self.vision.head(keypoints)}

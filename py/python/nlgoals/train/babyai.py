@@ -327,11 +327,13 @@ def load_checkpoint(path: str | os.PathLike) -> tuple[CBCPolicy, CBCTrainConfig,
     return policy, from_dict(CBCTrainConfig, ckpt["config"]), ckpt
 
 
-def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = True) -> Path:
+def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = True, on_step=None) -> Path:
     """Train, writing ``out/checkpoint.pt`` after every epoch and ``out/log.csv`` (and TensorBoard
     events in ``out/tb``) as it goes; resumes from the checkpoint if there is one. Returns the
     checkpoint path. Under ``torchrun`` it trains data-parallel (DDP, gloo): every process reads
-    its own share of each epoch and ``batch_size`` is per process; rank 0 writes the outputs."""
+    its own share of each epoch and ``batch_size`` is per process; rank 0 writes the outputs.
+    ``on_step(policy, step)``, if given, is called after every optimiser step; training stops
+    (the checkpoint written as at an epoch's end) when it returns True."""
     if config.conditioning not in CONDITIONINGS:
         raise ValueError(f"conditioning must be one of {CONDITIONINGS}, got {config.conditioning!r}")
     if config.train_chunk < 0:
@@ -405,8 +407,9 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
         (out / "config.json").write_text(json.dumps(dataclasses.asdict(config), indent=2) + "\n")
     header = ["epoch", "step", "loss", "action_acc", "frames_per_s"]
     tensorboard = config.tensorboard and not finished(config, epoch, step)
+    stopped = False
     with TrainingLog(out, header, step=step, tensorboard=tensorboard, enabled=rank == 0) as log:
-        while not finished(config, epoch, step):
+        while not stopped and not finished(config, epoch, step):
             if world > 1:
                 sampler = torch.utils.data.DistributedSampler(
                     dataset, num_replicas=world, rank=rank, shuffle=True, seed=config.seed, drop_last=True
@@ -464,6 +467,9 @@ def train_cbc(config: CBCTrainConfig, *, resume: bool = True, progress: bool = T
                         loss=f"{np.mean(losses[-config.log_every :]):.3f}", acc=f"{correct / max(total, 1):.3f}"
                     )
                 if config.max_steps is not None and step >= config.max_steps:
+                    break
+                if on_step is not None and on_step(policy, step):
+                    stopped = True
                     break
             epoch += 1
             if validation is not None and rank == 0:
