@@ -331,10 +331,14 @@ def _run_jobs(sweep: GMGSweep, jobs: list[tuple]) -> dict:
 
     started_here = not ray.is_initialized()
     if started_here:
+        # The gridworld's Rayon pool (vectorised envs) gets a job's CPUs too, not the whole node's.
+        threads = str(sweep.cell_threads)
+        env = {"env_vars": {"RAYON_NUM_THREADS": threads, "OMP_NUM_THREADS": threads}}
+        common = {"include_dashboard": False, "log_to_driver": False, "runtime_env": env}
         if sweep.ray_address:
-            ray.init(address=sweep.ray_address, include_dashboard=False, log_to_driver=False)
-        else:
-            ray.init(num_cpus=sweep.workers, include_dashboard=False, log_to_driver=False)
+            ray.init(address=sweep.ray_address, **common)
+        else:  # "local": a Ray of its own, never a cluster some other job started on this machine
+            ray.init(address="local", num_cpus=sweep.workers, **common)
     try:
         remote = {fn: ray.remote(num_cpus=sweep.cell_threads)(fn) for fn in {fn for _, fn, _ in jobs}}
         pending = {remote[fn].remote(*args): key for key, fn, args in jobs}
@@ -673,9 +677,7 @@ def reproduce_sweep(sweep: GMGSweep, out: str | Path, *, progress: bool = True) 
     # What each job cost where it last ran (wall seconds of one worker), for the machine budget.
     files = [*(out / "pairs").glob("*/cells/*.json"), *(out / "ease").glob("*/s*.json")]
     spent = [json.loads(f.read_text()).get("seconds", {}) for f in files]
-    job_seconds = sum(
-        (v if isinstance(v, float) else sum(v.values())) for v in spent if v
-    )
+    job_seconds = sum((v if isinstance(v, float) else sum(v.values())) for v in spent if v)
 
     baselines = {p.name: _baselines(pair_experiment(exp, p), p, out / "pairs" / p.name) for p in sweep.pairs}
     timings["baselines"] = time.perf_counter() - t0 - sum(timings.values())
