@@ -178,10 +178,10 @@ class GMGSweep:
     #: them checked every ``ease_every`` steps on ``ease_rollouts`` rollouts per task, until it
     #: reaches ``ease_target`` or ``ease_max_steps``; per seed of ``ease_seeds`` (none: skipped).
     ease_seeds: list = field(default_factory=lambda: [1, 2, 3])
-    ease_every: int = 250
-    ease_max_steps: int = 3000
-    ease_rollouts: int = 200
-    ease_target: float = 0.9
+    ease_every: int = 50
+    ease_max_steps: int = 2500
+    ease_rollouts: int = 100
+    ease_target: float = 0.95
 
 
 @dataclass
