@@ -60,12 +60,19 @@ def play(tmp_path_factory) -> Path:
     return out
 
 
+#: A stand-in for CALVIN's validation annotations file: a sentence per task, in its format.
+VALIDATION_SENTENCE = "calvin's sentence for {}"
+
+
 @pytest.fixture(scope="module")
 def exported(play) -> Path:
     from nlgoals.cli import main
 
     out = play.parent / "calvin"
-    assert main(["export-calvin", str(play), str(out), "--embeddings", "none", "--no-progress"]) == 0
+    annotations = play.parent / "new_playtable_validation.yaml"
+    annotations.write_text("".join(f'{t}: ["{VALIDATION_SENTENCE.format(t)}"]\n' for t in nlgoals_rs.tabletop_tasks()))
+    flags = ["--embeddings", "none", "--calvin-annotations", str(annotations), "--no-progress"]
+    assert main(["export-calvin", str(play), str(out), *flags]) == 0
     return out
 
 
@@ -180,9 +187,42 @@ def test_the_written_files_load_the_way_calvins_loaders_load_them(play, exported
     # Validation's embeddings.npy, as CALVIN's models load it: {ann[0]: emb} over every task.
     table = np.load(exported / "validation" / "lang_annotations" / "embeddings.npy", allow_pickle=True).item()
     assert set(table) == set(nlgoals_rs.tabletop_tasks())
+    # CALVIN's evaluation looks each task up by its validation sentence; ours comes second.
     by_text = {v["ann"][0]: v["emb"] for v in table.values()}
-    assert by_text[nlgoals_rs.tabletop_instructions("open_drawer")[1]].shape == (1, 1, 384)
+    assert by_text[VALIDATION_SENTENCE.format("open_drawer")].shape == (2, 1, 384)
+    assert table["open_drawer"]["ann"][1] == nlgoals_rs.tabletop_instructions("open_drawer")[1]
     assert not (exported / "training" / "lang_annotations" / "embeddings.npy").exists()
+
+
+def test_each_split_carries_a_merged_config_that_builds_our_env_through_hydra(exported):
+    """What CALVIN's ``get_env(split_dir)`` does with ``.hydra/merged_config.yaml``: load it with
+    OmegaConf and instantiate ``env`` with hydra (the same calls, made here without CALVIN's code)."""
+    hydra = pytest.importorskip("hydra")
+    from omegaconf import OmegaConf
+
+    from nlgoals_rs.calvin import CalvinEnv
+
+    for split in ("training", "validation"):
+        conf = OmegaConf.load(exported / split / ".hydra" / "merged_config.yaml")
+        assert set(conf.cameras) == {"static", "gripper"}
+        env = hydra.utils.instantiate(conf.env, show_gui=False, use_vr=False, use_scene_info=True)
+        assert isinstance(env, CalvinEnv) and env.scene == "calvin_scene_D"
+        obs = env.reset()
+        assert set(obs["rgb_obs"]) == {"rgb_static", "rgb_gripper"}
+        assert env.get_info()["scene_info"]["fixed_objects"]["table"]["uid"] == 5
+    # CALVIN's wrapper drops the cameras its model does not read before building the env.
+    del conf.cameras["gripper"]
+    env = hydra.utils.instantiate(conf.env, show_gui=False, use_vr=False, use_scene_info=True)
+    assert set(env.reset()["rgb_obs"]) == {"rgb_static"}
+
+
+def test_calvin_annotations_that_miss_a_task_are_refused(play, tmp_path):
+    from nlgoals.data.calvin_export import embedder_from_arg, export_calvin
+
+    bad = tmp_path / "val.yaml"
+    bad.write_text('open_drawer: ["pull it"]\n')
+    with pytest.raises(ValueError, match=r"val\.yaml: no instruction for rotate_red_block_right"):
+        export_calvin(play, tmp_path / "out", embeddings=embedder_from_arg("none"), calvin_annotations=bad)
 
 
 def test_written_rel_actions_follow_calvins_formula_once_the_stored_ones_do(play, exported):
@@ -586,3 +626,50 @@ def test_the_tabletop_pipeline_trains_and_evaluates_from_a_calvin_directory(expo
         expected = backbone.encode_text(texts).numpy()
     assert embed.dim == 16 and embed.record()["kind"] == "backbone"
     np.testing.assert_array_equal(embed(texts)[:, 0], expected)
+
+
+# -- (c) CALVIN's pickled files, read as data only ----------------------------------------------------
+
+
+class _Planted:
+    """An object whose unpickling would run a shell command."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (os.system, (f"touch {self.marker}",))
+
+
+def test_calvins_own_embeddings_with_omegaconf_lists_read_without_omegaconf(tmp_path):
+    """CALVIN's writer stores each task's ``ann`` as the OmegaConf ``ListConfig`` of its config
+    (with the config behind it, through the parent link); the reader gives plain lists."""
+    from omegaconf import OmegaConf
+
+    from nlgoals.data.calvin import read_embeddings
+
+    cfg = OmegaConf.create({"val_instructions": {"open_drawer": ["open it", "pull the handle"]}, "x": {"y": 1.5}})
+    table = {t: {"emb": np.ones((len(a), 1, 4), np.float32), "ann": a} for t, a in cfg.val_instructions.items()}
+    path = tmp_path / "embeddings.npy"
+    np.save(path, table, allow_pickle=True)
+    read = read_embeddings(path)
+    assert read["open_drawer"]["ann"] == ["open it", "pull the handle"]
+    assert type(read["open_drawer"]["ann"]) is list and read["open_drawer"]["emb"].shape == (2, 1, 4)
+
+
+def test_a_planted_pickle_is_refused_and_runs_nothing(tmp_path):
+    from nlgoals.data.calvin import read_embeddings
+    from nlgoals.data.npy import UnsafePickleError, load_npy
+
+    marker = tmp_path / "ran"
+    planted = tmp_path / "embeddings.npy"
+    np.save(planted, {"open_drawer": {"emb": np.zeros((1, 1, 4)), "ann": [_Planted(marker)]}}, allow_pickle=True)
+    with pytest.raises(CalvinFormatError, match=r"embeddings\.npy: refusing to unpickle posix\.system"):
+        read_embeddings(planted)
+    lang = tmp_path / "auto_lang_ann.npy"
+    np.save(lang, {"language": {"ann": [_Planted(marker)]}}, allow_pickle=True)
+    with pytest.raises(UnsafePickleError, match="auto_lang_ann"):
+        load_npy(lang, pickled=True)
+    assert not marker.exists()
+    with pytest.raises(ValueError, match="pickled objects where an array of numbers"):
+        load_npy(lang)

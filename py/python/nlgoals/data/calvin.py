@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from nlgoals.data.npy import UnsafePickleError, load_npy
+
 #: Our split names -> CALVIN's directory names.
 SPLIT_DIRS = {"train": "training", "val": "validation"}
 SPLIT_CODES = {"train": 0, "val": 1}
@@ -78,13 +80,16 @@ def split_dirs(path: str | os.PathLike) -> dict[str, Path]:
 
 
 def _load_npy(path: Path, *, pickled: bool = False):
+    """An ``.npy`` file; a pickled one is read as data only (``nlgoals.data.npy``), so a planted
+    file cannot run code."""
     try:
-        a = np.load(path, allow_pickle=pickled)
+        return load_npy(path, pickled=pickled)
     except FileNotFoundError:
         raise CalvinFormatError(f"{path}: missing") from None
+    except UnsafePickleError as e:
+        raise CalvinFormatError(str(e)) from None
     except (ValueError, OSError, EOFError) as e:
         raise CalvinFormatError(f"{path}: not a readable .npy file ({e})") from None
-    return a.item() if pickled and isinstance(a, np.ndarray) and a.dtype == object and a.shape == () else a
 
 
 def _get(d, keys: str, path: Path):

@@ -10,7 +10,10 @@ zero motion and the gripper command, which is what CALVIN's ``rel_actions`` form
 Each split also gets ``ep_start_end_ids.npy``, ``ep_lens.npy``, ``scene_info.npy``,
 ``statistics.yaml`` (the training split's, in both) and ``lang_annotations/auto_lang_ann.npy``
 (play: the episodes' annotation windows; lang: each episode whole), and the validation split
-``lang_annotations/embeddings.npy`` (each task's held-out instruction).
+``lang_annotations/embeddings.npy``: each task's held-out instruction, after CALVIN's own validation
+sentence when ``--calvin-annotations`` names CALVIN's ``new_playtable_validation.yaml`` (CALVIN's
+evaluation looks a task's embedding up by that sentence, ``ann[0]``). Each split also gets a
+``.hydra/merged_config.yaml`` from which CALVIN's ``get_env`` builds ``nlgoals_rs.calvin.CalvinEnv``.
 
 Language embeddings come from a pluggable encoder, named on the command line: ``none`` (zeros of
 CALVIN's width 384, recorded as such), ``minilm`` (the packaged all-MiniLM-L6-v2, 384-d),
@@ -187,7 +190,7 @@ def _windows(ds, ep: dict, i: int, source: Path) -> list[tuple[int, int, str, st
     return out
 
 
-def _settings(source: Path, splits, embedder: Embedder, first_frame: int) -> dict:
+def _settings(source: Path, splits, embedder: Embedder, first_frame: int, annotations: Path | None) -> dict:
     manifest = source / "manifest.json"
     if not manifest.exists():
         raise ExportError(f"{source}: no manifest.json (not a finished gen-dataset directory)")
@@ -199,7 +202,83 @@ def _settings(source: Path, splits, embedder: Embedder, first_frame: int) -> dic
         "splits": list(splits),
         "first_frame": first_frame,
         "embeddings": embedder.record(),
+        "calvin_annotations": None
+        if annotations is None
+        else {"path": str(annotations.resolve()), "sha256": hashlib.sha256(annotations.read_bytes()).hexdigest()},
     }
+
+
+def read_calvin_annotations(path: str | os.PathLike) -> dict[str, str]:
+    """CALVIN's validation instructions (``calvin_models/conf/annotations/new_playtable_validation.yaml``):
+    task -> the sentence its evaluation gives the model (``val_annotations[task][0]``), for all 34 tasks."""
+    import yaml
+
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ExportError(f"--calvin-annotations {path}: missing") from None
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
+        raise ExportError(f"--calvin-annotations {path}: not readable YAML ({e})") from None
+    if not isinstance(data, dict):
+        raise ExportError(f"{path}: expected a mapping of task -> [instruction, ...], got {type(data).__name__}")
+    tasks = nlgoals_rs.tabletop_tasks()
+    missing = [t for t in tasks if t not in data]
+    if missing:
+        raise ExportError(f"{path}: no instruction for {', '.join(missing)} (not CALVIN's validation annotations?)")
+    out = {}
+    for t in tasks:
+        v = data[t]
+        if not isinstance(v, list) or not v or not all(isinstance(x, str) and x.strip() for x in v):
+            raise ExportError(f"{path}: {t}: expected a non-empty list of sentences, got {v!r}")
+        out[t] = v[0]
+    return out
+
+
+def merged_config_yaml(scene: str, cameras: list[str]) -> str:
+    """A ``.hydra/merged_config.yaml`` from which CALVIN's ``get_env`` builds our env
+    (``nlgoals_rs.calvin.CalvinEnv`` in ``PlayTableSimEnv``'s place), with the cameras stored."""
+    import yaml
+
+    from nlgoals_rs.calvin import BULLET_TIME_STEP, CAMERA_SIZES, CONTROL_FREQ, INITIAL_JOINTS
+
+    letter = scene.removeprefix("calvin_scene_")
+    names = sorted({c.split("_", 1)[1] for c in cameras if c.split("_", 1)[1] in CAMERA_SIZES})
+    config = {
+        "seed": 0,
+        "use_vr": False,
+        "data_path": "data",
+        "cameras": {n: {"name": n, "width": CAMERA_SIZES[n][0], "height": CAMERA_SIZES[n][1]} for n in names},
+        "robot": {
+            "filename": "franka_panda/panda_longer_finger.urdf",
+            "euler_obs": True,
+            "use_target_pose": True,
+            "magic_scaling_factor_pos": 1,
+            "magic_scaling_factor_orn": 1,
+            "initial_joint_positions": list(INITIAL_JOINTS),
+        },
+        "scene": {
+            "global_scaling": 0.8,
+            "euler_obs": True,
+            "objects": {"fixed_objects": {"table": {"file": f"calvin_table_{letter}/urdf/calvin_table_{letter}.urdf"}}},
+        },
+        "env": {
+            "_target_": "nlgoals_rs.calvin.CalvinEnv",
+            "_recursive_": False,
+            "cameras": "${cameras}",
+            "seed": 0,
+            "bullet_time_step": BULLET_TIME_STEP,
+            "use_vr": "${use_vr}",
+            "show_gui": False,
+            "robot_cfg": "${robot}",
+            "scene_cfg": "${scene}",
+            "use_scene_info": False,
+            "use_egl": False,
+            "control_freq": CONTROL_FREQ,
+        },
+    }
+    head = "# Written by nlgoals export-calvin: CALVIN's get_env builds nlgoals_rs.calvin.CalvinEnv from this.\n"
+    return head + yaml.safe_dump(config, sort_keys=False)
 
 
 def _check_out(out: Path, settings: dict) -> None:
@@ -248,6 +327,7 @@ def export_calvin(
     embeddings: Embedder,
     splits: tuple[str, ...] = ("train", "val"),
     first_frame: int = 0,
+    calvin_annotations: str | os.PathLike | None = None,
     workers: int = 0,
     progress: bool = True,
 ) -> dict:
@@ -260,7 +340,9 @@ def export_calvin(
         raise ExportError(f"splits must be among {sorted(SPLIT_DIRS)}, got {list(splits)}")
     if first_frame < 0 or first_frame > 10**7:
         raise ExportError(f"first frame must be in 0..10^7 (7-digit file names), got {first_frame}")
-    settings = _settings(source, splits, embeddings, first_frame)
+    annotations = None if calvin_annotations is None else Path(calvin_annotations)
+    settings = _settings(source, splits, embeddings, first_frame, annotations)
+    calvin_val = None if annotations is None else read_calvin_annotations(annotations)
     ds = nlgoals_rs.TabletopDataset(source)
     info = ds.info()
     codes = {"train": 0, "val": 1}
@@ -329,7 +411,9 @@ def export_calvin(
         summary = {}
         for split, (spans, windows) in meta.items():
             d = out / SPLIT_DIRS[split]
-            _write_split_metadata(d, spans, windows, stats, embeddings, held_out if split == "val" else None)
+            _write_split_metadata(
+                d, spans, windows, stats, embeddings, held_out if split == "val" else None, calvin_val, cameras
+            )
             summary[split] = {
                 "episodes": len(spans),
                 "frames": int(sum(e - s + 1 for s, e in spans)),
@@ -346,7 +430,7 @@ def export_calvin(
         "cameras": cameras,
         "last_frame_action": "hold",
         "statistics": "training frames",
-        "not_written": ["rgb_tactile", "depth_tactile", ".hydra/merged_config.yaml"]
+        "not_written": ["rgb_tactile", "depth_tactile"]
         + [c for c in ("rgb_static", "rgb_gripper", "depth_static", "depth_gripper") if c not in cameras],
         "written_splits": summary,
         "frames_written": written,
@@ -367,7 +451,16 @@ def _training_statistics(ds, ids: np.ndarray, source: Path) -> str:
     return statistics_yaml(np.concatenate(robot), np.concatenate(scene), np.concatenate(actions))
 
 
-def _write_split_metadata(d: Path, spans, windows, stats: str, embedder: Embedder, held_out: dict | None) -> None:
+def _write_split_metadata(
+    d: Path,
+    spans,
+    windows,
+    stats: str,
+    embedder: Embedder,
+    held_out: dict | None,
+    calvin_val: dict | None,
+    cameras: list[str],
+) -> None:
     ids = np.array(spans, np.int64).reshape(-1, 2)
     lang = {
         "language": {
@@ -379,10 +472,16 @@ def _write_split_metadata(d: Path, spans, windows, stats: str, embedder: Embedde
     }
     _save_npy(d / LANG_DIR / LANG_FILE, lang, pickled=True)
     if held_out is not None:
-        tasks = list(held_out)
-        emb = embedder([held_out[t] for t in tasks])
-        table = {t: {"emb": emb[k : k + 1], "ann": [held_out[t]]} for k, t in enumerate(tasks)}
+        # CALVIN's evaluation looks a task's embedding up by its own validation sentence
+        # (``ann[0]``), so that comes first where known; ours follows it.
+        table = {}
+        for t in held_out:
+            ann = ([calvin_val[t]] if calvin_val else []) + [held_out[t]]
+            table[t] = {"emb": embedder(ann), "ann": ann}
         _save_npy(d / LANG_DIR / EMBEDDINGS_FILE, table, pickled=True)
+    hydra = d / ".hydra"
+    hydra.mkdir(exist_ok=True)
+    write_atomically(hydra / "merged_config.yaml", lambda tmp: tmp.write_text(merged_config_yaml(SCENE, cameras)))
     write_atomically(d / STATISTICS_FILE, lambda tmp: tmp.write_text(stats))
     scene = {SCENE: [int(ids[:, 0].min()), int(ids[:, 1].max())]} if len(ids) else {}
     _save_npy(d / SCENE_FILE, scene, pickled=True)
@@ -402,6 +501,13 @@ def add_arguments(p) -> None:
         "(ours: pretrain-backbone file or openclip:MODEL:PRETRAINED) or sentence-transformers:MODEL_DIR (required)",
     )
     p.add_argument("--first-frame", type=int, default=0, help="global index of the first frame (default 0)")
+    p.add_argument(
+        "--calvin-annotations",
+        default=None,
+        metavar="FILE",
+        help="CALVIN's new_playtable_validation.yaml (in a CALVIN checkout, calvin_models/conf/annotations/): "
+        "embeddings.npy then puts each task's CALVIN sentence first, where CALVIN's evaluation looks it up",
+    )
     p.add_argument("--workers", type=int, default=0, help="compression threads (0: every core)")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(run=_run)
@@ -419,6 +525,7 @@ def _run(args) -> int:
             embeddings=embedder,
             splits=splits,
             first_frame=args.first_frame,
+            calvin_annotations=args.calvin_annotations,
             workers=args.workers,
             progress=not args.no_progress,
         )
