@@ -458,3 +458,38 @@ def test_gcbc_trains_on_textual_goals_of_language_windows_beside_visual_ones(tin
     b = (torch.arange(5.0).view(1, 5, 1),) * 3 + (torch.tensor([5]),)
     frames, _, _, lens = concat_batches(a, b)
     assert frames.shape == (3, 5, 1) and lens.tolist() == [3, 2, 5] and frames[0, 4, 0] == 0
+
+
+def test_sequential_chains_match_calvins_evaluate_policy_on_our_env_with_the_gcbc(tiny_run, tmp_path, monkeypatch):
+    """CALVIN's own ``evaluate_policy`` with ``CalvinModel`` around the GCBC, on ``CalvinEnv`` built
+    from an exported ``merged_config.yaml``, gives the chains ``evaluate_chains(sequential=True)``
+    gives (CALVIN's code fetched at a pinned commit; skipped without it)."""
+    from calvin_code import import_calvin
+    from omegaconf import OmegaConf
+
+    from nlgoals.data.calvin_export import merged_config_yaml
+    from nlgoals.eval.calvin import CalvinModel
+    from nlgoals.eval.phrasings import held_out_instruction
+    from nlgoals.eval.tabletop import ChainEvalConfig, evaluate_chains
+
+    calvin = import_calvin()
+    _, out, _ = tiny_run
+    ckpt = out / "gcbc" / "checkpoint.pt"
+    chains = 4
+    ours = evaluate_chains(ckpt, ChainEvalConfig(num_sequences=chains, sequential=True, threads=1), progress=False)
+    hydra = tmp_path / "validation" / ".hydra"
+    hydra.mkdir(parents=True)
+    (hydra / "merged_config.yaml").write_text(merged_config_yaml("calvin_scene_D", ["rgb_static"]))
+    env = calvin.make_env(tmp_path)
+    conf = Path(calvin.__file__).parents[2] / "conf" / "annotations" / "new_playtable_validation.yaml"
+    # Told our held-out instruction for CALVIN's sentence, as our evaluator tells it.
+    told = {s[0]: held_out_instruction(t) for t, s in OmegaConf.load(conf).items()}
+    model = CalvinModel(ckpt, seed=0, instructions=told)
+    monkeypatch.setattr(calvin, "NUM_SEQUENCES", chains)
+    results = calvin.evaluate_policy(model, env, epoch=0, eval_log_dir=tmp_path / "log")
+    assert list(results) == ours["completed"]
+    theirs = json.loads((tmp_path / "log" / "results.json").read_text())["0"]
+    assert theirs["avg_seq_len"] == pytest.approx(ours["average_length"])
+    assert [theirs["chain_sr"][str(i)] for i in range(1, 6)] == pytest.approx(
+        [ours["in_a_row"][str(i)] for i in range(1, 6)]
+    )

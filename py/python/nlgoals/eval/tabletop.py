@@ -104,6 +104,57 @@ class Goals:
         return torch.stack(vecs).to(now.device)
 
 
+class PolicyDriver:
+    """A tabletop policy acting in ``n`` envs: each env's goal recomputed from its current frame at
+    every (re)set, actions sampled from one seeded generator, the gripper binarised as CALVIN's
+    wrapper does. The batched rollouts and CALVIN's one-env model interface
+    (``nlgoals.eval.calvin.CalvinModel``) both act through it, so they compute the same actions."""
+
+    def __init__(
+        self,
+        policy,
+        goals: Goals,
+        normaliser: ProprioNormaliser,
+        frame_sizes: tuple[int, int],
+        n: int,
+        *,
+        seed: int = 0,
+        generator: torch.Generator | None = None,
+    ):
+        self.policy, self.goals, self.normaliser = policy, goals, normaliser
+        self.policy_size, self.backbone_size = frame_sizes
+        params = list(policy.parameters()) if hasattr(policy, "parameters") else []
+        self.device = params[0].device if params else torch.device("cpu")
+        self.spec = torch.zeros(n, goals.dim, device=self.device)
+        self.generator = generator if generator is not None else torch.Generator(self.device).manual_seed(seed)
+        #: The last actions sent to the envs (n, 7).
+        self.sent = np.zeros((n, 7))
+        self.sent[:, 6] = 1.0
+
+    @torch.no_grad()
+    def refresh(self, mask: np.ndarray, frames: np.ndarray, texts: list[str], goal_feats, rows: np.ndarray) -> None:
+        """Reset the policy's state in the envs of ``mask`` and recompute their goals from their
+        current ``frames`` (all envs'), ``texts`` (theirs) and, for visual goals, ``goal_feats``
+        (all envs'); ``rows`` are their indices in the whole evaluation (random goals' seeds)."""
+        picked = np.flatnonzero(mask)
+        self.policy.reset(torch.from_numpy(mask).to(self.device))
+        now = resize(frames[picked], self.backbone_size).to(self.device).permute(0, 3, 1, 2)
+        now = self.goals.backbone.encode_images(now)
+        g = None if goal_feats is None else goal_feats[torch.from_numpy(picked).to(goal_feats.device)]
+        spec = self.goals.spec(now, texts, g, rows).to(self.spec.dtype)
+        self.spec[torch.from_numpy(picked).to(self.device)] = spec
+
+    @torch.no_grad()
+    def act(self, frames: np.ndarray, robot_obs: np.ndarray) -> np.ndarray:
+        """(n, 7) relative actions for the envs' current frames and ``robot_obs``, gripper -1 or 1."""
+        x = resize(frames, self.policy_size).to(self.device).permute(0, 3, 1, 2)
+        proprio = torch.from_numpy(self.normaliser(robot_obs)).to(self.device)
+        out = self.policy.step(x, proprio, self.spec)
+        actions = self.policy.act(out, generator=self.generator).double().cpu().numpy()
+        actions[:, 6] = np.where(actions[:, 6] > 0, 1.0, -1.0)  # CALVIN's wrapper binarises the gripper
+        return actions
+
+
 @torch.no_grad()
 def run_rollouts(
     policy,
@@ -122,6 +173,7 @@ def run_rollouts(
     threads: int = 0,
     progress: bool = False,
     instruction=None,
+    driver: PolicyDriver | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Run env ``i`` from (``robot_obs[i]``, ``scene_obs[i]``) through the tasks ``plans[i]`` in
     order, at most ``max_steps`` steps each, with no reset between them (CALVIN's chains; a plan
@@ -129,14 +181,16 @@ def run_rollouts(
     completed per env (n,) and the steps each completed task took (n, max plan length; -1 none).
     ``first_row`` is env 0's index in the whole evaluation: a random goal is fixed per such index.
     ``instruction`` maps (task, rollout index) to the instruction of its textual goal (default: the
-    held-out one)."""
+    held-out one). ``driver``: act through this one (its generator and last actions carry over
+    from earlier calls) instead of a fresh one seeded with ``seed``."""
     from nlgoals.eval.phrasings import held_out_instruction
 
     instruction = instruction or held_out_instruction
     n = len(plans)
-    policy_size, backbone_size = frame_sizes
-    params = list(policy.parameters()) if hasattr(policy, "parameters") else []
-    device = params[0].device if params else torch.device("cpu")
+    if driver is None:
+        driver = PolicyDriver(policy, goals, normaliser, frame_sizes, n, seed=seed)
+    elif driver.spec.shape[0] != n:
+        raise ValueError(f"driver: made for {driver.spec.shape[0]} envs, given {n} plans")
     vec = nlgoals_rs.TabletopVecEnv(n, cameras=True, threads=threads)
     obs = vec.reset_to_state(np.ascontiguousarray(robot_obs, np.float64), np.ascontiguousarray(scene_obs, np.float64))
     since = vec.snapshots()
@@ -144,8 +198,6 @@ def run_rollouts(
     clock = np.zeros(n, np.int64)  # steps into it
     active = np.ones(n, bool)
     took = np.full((n, max(len(p) for p in plans)), -1, np.int64)
-    spec = torch.zeros(n, goals.dim, device=device)
-    gen = torch.Generator(device).manual_seed(seed)
     policy.eval()
     policy.reset()
     hold = np.zeros(7)
@@ -155,19 +207,12 @@ def run_rollouts(
         refresh = active & ((clock == 0) | ((reset_every > 0) & (clock % max(reset_every, 1) == 0)))
         if refresh.any():
             rows = np.flatnonzero(refresh)
-            policy.reset(torch.from_numpy(refresh).to(device))
-            now = resize(obs[CAMERA][rows], backbone_size).to(device).permute(0, 3, 1, 2)
-            now = goals.backbone.encode_images(now)
             texts = [instruction(plans[r][stage[r]], int(r + first_row)) for r in rows]
-            g = None if goal_feats is None else goal_feats[torch.from_numpy(rows).to(goal_feats.device)]
-            spec[torch.from_numpy(rows).to(device)] = goals.spec(now, texts, g, rows + first_row).to(spec.dtype)
-        frames = resize(obs[CAMERA], policy_size).to(device).permute(0, 3, 1, 2)
-        proprio = torch.from_numpy(normaliser(obs["robot_obs"])).to(device)
-        out = policy.step(frames, proprio, spec)
-        actions = policy.act(out, generator=gen).double().cpu().numpy()
-        actions[:, 6] = np.where(actions[:, 6] > 0, 1.0, -1.0)  # CALVIN's wrapper binarises the gripper
+            driver.refresh(refresh, obs[CAMERA], texts, goal_feats, rows + first_row)
+        actions = driver.act(obs[CAMERA], obs["robot_obs"])
         hold[6] = 1.0
         actions[~active] = hold  # finished envs stand still
+        driver.sent[active] = actions[active]
         obs = vec.step(actions, "relative")
         clock += active
         done = vec.completed_tasks(since)
@@ -341,6 +386,11 @@ class ChainEvalConfig:
     num_envs: int = 0
     seed: int = 0
     threads: int = 0
+    #: CALVIN's own loop instead of batches: the chains one after another in one env, each starting
+    #: with the gripper command the previous one ended with (CALVIN's robot keeps it over a reset),
+    #: one action generator running through them all (``num_envs`` is then unused). What CALVIN's
+    #: ``evaluate_policy`` computes with ``nlgoals.eval.calvin.CalvinModel``.
+    sequential: bool = False
 
 
 def evaluate_chains(ckpt_path, config: ChainEvalConfig, path=None, *, progress: bool = True) -> dict:
@@ -355,17 +405,23 @@ def evaluate_chains(ckpt_path, config: ChainEvalConfig, path=None, *, progress: 
     goals = Goals(clipt, backbone, "textual", pconfig.policy.spec_dim, config.seed)
     sequences = sample_sequences(config.num_sequences)
     t0 = time.perf_counter()
-    chunk = config.num_envs or len(sequences)
+    sizes = (pconfig.frame_size, bb_size)
+    chunk = 1 if config.sequential else config.num_envs or len(sequences)
+    driver = PolicyDriver(policy, goals, normaliser, sizes, 1, seed=config.seed) if config.sequential else None
     completed = np.zeros(len(sequences), np.int64)
+    bar = tqdm(total=len(sequences), desc="chains", disable=not (progress and config.sequential))
     for lo in range(0, len(sequences), chunk):
         part = sequences[lo : lo + chunk]
         starts = [physical_start(state) for state, _ in part]
+        robot = np.stack([r for r, _ in starts])
+        if driver is not None:
+            robot[:, 14] = driver.sent[:, 6]  # the command the last chain ended with
         done, _ = run_rollouts(
             policy,
             goals,
             normaliser,
-            (pconfig.frame_size, bb_size),
-            np.stack([r for r, _ in starts]),
+            sizes,
+            robot,
             np.stack([s for _, s in starts]),
             [list(seq) for _, seq in part],
             max_steps=config.max_steps,
@@ -373,9 +429,12 @@ def evaluate_chains(ckpt_path, config: ChainEvalConfig, path=None, *, progress: 
             seed=config.seed + lo,
             first_row=lo,
             threads=config.threads,
-            progress=progress,
+            progress=progress and not config.sequential,
+            driver=driver,
         )
         completed[lo : lo + len(part)] = done
+        bar.update(len(part))
+    bar.close()
     in_a_row = {str(i): float((completed >= i).mean()) for i in range(1, 6)}
     per_task: dict[str, list[int]] = {}
     for (_, seq), c in zip(sequences, completed, strict=True):
