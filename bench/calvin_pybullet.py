@@ -16,7 +16,7 @@ step the script records:
   ``new_playtable_tasks.yaml``) first reports the task, each side judged on its own ``info``.
 
 It prints the distributions and writes them to ``--out`` (JSON). CALVIN's code is taken from the
-pinned checkouts ``tests/calvin_code.py`` fetches (or finds in its cache).
+pinned checkouts ``tests/pinned_code.py`` fetches (or finds in its cache).
 
     .venv/bin/python bench/calvin_pybullet.py --starts 100 --out docs/results/calvin-pybullet.json
 """
@@ -39,11 +39,11 @@ MAX_STEPS = 360
 
 def calvin_env_and_oracle():
     """CALVIN's ``PlayTableSimEnv`` (PyBullet, DIRECT) and its ``Tasks`` oracle."""
-    import pytest  # calvin_code skips through pytest; outside a test that is an exception to report
-    from calvin_code import checkout
+    import pytest  # pinned_code skips through pytest; outside a test that is an exception to report
+    from pinned_code import checkout
 
     try:
-        root = checkout("calvin_env")
+        root = checkout("mees/calvin_env")
     except pytest.skip.Exception as e:
         raise SystemExit(f"calvin_pybullet: {e}") from None
     sys.path.insert(0, str(root))

@@ -3,7 +3,7 @@
 CALVIN's ``evaluate_policy`` (its rollout loop, its ``Tasks`` oracle built from its task config, its
 ``get_sequences`` chains and start states) runs unchanged against ``nlgoals_rs.calvin.CalvinEnv``.
 The env is built by CALVIN's ``make_env`` → ``get_env`` from the ``.hydra/merged_config.yaml`` our
-exporter writes. CALVIN's code is fetched at a pinned commit (``tests/calvin_code.py``); without the
+exporter writes. CALVIN's code is fetched at a pinned commit (``tests/pinned_code.py``); without the
 network these tests are skipped, and the reason says so."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from calvin_code import import_calvin
+from pinned_code import import_calvin
 
 from nlgoals.data.calvin_export import merged_config_yaml
 

@@ -464,8 +464,8 @@ def test_sequential_chains_match_calvins_evaluate_policy_on_our_env_with_the_gcb
     """CALVIN's own ``evaluate_policy`` with ``CalvinModel`` around the GCBC, on ``CalvinEnv`` built
     from an exported ``merged_config.yaml``, gives the chains ``evaluate_chains(sequential=True)``
     gives (CALVIN's code fetched at a pinned commit; skipped without it)."""
-    from calvin_code import import_calvin
     from omegaconf import OmegaConf
+    from pinned_code import import_calvin
 
     from nlgoals.data.calvin_export import merged_config_yaml
     from nlgoals.eval.calvin import CalvinModel

@@ -31,9 +31,11 @@ pub enum Action {
     /// Absolute TCP position, orientation as a quaternion (x, y, z, w; normalised here) and
     /// gripper: CALVIN's 8-D `cartesian_abs`.
     AbsoluteQuaternion([f64; 8]),
-    /// Joint deltas (7) and gripper; no IK. Leaves the relative target alone, as CALVIN does.
+    /// Joint deltas (7) and gripper; no IK, no clipping to the joint limits. Leaves the relative
+    /// target alone, as CALVIN does.
     JointRelative([f64; 8]),
-    /// Joint targets (7) and gripper; no IK. Leaves the relative target alone, as CALVIN does.
+    /// Joint targets (7) and gripper; no IK, no clipping to the joint limits. Leaves the relative
+    /// target alone, as CALVIN does.
     JointAbsolute([f64; 8]),
 }
 
@@ -257,11 +259,11 @@ impl TabletopEnv {
             Action::JointRelative(a) => {
                 let q = self.world.joints() + Joints::from_column_slice(&a[..7]);
                 self.world.set_gripper(a[7]);
-                self.world.step_joints(&q);
+                self.world.step_joints_unclipped(&q);
             }
             Action::JointAbsolute(a) => {
                 self.world.set_gripper(a[7]);
-                self.world.step_joints(&Joints::from_column_slice(&a[..7]));
+                self.world.step_joints_unclipped(&Joints::from_column_slice(&a[..7]));
             }
         }
         Ok(self.observation())

@@ -251,6 +251,12 @@ impl RobotBody {
         self.target = panda::clamp_to_limits(q);
     }
 
+    /// Set the arm's motor targets as given: CALVIN's joint actions reach its motors unclipped,
+    /// and PyBullet's position motors then drive a joint past its URDF limit.
+    pub fn set_target_unclipped(&mut self, q: &Joints) {
+        self.target = *q;
+    }
+
     /// Set both fingers' motor target (m) and force cap (N).
     pub fn set_fingers(&mut self, target: f64, force: f32) {
         self.finger_target = target;

@@ -542,6 +542,18 @@ impl World {
     /// button/switch logic.
     pub fn step_joints(&mut self, q_target: &Joints) {
         self.robot.set_target(q_target);
+        self.control_step();
+    }
+
+    /// As [`World::step_joints`] with the targets unclipped: what CALVIN does with a joint action
+    /// (`joint_rel`/`joint_abs` go to `control_motors` as given).
+    pub fn step_joints_unclipped(&mut self, q_target: &Joints) {
+        self.robot.set_target_unclipped(q_target);
+        self.control_step();
+    }
+
+    /// One control step toward the motors' current targets.
+    fn control_step(&mut self) {
         for _ in 0..SUBSTEPS {
             self.robot.servo(&mut self.physics);
             self.physics.step();

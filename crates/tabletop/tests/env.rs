@@ -79,6 +79,24 @@ fn joint_actions_skip_ik() {
 }
 
 #[test]
+fn joint_actions_reach_the_motors_unclipped_as_calvins_do() {
+    // Joint 4's upper limit is -0.0698 rad. CALVIN hands a joint action to its position motors
+    // as given, and PyBullet drives the joint past the URDF limit (-0.015 after 35 steps toward
+    // 0.5 from the neutral pose, measured with calvin_env); IK solutions stay clipped.
+    let mut env = TabletopEnv::new();
+    let mut a = [0.0; 8];
+    a[..7].copy_from_slice(&Q0);
+    a[3] = 0.5;
+    a[7] = 1.0;
+    for _ in 0..35 {
+        env.step(&Action::JointAbsolute(a)).unwrap();
+    }
+    assert_eq!(env.world().joint_targets()[3], 0.5);
+    let q4 = env.observation().robot_obs[10];
+    assert!(q4 > -0.0698 && (q4 - -0.0148).abs() < 0.01, "joint 4 at {q4}");
+}
+
+#[test]
 fn sampled_starts_are_valid_and_reproducible() {
     let mut env = TabletopEnv::new();
     let mut seen_surfaces = std::collections::HashSet::new();

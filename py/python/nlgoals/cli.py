@@ -77,6 +77,16 @@ def build_parser() -> argparse.ArgumentParser:
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
     )
+    from nlgoals.data import minari_export
+
+    minari_export.add_arguments(
+        sub.add_parser(
+            "export-minari",
+            help="write a BabyAI dataset as Minari datasets, one per level (minari.load_dataset reads them)",
+            description=minari_export.__doc__,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+    )
     evaluate = sub.add_parser("eval", help="evaluate a trained policy").add_subparsers(dest="protocol", required=True)
     from nlgoals.eval import tabletop as eval_tabletop
 

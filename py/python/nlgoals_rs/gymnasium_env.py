@@ -1,9 +1,10 @@
 """Gymnasium access to the levels: `BabyAIEnv`, and registration under our own namespace.
 
 Every level id is registered as ``nlgoals/<id>``, e.g. ``gymnasium.make("nlgoals/BabyAI-GoToLocal-v0")``,
-so it can sit beside Minigrid's own ``BabyAI-*`` ids. Observation and action spaces are Minigrid's:
-``Dict(image=Box(0, 255, (V, V, 3), uint8), direction=Discrete(4), mission=<any string>)`` and
-``Discrete(7)``. ``render_mode="rgb_array"`` renders Minigrid's full frame (tile 32, highlighted).
+so it can sit beside Minigrid's own ``BabyAI-*`` ids. Observation and action spaces are Minigrid's,
+``Dict(image=Box(0, 255, (V, V, 3), uint8), direction=Discrete(4), mission=...)`` and ``Discrete(7)``,
+with the mission a Gymnasium ``Text`` (printable ASCII, at most 512 characters).
+``render_mode="rgb_array"`` renders Minigrid's full frame (tile 32, highlighted).
 
 The CALVIN-like tabletop is ``nlgoals/Tabletop-v0`` (`TabletopGymEnv`): CALVIN's relative actions,
 its state vectors (and optionally both RGB-D cameras) as observations, and a reward from the task
@@ -13,6 +14,7 @@ oracle when a task is given.
 from __future__ import annotations
 
 import contextlib
+import string
 from typing import Any, ClassVar
 
 import gymnasium
@@ -24,27 +26,16 @@ import nlgoals_rs
 NAMESPACE = "nlgoals"
 
 
-class MissionSpace(spaces.Space[str]):
-    """Any string, like Minigrid's ``BabyAIMissionSpace`` (missions are free Baby Language)."""
+#: The characters a mission may hold: printable ASCII without line breaks or tabs.
+MISSION_CHARSET = string.ascii_letters + string.digits + string.punctuation + " "
+#: Longest mission the observation space admits (Baby Language's longest are under 200).
+MISSION_MAX_LENGTH = 512
 
-    def __init__(self) -> None:
-        super().__init__(dtype=str)
 
-    def sample(self, mask: Any = None, probability: Any = None) -> str:
-        return "go"
-
-    def contains(self, x: Any) -> bool:
-        return isinstance(x, str)
-
-    @property
-    def is_np_flattenable(self) -> bool:
-        return False
-
-    def __repr__(self) -> str:
-        return "MissionSpace()"
-
-    def __eq__(self, other: object) -> bool:
-        return isinstance(other, MissionSpace)
+def mission_space() -> spaces.Text:
+    """The ``mission`` entry's space: Gymnasium's ``Text`` (so the spaces serialise, e.g. into Minari
+    datasets) over :data:`MISSION_CHARSET`, where Minigrid uses its own string space."""
+    return spaces.Text(max_length=MISSION_MAX_LENGTH, min_length=0, charset=MISSION_CHARSET)
 
 
 class BabyAIEnv(gymnasium.Env):
@@ -74,6 +65,8 @@ class BabyAIEnv(gymnasium.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.level_id = level_id
+        if confound is not None:  # pairs as JSON gives them back (env specs, Minari): lists
+            confound = [tuple(p) if isinstance(p, list) else p for p in confound]
         self._kwargs = {
             "max_steps": max_steps,
             "agent_view_size": agent_view_size,
@@ -90,7 +83,7 @@ class BabyAIEnv(gymnasium.Env):
             {
                 "image": spaces.Box(0, 255, (agent_view_size, agent_view_size, 3), np.uint8),
                 "direction": spaces.Discrete(4),
-                "mission": MissionSpace(),
+                "mission": mission_space(),
             }
         )
         self.action_space = spaces.Discrete(7)

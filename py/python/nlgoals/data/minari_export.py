@@ -1,0 +1,220 @@
+"""``nlgoals export-minari``: a BabyAI dataset (``gen-dataset``) as Minari datasets, the format
+offline-RL users load Minigrid data with (``minari.load_dataset``).
+
+A Minari dataset has one env, and a ``gen-dataset`` dataset mixes levels, so each level gets its own
+Minari dataset: ``nlgoals/<level>/<name>-v0`` (for example
+``nlgoals/Custom-GoToObjK/babyai-small-v0``). Its env spec is our Gymnasium id ``nlgoals/<level>``
+with the dataset's confound in its kwargs, so ``recover_environment()`` builds the env the
+episodes came from. In each episode:
+
+- ``observations``: Minigrid's ``image`` (V, V, 3), ``direction`` and ``mission`` for each of the
+  episode's states. They are made by replaying the stored actions from the stored seed.
+- ``actions``, ``rewards``, ``terminations`` (the verifier's success on the last step),
+  ``truncations``.
+- ``infos``: the stored states as they are, ``grid`` (W, H, 3), ``agent_pos``, ``agent_dir`` and
+  ``carrying``. The replay is checked against them.
+- Episode metadata (``seed`` and ``nlgoals_*``): the fields our reader gives that are not per
+  step (mission, paraphrase, level, task, split, index, retries, success, max_steps,
+  post_action, post_reward).
+
+Data are stored raw (hdf5, no JPEG), so nothing is lost.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+import nlgoals_rs
+
+#: Episodes written to the HDF5 file at once.
+CHUNK = 512
+#: Per-episode fields kept as Minari episode metadata (``nlgoals_<field>``).
+METADATA_FIELDS = (
+    "mission",
+    "paraphrase",
+    "level",
+    "task",
+    "split",
+    "index",
+    "retries",
+    "success",
+    "max_steps",
+    "post_action",
+    "post_reward",
+)
+
+
+class MinariExportError(ValueError):
+    """The source cannot be exported, or a dataset of that name exists."""
+
+
+def dataset_id(level: str, name: str) -> str:
+    """The Minari id of ``level``'s part of the dataset called ``name``."""
+    env_name = level.rsplit("-v", 1)[0]
+    return f"nlgoals/{env_name}/{name}-v0"
+
+
+def _world(source: Path) -> dict:
+    manifest = source / "manifest.json"
+    if not manifest.exists():
+        raise MinariExportError(f"{source}: no manifest.json (not a finished gen-dataset directory)")
+    config = json.loads(manifest.read_text()).get("config", {})
+    world = config.get("world", {})
+    if "babyai" not in world:
+        raise MinariExportError(f"{manifest}: not a BabyAI dataset (world {sorted(world)})")
+    return world["babyai"]
+
+
+def _env_spec(level: str, confound):
+    import gymnasium
+
+    import nlgoals_rs.gymnasium_env  # noqa: F401  (registers the nlgoals/ ids)
+
+    spec = gymnasium.spec(f"nlgoals/{level}")
+    kwargs = {**spec.kwargs, "confound": [list(p) for p in confound] if confound else None}
+    return dataclasses.replace(spec, kwargs=kwargs)
+
+
+def replay(ep: dict, confound) -> dict:
+    """Minigrid's observations of an episode, replayed from its seed, checked against its states."""
+    env = nlgoals_rs.make(ep["level"], seed=int(ep["seed"]), confound=confound or None)
+    where = f"episode {ep['split']} {ep['index']} ({ep['level']}, seed {ep['seed']})"
+    if not np.array_equal(env.grid_encoding(), ep["grids"][0]):
+        raise MinariExportError(f"{where}: its seed does not regenerate its first state")
+    actions = np.asarray(ep["actions"], np.int64)
+    view = env.agent_view_size
+    images = np.empty((len(actions) + 1, view, view, 3), np.uint8)
+    images[0] = env.observation()["image"]
+    rewards, terminated, truncated = env.step_many(actions, images[1:])
+    if not (
+        np.array_equal(env.grid_encoding(), ep["grids"][-1]) and tuple(env.agent_pos) == tuple(ep["agent_pos"][-1])
+    ):
+        raise MinariExportError(f"{where}: replaying its actions does not end in its last state")
+    if not np.allclose(rewards, ep["rewards"]):
+        raise MinariExportError(f"{where}: replayed rewards differ from the stored ones")
+    return {"images": images, "terminated": terminated, "truncated": truncated}
+
+
+def _buffer(ep: dict, replayed: dict):
+    from minari.data_collector import EpisodeBuffer
+
+    n = len(ep["actions"])
+    return EpisodeBuffer(
+        seed=int(ep["seed"]),
+        observations={
+            "image": replayed["images"],
+            "direction": np.asarray(ep["agent_dir"], np.int64),
+            "mission": [ep["mission"]] * (n + 1),
+        },
+        actions=np.asarray(ep["actions"], np.int64),
+        rewards=np.asarray(ep["rewards"], np.float64),
+        terminations=np.asarray(replayed["terminated"], bool),
+        truncations=np.asarray(replayed["truncated"], bool),
+        infos={
+            "grid": np.asarray(ep["grids"], np.uint8),
+            "agent_pos": np.asarray(ep["agent_pos"], np.int64),
+            "agent_dir": np.asarray(ep["agent_dir"], np.int64),
+            "carrying": np.asarray(ep["carrying"], np.int64),
+        },
+    )
+
+
+def _metadata(ep: dict) -> dict:
+    out = {}
+    for f in METADATA_FIELDS:
+        v = ep[f]
+        out[f"nlgoals_{f}"] = -1 if v is None else v
+    return out
+
+
+def export_minari(
+    source: str | os.PathLike,
+    name: str,
+    *,
+    split: str | None = None,
+    progress: bool = True,
+) -> list[str]:
+    """Write ``source``'s episodes (of ``split``: "train", "val" or None for both) as one Minari
+    dataset per level, under ``MINARI_DATASETS_PATH`` (default ``~/.minari/datasets``); returns
+    their ids. A dataset of the same id is refused, not overwritten."""
+    import minari
+
+    source = Path(source)
+    world = _world(source)
+    manifest = json.loads((source / "manifest.json").read_text())
+    provenance = f"nlgoals-rs {manifest.get('crate_version')} (git {manifest.get('git_revision')})"
+    confound = [tuple(p) for p in world.get("confound") or []]
+    ds = nlgoals_rs.Dataset(source)
+    if split is not None:
+        if split not in ("train", "val"):
+            raise MinariExportError(f"split must be 'train', 'val' or None, got {split!r}")
+        ds = ds.filter(split=split)
+    levels = sorted({ds.tasks[t] for t in np.unique(ds.info()["task"]).tolist()})
+    ids = {level: dataset_id(level, name) for level in levels}
+    existing = set(minari.list_local_datasets())
+    taken = [i for i in ids.values() if i in existing]
+    if taken:
+        raise MinariExportError(f"Minari datasets {', '.join(taken)} exist already; delete them or choose another name")
+    from nlgoals_rs.gymnasium_env import MISSION_CHARSET, MISSION_MAX_LENGTH
+
+    bar = tqdm(total=len(ds), desc="export-minari", unit="episode", disable=not progress)
+    for level in levels:
+        part = ds.filter(levels=[level])
+        spec = _env_spec(level, confound)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=r"`(author_email|eval_env)` is set to None", category=UserWarning)
+            dataset = minari.create_dataset_from_buffers(
+                ids[level],
+                [],
+                env=spec,
+                algorithm_name="BabyAI bot (nlgoals_rs gen-dataset, Minigrid's bot)",
+                author="nlgoals export-minari",
+                code_permalink=provenance,
+                description=f"{level} episodes of the gen-dataset dataset {source.name} (nlgoals export-minari)",
+                data_format="hdf5",
+                jpeg_encoding=False,
+            )
+        for lo in range(0, len(part), CHUNK):
+            eps = [part[i] for i in range(lo, min(lo + CHUNK, len(part)))]
+            for ep in eps:
+                m = ep["mission"]
+                if len(m) > MISSION_MAX_LENGTH or not set(m) <= set(MISSION_CHARSET):
+                    raise MinariExportError(
+                        f"episode {ep['split']} {ep['index']}: mission {m!r} is not printable ASCII of at most "
+                        f"{MISSION_MAX_LENGTH} characters (the env's mission space)"
+                    )
+            buffers = [_buffer(ep, replay(ep, confound)) for ep in eps]
+            first = dataset.total_episodes
+            dataset.update_dataset_from_buffer(buffers)
+            dataset.storage.update_episode_metadata([_metadata(ep) for ep in eps], range(first, first + len(eps)))
+            bar.update(len(eps))
+    bar.close()
+    return list(ids.values())
+
+
+def add_arguments(p) -> None:
+    """``nlgoals export-minari`` flags."""
+    p.add_argument("dataset", help="a BabyAI dataset directory (gen-dataset)")
+    p.add_argument("name", help="dataset name: each level's part becomes nlgoals/<level>/<name>-v0")
+    p.add_argument("--split", choices=["train", "val", "both"], default="train", help="which episodes (default train)")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(run=_run)
+
+
+def _run(args) -> int:
+    split = None if args.split == "both" else args.split
+    try:
+        ids = export_minari(args.dataset, args.name, split=split, progress=not args.no_progress)
+    except (MinariExportError, nlgoals_rs.DatasetError) as e:
+        print(f"nlgoals export-minari: {e}", file=sys.stderr)
+        return 2
+    print("\n".join(ids))
+    return 0
