@@ -4,6 +4,8 @@ recover is our Gymnasium id with the dataset's confound."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -24,7 +26,7 @@ def babyai_small(tmp_path_factory):
 def exported(babyai_small, tmp_path_factory):
     import os
 
-    from nlgoals.data.minari_export import export_minari
+    from nlgoals.data.minari_format import export_minari
 
     root = tmp_path_factory.mktemp("minari-datasets")
     before = os.environ.get("MINARI_DATASETS_PATH")
@@ -51,7 +53,7 @@ def egocentric(ep: dict, t: int) -> np.ndarray:
 
 
 def test_each_level_reads_back_episode_for_episode_equal_to_our_reader(babyai_small, exported):
-    from nlgoals.data.minari_export import METADATA_FIELDS, dataset_id
+    from nlgoals.data.minari_format import METADATA_FIELDS, dataset_id
 
     ours = nlgoals_rs.Dataset(babyai_small)
     assert sorted(exported) == sorted(dataset_id(level, "babyai-small") for level in ours.tasks)
@@ -86,7 +88,7 @@ def test_each_level_reads_back_episode_for_episode_equal_to_our_reader(babyai_sm
 
 
 def test_the_recovered_env_is_ours_with_the_confound_and_replays_an_episode(babyai_small, exported):
-    from nlgoals.data.minari_export import dataset_id
+    from nlgoals.data.minari_format import dataset_id
 
     level = "Custom-GoToObjK-v0"
     data = minari.load_dataset(dataset_id(level, "babyai-small"))
@@ -115,7 +117,65 @@ def test_minaris_own_checks_accept_the_datasets(exported):
 
 
 def test_an_existing_dataset_is_refused_not_overwritten(babyai_small, exported):
-    from nlgoals.data.minari_export import MinariExportError, export_minari
+    from nlgoals.data.minari_format import MinariFormatError, export_minari
 
-    with pytest.raises(MinariExportError, match="exist already"):
+    with pytest.raises(MinariFormatError, match="exist already"):
         export_minari(babyai_small, "babyai-small", progress=False)
+
+
+def test_import_rebuilds_the_dataset_episode_for_episode(babyai_small, exported, tmp_path):
+    """export-minari (both splits, every level) -> import-minari loses nothing: the rebuilt shards
+    hold the same episodes in the same places, and the same manifest figures."""
+    from nlgoals.cli import main
+    from nlgoals.data.minari_format import import_minari
+
+    out = tmp_path / "rebuilt"
+    report = import_minari("babyai-small", out, progress=False)
+    assert report["complete"]
+    a, b = nlgoals_rs.Dataset(babyai_small), nlgoals_rs.Dataset(out)
+    assert len(a) == len(b) and a.tasks == b.tasks
+    for i in range(len(a)):
+        ea, eb = a[i], b[i]
+        assert ea.keys() == eb.keys()
+        for key, value in ea.items():
+            if isinstance(value, np.ndarray):
+                np.testing.assert_array_equal(eb[key], value, err_msg=f"episode {i} {key}")
+            else:
+                assert eb[key] == value, (i, key)
+    ma, mb = a.manifest, b.manifest
+    assert ma["config"] == mb["config"] and ma["splits"] == mb["splits"]
+    for f in sorted(babyai_small.glob("*.mcap")):  # the same build wrote both: the same bytes
+        assert (out / f.name).read_bytes() == f.read_bytes(), f.name
+    # Another name, or a name whose datasets miss a split, are refused with what to do.
+    assert main(["import-minari", "no-such-name", str(tmp_path / "x"), "--no-progress"]) == 2
+    with pytest.raises(ValueError, match="no Minari datasets nlgoals/<level>/no-such-name-v0"):
+        import_minari("no-such-name", tmp_path / "y", progress=False)
+
+
+def test_a_train_only_export_names_the_missing_split_on_import(babyai_small, tmp_path, monkeypatch):
+    from nlgoals.data.minari_format import export_minari, import_minari
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
+    export_minari(babyai_small, "train-only", split="train", progress=False)
+    with pytest.raises(ValueError, match=r"export both splits \(export-minari --split both\)"):
+        import_minari("train-only", tmp_path / "out", progress=False)
+
+
+def test_bad_episodes_given_to_the_import_are_errors_naming_the_episode_and_field(babyai_small, tmp_path):
+    ds = nlgoals_rs.Dataset(babyai_small)
+    config = json.dumps(ds.manifest["config"])
+    good = [ds[i] for i in range(len(ds))]
+    cases = [
+        (lambda e: e.pop("mission"), r"episodes\[3\]: no field \"mission\""),
+        (lambda e: e.update(grids=e["grids"].astype(np.int64)), r"episodes\[3\]: grids: expected a uint8 array"),
+        (lambda e: e.update(agent_dir=e["agent_dir"][:-1]), r"episodes\[3\]: states disagree"),
+        (lambda e: e.update(actions=e["actions"][:-1]), r"episodes\[3\]: "),
+        (lambda e: e.update(seed="seven"), r"episodes\[3\]: seed: expected an int"),
+    ]
+    for k, (edit, message) in enumerate(cases):
+        eps = [dict(e) for e in good]
+        edit(eps[3])
+        with pytest.raises(ValueError, match=message):
+            nlgoals_rs.import_babyai_dataset(config, tmp_path / f"out{k}", eps)
+    with pytest.raises(ValueError, match="config"):
+        nlgoals_rs.import_babyai_dataset("{}", tmp_path / "bad-config", good)

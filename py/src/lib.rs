@@ -51,6 +51,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(dataset::generate::generate_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::generate::gen_dataset_main, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::generate::finalize_dataset, m)?)?;
+    m.add_function(wrap_pyfunction!(dataset::generate::import_babyai_dataset, m)?)?;
     m.add_function(wrap_pyfunction!(dataset::generate::part_shards, m)?)?;
     m.add_class::<tabletop::PyTabletopEnv>()?;
     m.add_class::<tabletop::PyTabletopVecEnv>()?;

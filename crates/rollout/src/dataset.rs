@@ -3,7 +3,7 @@
 //! can be split into parts for several machines; reading ([`Dataset`]) maps the shards.
 
 use crate::atomic::{remove_temp_files, write_atomic};
-use crate::babyai::Episode;
+use crate::babyai::{Episode, ReplaySource};
 use crate::config::{GenConfig, ShardSpec, World};
 use crate::generate::episode_into;
 use crate::plan::DatasetPlan;
@@ -109,6 +109,36 @@ pub fn run(
     opts: &RunOptions,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<RunReport, GenError> {
+    run_from(config, opts, None, progress)
+}
+
+/// [`run`] for a BabyAI configuration with the episodes taken from `episodes` (an import)
+/// instead of played: each episode index gets the stored episode of the (task, seed) its plan
+/// draws, so a dataset's own episodes rebuild its shards. An episode the plan never reaches is
+/// an error, as is a plan episode with no stored episode.
+pub fn import_babyai(
+    config: &GenConfig,
+    opts: &RunOptions,
+    episodes: Vec<Episode>,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<RunReport, GenError> {
+    let n = episodes.len() as u64;
+    let planned = config.train_episodes + config.val_episodes;
+    if n != planned {
+        return Err(GenError::Config(format!(
+            "{n} episodes given, but the configuration plans {planned} ({} train, {} val)",
+            config.train_episodes, config.val_episodes
+        )));
+    }
+    run_from(config, opts, Some(episodes), progress)
+}
+
+fn run_from(
+    config: &GenConfig,
+    opts: &RunOptions,
+    imported: Option<Vec<Episode>>,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<RunReport, GenError> {
     config.validate().map_err(GenError::Config)?;
     if opts.num_parts == 0 || opts.part >= opts.num_parts {
         return Err(GenError::Config(format!(
@@ -142,12 +172,26 @@ pub fn run(
         .num_threads(opts.workers)
         .build()
         .map_err(|e| GenError::Config(format!("workers: {e}")))?;
-    match &config.world {
-        World::BabyAi(b) => {
+    match (&config.world, imported) {
+        (World::BabyAi(b), None) => {
             let source = b.source().map_err(GenError::Config)?;
             write_shards(config, &source, &plan, &todo, &pool, progress)?
         }
-        World::Tabletop(t) => {
+        (World::BabyAi(b), Some(episodes)) => {
+            let inner = b.source().map_err(GenError::Config)?;
+            let source = ReplaySource::new(inner, episodes).map_err(GenError::Config)?;
+            write_shards(config, &source, &plan, &todo, &pool, progress).map_err(|e| match e {
+                GenError::Source(SourceError::NoSuccess { task, episode, .. }) => GenError::Config(format!(
+                    "the plan's episode {episode} ({task}) has no stored episode of any seed it draws: \
+                     the episodes come from another configuration"
+                )),
+                other => other,
+            })?
+        }
+        (World::Tabletop(_), Some(_)) => {
+            return Err(GenError::Config("importing episodes is for BabyAI datasets".into()));
+        }
+        (World::Tabletop(t), None) => {
             let source = TabletopSource::new(t).map_err(|e| GenError::Config(e.to_string()))?;
             write_shards(config, &source, &plan, &todo, &pool, progress)?
         }

@@ -29,9 +29,9 @@ pub mod shard;
 pub mod source;
 pub mod tabletop;
 
-pub use babyai::{BabyAiSource, Episode};
+pub use babyai::{BabyAiSource, Episode, ReplaySource};
 pub use config::{GenConfig, ShardSpec};
-pub use dataset::{finalize, run, Dataset, GenError, Manifest, RunOptions, RunReport};
+pub use dataset::{finalize, import_babyai, run, Dataset, GenError, Manifest, RunOptions, RunReport};
 pub use generate::{episode, episode_into, generate};
 pub use plan::{DatasetPlan, Split};
 pub use presets::{Preset, PresetWorld, BABYAI_PLAY, BABYAI_SMALL, PRESETS, TABLETOP_LANG, TABLETOP_PLAY};

@@ -401,3 +401,36 @@ fn bad_options_exit_with_a_message_and_status_2_never_a_panic() {
         assert!(err.contains(want) && !err.contains("panicked"), "{argv:?}: {err}\nshould say: {want}");
     }
 }
+
+#[test]
+fn a_datasets_own_episodes_imported_rebuild_it_byte_for_byte() {
+    let c = config(400, 40, 3);
+    let out = tmp("import-source");
+    run(&c, &opts(&out, 2), &|_| {}).unwrap();
+    let ds = Dataset::open(&out).unwrap();
+    let mut episodes: Vec<_> = (0..ds.len()).map(|i| ds.episode(i).unwrap()).collect();
+    episodes.reverse(); // the order given does not matter: the plan places each one
+    let copy = tmp("import-copy");
+    let report = rollout::import_babyai(&c, &opts(&copy, 2), episodes.clone(), &|_| {}).unwrap();
+    assert!(report.complete);
+    assert_eq!(files(&copy), files(&out));
+
+    // Episodes of another configuration, a missing one, or a damaged one are refused by name.
+    let err = rollout::import_babyai(
+        &GenConfig { seed: 4, ..c.clone() },
+        &opts(&tmp("import-other"), 1),
+        episodes.clone(),
+        &|_| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("has no stored episode") && err.contains("another configuration"), "{err}");
+    let err = rollout::import_babyai(&c, &opts(&tmp("import-short"), 1), episodes[1..].to_vec(), &|_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("439 episodes given, but the configuration plans 440"), "{err}");
+    let mut bad = episodes.clone();
+    bad[5].actions.pop();
+    let err = rollout::import_babyai(&c, &opts(&tmp("import-bad"), 1), bad, &|_| {}).unwrap_err().to_string();
+    assert!(err.contains(&format!("episode {} {}", episodes[5].split, episodes[5].index)), "{err}");
+}

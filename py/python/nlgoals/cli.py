@@ -77,13 +77,21 @@ def build_parser() -> argparse.ArgumentParser:
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
     )
-    from nlgoals.data import minari_export
+    from nlgoals.data import minari_format
 
-    minari_export.add_arguments(
+    minari_format.add_arguments(
         sub.add_parser(
             "export-minari",
             help="write a BabyAI dataset as Minari datasets, one per level (minari.load_dataset reads them)",
-            description=minari_export.__doc__,
+            description=minari_format.__doc__,
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+    )
+    minari_format.add_import_arguments(
+        sub.add_parser(
+            "import-minari",
+            help="rebuild a BabyAI dataset from the Minari datasets export-minari wrote",
+            description=minari_format.__doc__,
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
     )

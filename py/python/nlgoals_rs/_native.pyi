@@ -333,6 +333,17 @@ def gen_dataset_main(argv: list[str]) -> tuple[list[str], list[str], int, bool]:
 def finalize_dataset(out: str | os.PathLike[str]) -> dict[str, Any]:
     """Check every shard in ``out`` and write ``manifest.json``; returns it."""
 
+def import_babyai_dataset(
+    config: str,
+    out: str | os.PathLike[str],
+    episodes: Sequence[dict[str, Any]],
+    workers: int = 0,
+    resume: bool = False,
+) -> dict[str, Any]:
+    """Rebuild the BabyAI dataset ``config`` (JSON) into ``out`` from its own episodes (dicts as
+    ``Dataset.__getitem__`` gives, uint8 states and actions, float32 rewards), each placed where the
+    plan puts its (task, seed); returns the run report. Errors name the episode and field."""
+
 def part_shards(config: str, part: int, num_parts: int) -> list[str]:
     """The shard files of one part, in order."""
 

@@ -514,3 +514,64 @@ fn blit(dst: &mut [u8], (h, w): (usize, usize), src: &[u8], (eh, ew): (usize, us
         dst[o..o + ew * 3].copy_from_slice(&src[y * ew * 3..(y + 1) * ew * 3]);
     }
 }
+
+/// The inverse of `episode_dict`: an episode from the dict `Dataset.__getitem__` returns. The
+/// error names the field.
+pub(crate) fn episode_from_dict(d: &Bound<'_, PyDict>) -> Result<Episode, String> {
+    fn field<'py>(d: &Bound<'py, PyDict>, key: &str) -> Result<Bound<'py, PyAny>, String> {
+        d.get_item(key).map_err(|e| format!("{key}: {e}"))?.ok_or_else(|| format!("no field {key:?}"))
+    }
+    fn get<'py, T: for<'a> FromPyObject<'a, 'py>>(
+        d: &Bound<'py, PyDict>,
+        key: &str,
+        what: &str,
+    ) -> Result<T, String> {
+        field(d, key)?.extract().map_err(|_| format!("{key}: expected {what}"))
+    }
+    let grids: numpy::PyReadonlyArray4<'_, u8> = get(d, "grids", "a uint8 array (L, W, H, 3)")?;
+    let pos: numpy::PyReadonlyArray2<'_, u8> = get(d, "agent_pos", "a uint8 array (L, 2)")?;
+    let dir: PyReadonlyArray1<'_, u8> = get(d, "agent_dir", "a uint8 array (L,)")?;
+    let carrying: numpy::PyReadonlyArray2<'_, u8> = get(d, "carrying", "a uint8 array (L, 3)")?;
+    let actions: PyReadonlyArray1<'_, u8> = get(d, "actions", "a uint8 array (L - 1,)")?;
+    let rewards: PyReadonlyArray1<'_, f32> = get(d, "rewards", "a float32 array (L - 1,)")?;
+    let (g, p, di, c) = (grids.as_array(), pos.as_array(), dir.as_array(), carrying.as_array());
+    let l = g.shape()[0];
+    if g.shape()[3] != 3 || p.shape() != [l, 2] || di.len() != l || c.shape() != [l, 3] {
+        return Err(format!(
+            "states disagree: grids {:?}, agent_pos {:?}, agent_dir {:?}, carrying {:?} (expected L, W, H, 3 / L, 2 / L / L, 3)",
+            g.shape(),
+            p.shape(),
+            di.shape(),
+            c.shape()
+        ));
+    }
+    let mut poses = Vec::with_capacity(l * 3);
+    for t in 0..l {
+        poses.extend([p[[t, 0]], p[[t, 1]], di[t]]);
+    }
+    let paraphrase: Option<String> = get(d, "paraphrase", "a string or None")?;
+    let ep = Episode {
+        index: get(d, "index", "an int")?,
+        split: get(d, "split", "'train' or 'val'")?,
+        task: get(d, "task", "an int")?,
+        level: get(d, "level", "a level id")?,
+        seed: get(d, "seed", "an int")?,
+        retries: get(d, "retries", "an int")?,
+        mission: get(d, "mission", "a string")?,
+        paraphrase: paraphrase.unwrap_or_default(),
+        width: g.shape()[1] as u32,
+        height: g.shape()[2] as u32,
+        max_steps: get(d, "max_steps", "an int")?,
+        length: actions.len() as u32,
+        grids: g.iter().copied().collect(),
+        poses,
+        carrying: c.iter().copied().collect(),
+        actions: actions.as_array().to_vec(),
+        rewards: rewards.as_array().to_vec(),
+        success: get(d, "success", "a bool")?,
+        post_action: get(d, "post_action", "an int or None")?,
+        post_reward: get(d, "post_reward", "a float or None")?,
+    };
+    ep.validate()?;
+    Ok(ep)
+}

@@ -94,3 +94,37 @@ pub fn gen_dataset_main(
     let r = py.detach(|| rollout::cli::generate(&args)).map_err(PyValueError::new_err)?;
     Ok((r.written, r.kept, r.episodes, r.complete))
 }
+
+/// Rebuild the BabyAI dataset `config` (JSON, e.g. a manifest's `config`) into `out` from its
+/// own episodes, given as the dicts `Dataset.__getitem__` returns (an import, e.g. from Minari):
+/// each goes where the configuration's plan puts its (task, seed). Returns the run report.
+/// Errors name the episode (its position in `episodes`) and the field.
+#[pyfunction]
+#[pyo3(signature = (config, out, episodes, workers=Int::of(0), resume=false))]
+pub fn import_babyai_dataset<'py>(
+    py: Python<'py>,
+    config: &str,
+    out: PathBuf,
+    episodes: Vec<Bound<'py, PyDict>>,
+    workers: Int,
+    resume: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let workers = workers.get("workers")?;
+    let config = config_from_json(config)?;
+    let eps = episodes
+        .iter()
+        .enumerate()
+        .map(|(k, d)| {
+            super::babyai::episode_from_dict(d)
+                .map_err(|e| PyValueError::new_err(format!("episodes[{k}]: {e}")))
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    let opts = rollout::RunOptions { out, resume, part: 0, num_parts: 1, workers };
+    let report = py.detach(|| rollout::import_babyai(&config, &opts, eps, &|_| {})).map_err(value_err)?;
+    let d = PyDict::new(py);
+    d.set_item("written", report.written)?;
+    d.set_item("kept", report.kept)?;
+    d.set_item("episodes", report.episodes)?;
+    d.set_item("complete", report.complete)?;
+    Ok(d)
+}

@@ -5,8 +5,10 @@
 pub mod episode;
 pub mod paraphrase;
 pub mod render;
+pub mod replay;
 
 pub use episode::Episode;
+pub use replay::ReplaySource;
 
 use crate::record::ImageStream;
 use crate::source::{EpisodeSource, SourceError};

@@ -1,5 +1,6 @@
-"""``nlgoals export-minari``: a BabyAI dataset (``gen-dataset``) as Minari datasets, the format
-offline-RL users load Minigrid data with (``minari.load_dataset``).
+"""BabyAI datasets in Minari's format, both ways: ``nlgoals export-minari`` writes a ``gen-dataset``
+dataset as Minari datasets (the format offline-RL users load Minigrid data with,
+``minari.load_dataset``), and ``nlgoals import-minari`` rebuilds the dataset from them.
 
 A Minari dataset has one env, and a ``gen-dataset`` dataset mixes levels, so each level gets its own
 Minari dataset: ``nlgoals/<level>/<name>-v0`` (for example
@@ -15,9 +16,12 @@ episodes came from. In each episode:
   ``carrying``. The replay is checked against them.
 - Episode metadata (``seed`` and ``nlgoals_*``): the fields our reader gives that are not per
   step (mission, paraphrase, level, task, split, index, retries, success, max_steps,
-  post_action, post_reward).
+  post_action, post_reward; -1 where ours is None).
 
-Data are stored raw (hdf5, no JPEG), so nothing is lost.
+Each dataset's metadata also holds the generator configuration (``nlgoals_config``). Data are stored
+raw (hdf5, no JPEG), so nothing is lost: the import places every episode where that
+configuration's plan puts it, and the shards it writes hold the same episodes as the original's.
+Minari datasets written by others hold no full states or seeds and cannot be imported.
 """
 
 from __future__ import annotations
@@ -52,8 +56,8 @@ METADATA_FIELDS = (
 )
 
 
-class MinariExportError(ValueError):
-    """The source cannot be exported, or a dataset of that name exists."""
+class MinariFormatError(ValueError):
+    """A dataset cannot be exported or imported (the message says which and why)."""
 
 
 def dataset_id(level: str, name: str) -> str:
@@ -65,11 +69,11 @@ def dataset_id(level: str, name: str) -> str:
 def _world(source: Path) -> dict:
     manifest = source / "manifest.json"
     if not manifest.exists():
-        raise MinariExportError(f"{source}: no manifest.json (not a finished gen-dataset directory)")
+        raise MinariFormatError(f"{source}: no manifest.json (not a finished gen-dataset directory)")
     config = json.loads(manifest.read_text()).get("config", {})
     world = config.get("world", {})
     if "babyai" not in world:
-        raise MinariExportError(f"{manifest}: not a BabyAI dataset (world {sorted(world)})")
+        raise MinariFormatError(f"{manifest}: not a BabyAI dataset (world {sorted(world)})")
     return world["babyai"]
 
 
@@ -88,7 +92,7 @@ def replay(ep: dict, confound) -> dict:
     env = nlgoals_rs.make(ep["level"], seed=int(ep["seed"]), confound=confound or None)
     where = f"episode {ep['split']} {ep['index']} ({ep['level']}, seed {ep['seed']})"
     if not np.array_equal(env.grid_encoding(), ep["grids"][0]):
-        raise MinariExportError(f"{where}: its seed does not regenerate its first state")
+        raise MinariFormatError(f"{where}: its seed does not regenerate its first state")
     actions = np.asarray(ep["actions"], np.int64)
     view = env.agent_view_size
     images = np.empty((len(actions) + 1, view, view, 3), np.uint8)
@@ -97,9 +101,9 @@ def replay(ep: dict, confound) -> dict:
     if not (
         np.array_equal(env.grid_encoding(), ep["grids"][-1]) and tuple(env.agent_pos) == tuple(ep["agent_pos"][-1])
     ):
-        raise MinariExportError(f"{where}: replaying its actions does not end in its last state")
+        raise MinariFormatError(f"{where}: replaying its actions does not end in its last state")
     if not np.allclose(rewards, ep["rewards"]):
-        raise MinariExportError(f"{where}: replayed rewards differ from the stored ones")
+        raise MinariFormatError(f"{where}: replayed rewards differ from the stored ones")
     return {"images": images, "terminated": terminated, "truncated": truncated}
 
 
@@ -155,14 +159,14 @@ def export_minari(
     ds = nlgoals_rs.Dataset(source)
     if split is not None:
         if split not in ("train", "val"):
-            raise MinariExportError(f"split must be 'train', 'val' or None, got {split!r}")
+            raise MinariFormatError(f"split must be 'train', 'val' or None, got {split!r}")
         ds = ds.filter(split=split)
     levels = sorted({ds.tasks[t] for t in np.unique(ds.info()["task"]).tolist()})
     ids = {level: dataset_id(level, name) for level in levels}
     existing = set(minari.list_local_datasets())
     taken = [i for i in ids.values() if i in existing]
     if taken:
-        raise MinariExportError(f"Minari datasets {', '.join(taken)} exist already; delete them or choose another name")
+        raise MinariFormatError(f"Minari datasets {', '.join(taken)} exist already; delete them or choose another name")
     from nlgoals_rs.gymnasium_env import MISSION_CHARSET, MISSION_MAX_LENGTH
 
     bar = tqdm(total=len(ds), desc="export-minari", unit="episode", disable=not progress)
@@ -187,17 +191,85 @@ def export_minari(
             for ep in eps:
                 m = ep["mission"]
                 if len(m) > MISSION_MAX_LENGTH or not set(m) <= set(MISSION_CHARSET):
-                    raise MinariExportError(
+                    raise MinariFormatError(
                         f"episode {ep['split']} {ep['index']}: mission {m!r} is not printable ASCII of at most "
                         f"{MISSION_MAX_LENGTH} characters (the env's mission space)"
                     )
             buffers = [_buffer(ep, replay(ep, confound)) for ep in eps]
             first = dataset.total_episodes
             dataset.update_dataset_from_buffer(buffers)
+            if lo == 0:
+                dataset.storage.update_metadata({"nlgoals_config": json.dumps(manifest["config"], sort_keys=True)})
             dataset.storage.update_episode_metadata([_metadata(ep) for ep in eps], range(first, first + len(eps)))
             bar.update(len(eps))
     bar.close()
     return list(ids.values())
+
+
+def _from_minari(episode, meta: dict) -> dict:
+    """An episode as ``Dataset.__getitem__`` gives it (what the import writes), from Minari's."""
+
+    def none(v):
+        return None if v is None or (not isinstance(v, str) and v == -1) else v
+
+    infos = episode.infos
+    return {
+        "grids": np.ascontiguousarray(infos["grid"], np.uint8),
+        "agent_pos": np.ascontiguousarray(infos["agent_pos"], np.uint8),
+        "agent_dir": np.ascontiguousarray(infos["agent_dir"], np.uint8),
+        "carrying": np.ascontiguousarray(infos["carrying"], np.uint8),
+        "actions": np.ascontiguousarray(episode.actions, np.uint8),
+        "rewards": np.ascontiguousarray(episode.rewards, np.float32),
+        "seed": int(meta["seed"]),
+        "mission": str(meta["nlgoals_mission"]),
+        "paraphrase": none(meta["nlgoals_paraphrase"]),
+        "level": str(meta["nlgoals_level"]),
+        "task": int(meta["nlgoals_task"]),
+        "split": str(meta["nlgoals_split"]),
+        "index": int(meta["nlgoals_index"]),
+        "retries": int(meta["nlgoals_retries"]),
+        "success": bool(meta["nlgoals_success"]),
+        "max_steps": int(meta["nlgoals_max_steps"]),
+        "post_action": None if none(meta["nlgoals_post_action"]) is None else int(meta["nlgoals_post_action"]),
+        "post_reward": None if none(meta["nlgoals_post_reward"]) is None else float(meta["nlgoals_post_reward"]),
+    }
+
+
+def import_minari(name: str, out: str | os.PathLike, *, workers: int = 0, progress: bool = True) -> dict:
+    """Rebuild the ``gen-dataset`` dataset that ``export-minari`` wrote as ``nlgoals/*/<name>-v0``
+    (every level, both splits) into ``out``; returns the run report."""
+    import re
+
+    import minari
+
+    pattern = re.compile(rf"nlgoals/[^/]+/{re.escape(name)}-v0")
+    ids = sorted(i for i in minari.list_local_datasets() if pattern.fullmatch(i))
+    if not ids:
+        raise MinariFormatError(f"no Minari datasets nlgoals/<level>/{name}-v0 here (export-minari writes them)")
+    configs, episodes = set(), []
+    for i in tqdm(ids, desc="import-minari", unit="level", disable=not progress):
+        data = minari.load_dataset(i)
+        config = data.storage.metadata.get("nlgoals_config")
+        if config is None:
+            raise MinariFormatError(
+                f"{i}: not written by nlgoals export-minari (no nlgoals_config); a dataset's shards hold each "
+                "episode's full states and seed, which other Minari datasets do not have"
+            )
+        configs.add(config)
+        metas = data.storage.get_episode_metadata(range(data.total_episodes))
+        episodes += [_from_minari(ep, meta) for ep, meta in zip(data.iterate_episodes(), metas, strict=True)]
+    if len(configs) != 1:
+        raise MinariFormatError(f"{', '.join(ids)} come from {len(configs)} different gen-dataset configurations")
+    config = configs.pop()
+    planned = json.loads(config)
+    want = planned["train_episodes"] + planned["val_episodes"]
+    if len(episodes) != want:
+        raise MinariFormatError(
+            f"{len(episodes)} episodes in {len(ids)} Minari datasets, but their configuration plans {want} "
+            f"({planned['train_episodes']} train, {planned['val_episodes']} val): export both splits "
+            "(export-minari --split both) and every level"
+        )
+    return nlgoals_rs.import_babyai_dataset(config, Path(out), episodes, workers=workers)
 
 
 def add_arguments(p) -> None:
@@ -213,8 +285,27 @@ def _run(args) -> int:
     split = None if args.split == "both" else args.split
     try:
         ids = export_minari(args.dataset, args.name, split=split, progress=not args.no_progress)
-    except (MinariExportError, nlgoals_rs.DatasetError) as e:
+    except (MinariFormatError, nlgoals_rs.DatasetError) as e:
         print(f"nlgoals export-minari: {e}", file=sys.stderr)
         return 2
     print("\n".join(ids))
+    return 0
+
+
+def add_import_arguments(p) -> None:
+    """``nlgoals import-minari`` flags."""
+    p.add_argument("name", help="the name given to export-minari: reads every nlgoals/<level>/<name>-v0")
+    p.add_argument("out", help="output dataset directory (gen-dataset's layout)")
+    p.add_argument("--workers", type=int, default=0, help="threads writing shards (0: every core)")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(run=_run_import)
+
+
+def _run_import(args) -> int:
+    try:
+        report = import_minari(args.name, args.out, workers=args.workers, progress=not args.no_progress)
+    except (MinariFormatError, ValueError) as e:
+        print(f"nlgoals import-minari: {e}", file=sys.stderr)
+        return 2
+    print(json.dumps(report))
     return 0
