@@ -116,11 +116,22 @@ def test_minaris_own_checks_accept_the_datasets(exported):
         checks.check_env_recovery(env, data)
 
 
-def test_an_existing_dataset_is_refused_not_overwritten(babyai_small, exported):
-    from nlgoals.data.minari_format import MinariFormatError, export_minari
+def test_a_rerun_resumes_and_another_source_under_the_same_name_is_refused(babyai_small, exported):
+    from minari.dataset.minari_storage import MinariStorage
 
-    with pytest.raises(MinariFormatError, match="exist already"):
-        export_minari(babyai_small, "babyai-small", progress=False)
+    from nlgoals.data.minari_format import MinariFormatError, dataset_id, export_minari
+
+    level = "Custom-GoToColorR-v0"
+    data = minari.load_dataset(dataset_id(level, "babyai-small"))
+    before = [e.actions.tolist() for e in data.iterate_episodes()]
+    # An interrupted run leaves a level unfinished: the next run writes that level again.
+    data.storage.update_metadata({"nlgoals_complete": False})
+    assert export_minari(babyai_small, "babyai-small", split=None, workers=1, progress=False) == exported
+    again = minari.load_dataset(dataset_id(level, "babyai-small"))
+    assert MinariStorage.read_raw_metadata(again.storage.data_path)["nlgoals_complete"] is True
+    assert [e.actions.tolist() for e in again.iterate_episodes()] == before
+    with pytest.raises(MinariFormatError, match="exists already, from another dataset or split"):
+        export_minari(babyai_small, "babyai-small", split="train", progress=False)
 
 
 def test_import_rebuilds_the_dataset_episode_for_episode(babyai_small, exported, tmp_path):

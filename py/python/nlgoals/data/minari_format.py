@@ -139,69 +139,111 @@ def _metadata(ep: dict) -> dict:
     return out
 
 
+def _export_level(source: str, level: str, split: str | None, ident: str, config: str, provenance: str) -> int:
+    """Write ``level``'s episodes of ``source`` as the Minari dataset ``ident``; returns their count."""
+    import minari
+
+    from nlgoals_rs.gymnasium_env import MISSION_CHARSET, MISSION_MAX_LENGTH
+
+    world = _world(Path(source))
+    confound = [tuple(p) for p in world.get("confound") or []]
+    ds = nlgoals_rs.Dataset(source)
+    part = ds.filter(split=split, levels=[level]) if split else ds.filter(levels=[level])
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=r"`(author_email|eval_env)` is set to None", category=UserWarning)
+        dataset = minari.create_dataset_from_buffers(
+            ident,
+            [],
+            env=_env_spec(level, confound),
+            algorithm_name="BabyAI bot (nlgoals_rs gen-dataset, Minigrid's bot)",
+            author="nlgoals export-minari",
+            code_permalink=provenance,
+            description=f"{level} episodes of the gen-dataset dataset {Path(source).name} (nlgoals export-minari)",
+            data_format="hdf5",
+            jpeg_encoding=False,
+        )
+    dataset.storage.update_metadata({"nlgoals_config": config, "nlgoals_complete": False})
+    for lo in range(0, len(part), CHUNK):
+        eps = [part[i] for i in range(lo, min(lo + CHUNK, len(part)))]
+        for ep in eps:
+            m = ep["mission"]
+            if len(m) > MISSION_MAX_LENGTH or not set(m) <= set(MISSION_CHARSET):
+                raise MinariFormatError(
+                    f"episode {ep['split']} {ep['index']}: mission {m!r} is not printable ASCII of at most "
+                    f"{MISSION_MAX_LENGTH} characters (the env's mission space)"
+                )
+        buffers = [_buffer(ep, replay(ep, confound)) for ep in eps]
+        first = dataset.total_episodes
+        dataset.update_dataset_from_buffer(buffers)
+        dataset.storage.update_episode_metadata([_metadata(ep) for ep in eps], range(first, first + len(eps)))
+    dataset.storage.update_metadata({"nlgoals_complete": True})
+    return len(part)
+
+
 def export_minari(
     source: str | os.PathLike,
     name: str,
     *,
     split: str | None = None,
+    workers: int = 0,
     progress: bool = True,
 ) -> list[str]:
     """Write ``source``'s episodes (of ``split``: "train", "val" or None for both) as one Minari
-    dataset per level, under ``MINARI_DATASETS_PATH`` (default ``~/.minari/datasets``); returns
-    their ids. A dataset of the same id is refused, not overwritten."""
+    dataset per level, under ``MINARI_DATASETS_PATH`` (default ``~/.minari/datasets``), levels in
+    parallel on ``workers`` processes (0: one per core); returns their ids. Resumable: a level's
+    finished dataset from the same source and split is kept, an unfinished one is written again; a
+    finished dataset of another source or split under the same id is refused, not overwritten."""
     import minari
+    from minari.namespace import create_namespace, list_local_namespaces
 
     source = Path(source)
-    world = _world(source)
+    _world(source)
     manifest = json.loads((source / "manifest.json").read_text())
     provenance = f"nlgoals-rs {manifest.get('crate_version')} (git {manifest.get('git_revision')})"
-    confound = [tuple(p) for p in world.get("confound") or []]
+    config = json.dumps(manifest["config"], sort_keys=True)
+    if split not in (None, "train", "val"):
+        raise MinariFormatError(f"split must be 'train', 'val' or None, got {split!r}")
     ds = nlgoals_rs.Dataset(source)
-    if split is not None:
-        if split not in ("train", "val"):
-            raise MinariFormatError(f"split must be 'train', 'val' or None, got {split!r}")
-        ds = ds.filter(split=split)
-    levels = sorted({ds.tasks[t] for t in np.unique(ds.info()["task"]).tolist()})
-    ids = {level: dataset_id(level, name) for level in levels}
+    info = ds.info()
+    chosen = info["split"] == {"train": 0, "val": 1}[split] if split else np.ones(len(ds), bool)
+    counts = {ds.tasks[t]: int(n) for t, n in zip(*np.unique(info["task"][chosen], return_counts=True), strict=True)}
+    ids = {level: dataset_id(level, name) for level in sorted(counts)}
     existing = set(minari.list_local_datasets())
-    taken = [i for i in ids.values() if i in existing]
-    if taken:
-        raise MinariFormatError(f"Minari datasets {', '.join(taken)} exist already; delete them or choose another name")
-    from nlgoals_rs.gymnasium_env import MISSION_CHARSET, MISSION_MAX_LENGTH
+    todo = []
+    for level, ident in ids.items():
+        if ident in existing:
+            meta = minari.load_dataset(ident).storage.metadata
+            finished = meta.get("nlgoals_complete") is True
+            same = meta.get("nlgoals_config") == config and meta.get("total_episodes") == counts[level]
+            if finished and same:
+                continue  # done by an earlier run
+            if finished:
+                raise MinariFormatError(
+                    f"Minari dataset {ident} exists already, from another dataset or split; delete it or choose "
+                    "another name"
+                )
+            minari.delete_dataset(ident)  # an interrupted run's: write it again
+        todo.append(level)
+    for level in todo:  # namespaces first, so that parallel writers do not race to create them
+        namespace = ids[level].rsplit("/", 1)[0]
+        for k in range(1, namespace.count("/") + 2):
+            ns = "/".join(namespace.split("/")[:k])
+            if ns not in list_local_namespaces():
+                create_namespace(ns)
+    bar = tqdm(total=sum(counts.values()), desc="export-minari", unit="episode", disable=not progress)
+    bar.update(sum(counts[lv] for lv in ids if lv not in todo))
+    jobs = [(str(source), level, split, ids[level], config, provenance) for level in todo]
+    n = min(workers or os.cpu_count() or 1, max(len(jobs), 1))
+    if n <= 1:
+        for job in jobs:
+            bar.update(_export_level(*job))
+    else:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    bar = tqdm(total=len(ds), desc="export-minari", unit="episode", disable=not progress)
-    for level in levels:
-        part = ds.filter(levels=[level])
-        spec = _env_spec(level, confound)
-        with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", message=r"`(author_email|eval_env)` is set to None", category=UserWarning)
-            dataset = minari.create_dataset_from_buffers(
-                ids[level],
-                [],
-                env=spec,
-                algorithm_name="BabyAI bot (nlgoals_rs gen-dataset, Minigrid's bot)",
-                author="nlgoals export-minari",
-                code_permalink=provenance,
-                description=f"{level} episodes of the gen-dataset dataset {source.name} (nlgoals export-minari)",
-                data_format="hdf5",
-                jpeg_encoding=False,
-            )
-        for lo in range(0, len(part), CHUNK):
-            eps = [part[i] for i in range(lo, min(lo + CHUNK, len(part)))]
-            for ep in eps:
-                m = ep["mission"]
-                if len(m) > MISSION_MAX_LENGTH or not set(m) <= set(MISSION_CHARSET):
-                    raise MinariFormatError(
-                        f"episode {ep['split']} {ep['index']}: mission {m!r} is not printable ASCII of at most "
-                        f"{MISSION_MAX_LENGTH} characters (the env's mission space)"
-                    )
-            buffers = [_buffer(ep, replay(ep, confound)) for ep in eps]
-            first = dataset.total_episodes
-            dataset.update_dataset_from_buffer(buffers)
-            if lo == 0:
-                dataset.storage.update_metadata({"nlgoals_config": json.dumps(manifest["config"], sort_keys=True)})
-            dataset.storage.update_episode_metadata([_metadata(ep) for ep in eps], range(first, first + len(eps)))
-            bar.update(len(eps))
+        with ProcessPoolExecutor(n, mp_context=mp.get_context("spawn")) as pool:
+            for done in as_completed([pool.submit(_export_level, *job) for job in jobs]):
+                bar.update(done.result())
     bar.close()
     return list(ids.values())
 
@@ -277,6 +319,7 @@ def add_arguments(p) -> None:
     p.add_argument("dataset", help="a BabyAI dataset directory (gen-dataset)")
     p.add_argument("name", help="dataset name: each level's part becomes nlgoals/<level>/<name>-v0")
     p.add_argument("--split", choices=["train", "val", "both"], default="train", help="which episodes (default train)")
+    p.add_argument("--workers", type=int, default=0, help="levels written in parallel processes (0: one per core)")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(run=_run)
 
@@ -284,7 +327,7 @@ def add_arguments(p) -> None:
 def _run(args) -> int:
     split = None if args.split == "both" else args.split
     try:
-        ids = export_minari(args.dataset, args.name, split=split, progress=not args.no_progress)
+        ids = export_minari(args.dataset, args.name, split=split, workers=args.workers, progress=not args.no_progress)
     except (MinariFormatError, nlgoals_rs.DatasetError) as e:
         print(f"nlgoals export-minari: {e}", file=sys.stderr)
         return 2
