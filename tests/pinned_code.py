@@ -95,3 +95,42 @@ def import_minari_checks() -> types.ModuleType:
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def import_calvin_data_module():
+    """A function building CALVIN's ``CalvinDataModule`` (from its own hydra config: ``vision_lang``
+    datasets, the static camera, robot and scene state, absolute actions) on a dataset root, set
+    up, with no image transforms. PyTorch Lightning 2 moved ``CombinedLoader`` out of
+    ``pytorch_lightning.trainer.supporters``, which CALVIN imports it from; that module is stood in
+    for by one holding Lightning's own class."""
+    import_calvin()
+    if "pytorch_lightning.trainer.supporters" not in sys.modules:
+        from pytorch_lightning.utilities.combined_loader import CombinedLoader
+
+        supporters = types.ModuleType("pytorch_lightning.trainer.supporters")
+        supporters.CombinedLoader = CombinedLoader
+        sys.modules["pytorch_lightning.trainer.supporters"] = supporters
+    import calvin_agent
+    import hydra
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    conf = Path(calvin_agent.__file__).parents[1] / "conf"
+
+    def build(root):
+        overrides = [
+            "datamodule/datasets=vision_lang",
+            "datamodule/observation_space=lang_rgb_static_robot_scene_abs_act",
+            f"datamodule.root_data_dir={root}",
+            "hydra/job_logging=default",
+            "hydra/hydra_logging=default",
+        ]
+        with initialize_config_dir(config_dir=str(conf), version_base=None):
+            cfg = compose("config", overrides=overrides)
+        none = {"rgb_static": [], "robot_obs": [], "scene_obs": []}
+        dm = hydra.utils.instantiate(cfg.datamodule, transforms=OmegaConf.create({"train": none, "val": none}))
+        dm.prepare_data()
+        dm.setup()
+        return dm
+
+    return build

@@ -673,3 +673,54 @@ def test_a_planted_pickle_is_refused_and_runs_nothing(tmp_path):
     assert not marker.exists()
     with pytest.raises(ValueError, match="pickled objects where an array of numbers"):
         load_npy(lang)
+
+
+# -- (d) the round trip through CALVIN's own loader ----------------------------------------------------
+
+
+def test_calvins_data_module_loads_the_export_and_its_windows_are_the_sources_frames(play, exported):
+    """export-calvin -> CALVIN's ``CalvinDataModule`` (its hydra config, ``DiskDataset``s of both
+    kinds) -> the windows it serves equal the source shards' frames, states and actions (CALVIN's
+    code fetched at a pinned commit; skipped without it)."""
+    import torch
+    from pinned_code import import_calvin_data_module
+
+    calvin_data_module = import_calvin_data_module()
+    from nlgoals.data.calvin_export import hold_action
+    from nlgoals.data.tabletop import ProprioNormaliser
+
+    dm = calvin_data_module(exported)
+    src = nlgoals_rs.TabletopDataset(play)
+    info = src.info()
+    # Global frame -> (episode, state), as the export numbers them: training episodes, then validation.
+    where, g = {}, 0
+    for code in (0, 1):
+        for i in np.flatnonzero(info["split"] == code).tolist():
+            for t in range(int(info["length"][i]) + 1):
+                where[g] = (i, t)
+                g += 1
+    normalise = ProprioNormaliser(**{k: src.manifest["statistics"]["robot_obs"][k] for k in ("mean", "std")})
+    checked = 0
+    for kind, ds in sorted(dm.val_datasets.items()):
+        window = ds.min_window_size  # every start serves at least this many frames
+        for idx in (0, len(ds) // 2, len(ds) - 1):
+            item = ds[(idx, window)]  # padded to max_window_size by repeating the last frame: compare the window
+            start = int(ds.episode_lookup[idx])
+            i, t0 = where[start]
+            ep = src[i]
+            assert all(where[start + k] == (i, t0 + k) for k in range(window)), "a window stays in its episode"
+            rows = slice(t0, t0 + window)
+            w = slice(0, window)
+            np.testing.assert_array_equal(item["state_info"]["robot_obs"][w].numpy(), ep["robot_obs"][rows])
+            np.testing.assert_array_equal(item["state_info"]["scene_obs"][w].numpy(), ep["scene_obs"][rows])
+            frames = src.frames(i, "rgb_static", t0, t0 + window)
+            assert item["rgb_obs"]["rgb_static"].dtype == torch.uint8
+            np.testing.assert_array_equal(item["rgb_obs"]["rgb_static"][w].permute(0, 2, 3, 1).numpy(), frames)
+            # The episode's last state has no action; the export gives it the hold action.
+            actions = np.concatenate([ep["actions"], hold_action(ep["robot_obs"][-1])[0][None]])
+            np.testing.assert_allclose(item["actions"][w].numpy(), actions[rows], rtol=0, atol=1e-6)
+            np.testing.assert_allclose(item["robot_obs"][w].numpy(), normalise(ep["robot_obs"][rows]), atol=1e-4)
+            if kind == "lang":
+                assert item["lang"].shape == (384,)
+            checked += 1
+    assert checked == 6
