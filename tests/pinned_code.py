@@ -35,7 +35,7 @@ def cache_dir() -> Path:
 
 def _fetch(repo: str, commit: str, into: Path) -> None:
     url = f"https://codeload.github.com/{repo}/tar.gz/{commit}"
-    with urllib.request.urlopen(url, timeout=30) as r:
+    with urllib.request.urlopen(url, timeout=20) as r:
         data = r.read()
     part = into.with_name(into.name + ".part")
     with tarfile.open(fileobj=io.BytesIO(data), mode="r:gz") as tar:
@@ -50,19 +50,27 @@ def _fetch(repo: str, commit: str, into: Path) -> None:
     part.rename(into)
 
 
+#: Why a fetch failed in this process, per repository: later tests skip at once instead of
+#: waiting for the network again.
+_FAILED: dict[str, str] = {}
+
+
 def checkout(repo: str) -> Path:
     """The pinned checkout of ``repo`` ("owner/name"), fetched once; skips the test where it cannot be."""
     commit = COMMITS[repo]
     path = cache_dir() / f"{repo.split('/')[1]}-{commit}"
+    if repo in _FAILED:
+        pytest.skip(_FAILED[repo])
     if not (path / _MARKER).exists():
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
             _fetch(repo, commit, path)
         except OSError as e:  # URLError, timeouts and refused connections are OSErrors
-            pytest.skip(
+            _FAILED[repo] = (
                 f"{repo}@{commit[:7]} could not be fetched ({e}); put a checkout at {path} (with a "
                 f"{_MARKER} file holding the commit) or point NLGOALS_PINNED_DIR at a directory that has one"
             )
+            pytest.skip(_FAILED[repo])
     if (path / _MARKER).read_text().strip() != commit:
         pytest.skip(f"{path}: {_MARKER} names another commit than {commit}")
     return path
