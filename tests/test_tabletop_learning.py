@@ -460,7 +460,10 @@ def test_gcbc_trains_on_textual_goals_of_language_windows_beside_visual_ones(tin
     assert frames.shape == (3, 5, 1) and lens.tolist() == [3, 2, 5] and frames[0, 4, 0] == 0
 
 
-def test_sequential_chains_match_calvins_evaluate_policy_on_our_env_with_the_gcbc(tiny_run, tmp_path, monkeypatch):
+@pytest.mark.parametrize("chains", [4, pytest.param(100, marks=pytest.mark.slow)])
+def test_sequential_chains_match_calvins_evaluate_policy_on_our_env_with_the_gcbc(
+    tiny_run, tmp_path, monkeypatch, chains
+):
     """CALVIN's own ``evaluate_policy`` with ``CalvinModel`` around the GCBC, on ``CalvinEnv`` built
     from an exported ``merged_config.yaml``, gives the chains ``evaluate_chains(sequential=True)``
     gives (CALVIN's code fetched at a pinned commit; skipped without it)."""
@@ -475,7 +478,6 @@ def test_sequential_chains_match_calvins_evaluate_policy_on_our_env_with_the_gcb
     calvin = import_calvin()
     _, out, _ = tiny_run
     ckpt = out / "gcbc" / "checkpoint.pt"
-    chains = 4
     ours = evaluate_chains(ckpt, ChainEvalConfig(num_sequences=chains, sequential=True, threads=1), progress=False)
     hydra = tmp_path / "validation" / ".hydra"
     hydra.mkdir(parents=True)
