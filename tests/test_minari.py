@@ -53,7 +53,7 @@ def egocentric(ep: dict, t: int) -> np.ndarray:
 
 
 def test_each_level_reads_back_episode_for_episode_equal_to_our_reader(babyai_small, exported):
-    from nlgoals.data.minari_format import METADATA_FIELDS, dataset_id
+    from nlgoals.data.minari_format import METADATA_FIELDS, dataset_id, episode_fields
 
     ours = nlgoals_rs.Dataset(babyai_small)
     assert sorted(exported) == sorted(dataset_id(level, "babyai-small") for level in ours.tasks)
@@ -80,9 +80,10 @@ def test_each_level_reads_back_episode_for_episode_equal_to_our_reader(babyai_sm
             np.testing.assert_array_equal(episode.infos["carrying"], ep["carrying"])
             meta = metadata[k]
             assert int(meta["seed"]) == int(ep["seed"])
+            fields = episode_fields(meta)
+            assert set(fields) == set(METADATA_FIELDS)
             for f in METADATA_FIELDS:
-                want = -1 if ep[f] is None else ep[f]
-                assert meta[f"nlgoals_{f}"] == want, f
+                assert fields[f] == pytest.approx(ep[f]) if isinstance(ep[f], float) else fields[f] == ep[f], f
             seen += 1
     assert seen == len(ours)
 

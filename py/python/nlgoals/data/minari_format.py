@@ -14,9 +14,10 @@ episodes came from. In each episode:
   ``truncations``.
 - ``infos``: the stored states as they are, ``grid`` (W, H, 3), ``agent_pos``, ``agent_dir`` and
   ``carrying``. The replay is checked against them.
-- Episode metadata (``seed`` and ``nlgoals_*``): the fields our reader gives that are not per
-  step (mission, paraphrase, level, task, split, index, retries, success, max_steps,
-  post_action, post_reward; -1 where ours is None).
+- Episode metadata: ``seed``, and ``nlgoals``, a JSON object of the fields our reader gives that are
+  not per step (mission, paraphrase, level, task, split, index, retries, success, max_steps,
+  post_action, post_reward). One attribute rather than eleven: HDF5 attributes cost a third of
+  the export's time.
 
 Each dataset's metadata also holds the generator configuration (``nlgoals_config``). Data are stored
 raw (hdf5, no JPEG), so nothing is lost: the import places every episode where that
@@ -40,7 +41,7 @@ import nlgoals_rs
 
 #: Episodes written to the HDF5 file at once.
 CHUNK = 512
-#: Per-episode fields kept as Minari episode metadata (``nlgoals_<field>``).
+#: Per-episode fields kept in the episode metadata's ``nlgoals`` JSON object.
 METADATA_FIELDS = (
     "mission",
     "paraphrase",
@@ -132,11 +133,14 @@ def _buffer(ep: dict, replayed: dict):
 
 
 def _metadata(ep: dict) -> dict:
-    out = {}
-    for f in METADATA_FIELDS:
-        v = ep[f]
-        out[f"nlgoals_{f}"] = -1 if v is None else v
-    return out
+    fields = {f: ep[f] for f in METADATA_FIELDS}
+    fields["post_reward"] = None if fields["post_reward"] is None else float(fields["post_reward"])
+    return {"nlgoals": json.dumps(fields)}
+
+
+def episode_fields(meta: dict) -> dict:
+    """The fields ``export-minari`` keeps in an episode's metadata (``get_episode_metadata``'s dict)."""
+    return json.loads(meta["nlgoals"])
 
 
 def _export_level(source: str, level: str, split: str | None, ident: str, config: str, provenance: str) -> int:
@@ -250,10 +254,6 @@ def export_minari(
 
 def _from_minari(episode, meta: dict) -> dict:
     """An episode as ``Dataset.__getitem__`` gives it (what the import writes), from Minari's."""
-
-    def none(v):
-        return None if v is None or (not isinstance(v, str) and v == -1) else v
-
     infos = episode.infos
     return {
         "grids": np.ascontiguousarray(infos["grid"], np.uint8),
@@ -263,17 +263,7 @@ def _from_minari(episode, meta: dict) -> dict:
         "actions": np.ascontiguousarray(episode.actions, np.uint8),
         "rewards": np.ascontiguousarray(episode.rewards, np.float32),
         "seed": int(meta["seed"]),
-        "mission": str(meta["nlgoals_mission"]),
-        "paraphrase": none(meta["nlgoals_paraphrase"]),
-        "level": str(meta["nlgoals_level"]),
-        "task": int(meta["nlgoals_task"]),
-        "split": str(meta["nlgoals_split"]),
-        "index": int(meta["nlgoals_index"]),
-        "retries": int(meta["nlgoals_retries"]),
-        "success": bool(meta["nlgoals_success"]),
-        "max_steps": int(meta["nlgoals_max_steps"]),
-        "post_action": None if none(meta["nlgoals_post_action"]) is None else int(meta["nlgoals_post_action"]),
-        "post_reward": None if none(meta["nlgoals_post_reward"]) is None else float(meta["nlgoals_post_reward"]),
+        **episode_fields(meta),
     }
 
 
