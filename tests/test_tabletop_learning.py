@@ -473,12 +473,16 @@ def test_sequential_chains_match_calvins_evaluate_policy_on_our_env_with_the_gcb
     from nlgoals.data.calvin_export import merged_config_yaml
     from nlgoals.eval.calvin import CalvinModel
     from nlgoals.eval.phrasings import held_out_instruction
-    from nlgoals.eval.tabletop import ChainEvalConfig, evaluate_chains
+    from nlgoals.eval.tabletop import ChainEvalConfig, PolicyDriver, evaluate_chains
 
     calvin = import_calvin()
     _, out, _ = tiny_run
     ckpt = out / "gcbc" / "checkpoint.pt"
+    # Both loops act through PolicyDriver: record every action each one computes.
+    acted, real_act = [], PolicyDriver.act
+    monkeypatch.setattr(PolicyDriver, "act", lambda self, *a: acted.append(real_act(self, *a)) or acted[-1])
     ours = evaluate_chains(ckpt, ChainEvalConfig(num_sequences=chains, sequential=True, threads=1), progress=False)
+    our_actions, acted[:] = list(acted), []
     hydra = tmp_path / "validation" / ".hydra"
     hydra.mkdir(parents=True)
     (hydra / "merged_config.yaml").write_text(merged_config_yaml("calvin_scene_D", ["rgb_static"]))
@@ -490,6 +494,10 @@ def test_sequential_chains_match_calvins_evaluate_policy_on_our_env_with_the_gcb
     monkeypatch.setattr(calvin, "NUM_SEQUENCES", chains)
     results = calvin.evaluate_policy(model, env, epoch=0, eval_log_dir=tmp_path / "log")
     assert list(results) == ours["completed"]
+    # The same actions, step for step: the same trajectories, not only the same counts.
+    assert len(acted) == len(our_actions) > 0
+    for k, (theirs_a, ours_a) in enumerate(zip(acted, our_actions, strict=True)):
+        np.testing.assert_array_equal(theirs_a, ours_a, err_msg=f"step {k}")
     theirs = json.loads((tmp_path / "log" / "results.json").read_text())["0"]
     assert theirs["avg_seq_len"] == pytest.approx(ours["average_length"])
     assert [theirs["chain_sr"][str(i)] for i in range(1, 6)] == pytest.approx(
