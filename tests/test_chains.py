@@ -220,12 +220,20 @@ def test_the_neutral_robot_obs_is_the_envs_rest_pose():
     np.testing.assert_allclose(r[:6], neutral[:6], atol=1e-4)
 
 
+def test_chains_start_from_calvins_literal_robot_state_within_1e5_of_the_rest_pose():
+    # CALVIN's get_env_state_for_initial_condition resets every chain to its 8-digit literal; it is
+    # the rest pose as CALVIN recorded it (our q0 FK), rounded.
+    calvin, neutral = chains.CALVIN_START_ROBOT_OBS, chains.NEUTRAL_ROBOT_OBS
+    assert calvin[14] == 1.0 and not np.array_equal(calvin, neutral)
+    np.testing.assert_allclose(calvin, neutral, atol=1e-5)
+
+
 def test_physical_starts_follow_the_symbolic_state():
     table_orders = set()
     for state in chains.symbolic_start_states():
         robot, scene = chains.physical_start(state)
         assert robot.shape == (15,) and scene.shape == (24,)
-        np.testing.assert_array_equal(robot, chains.NEUTRAL_ROBOT_OBS)
+        np.testing.assert_array_equal(robot, chains.CALVIN_START_ROBOT_OBS)
         again = chains.physical_start(dict(reversed(state.items())))
         np.testing.assert_array_equal(again[1], scene)
         assert scene[0] == (0.28 if state["slider"] == "left" else 0.0)

@@ -297,6 +297,18 @@ NEUTRAL_ROBOT_OBS = np.array(
         1.0,
     ]
 )
+#: The robot state CALVIN's evaluation resets every chain to (``get_env_state_for_initial_condition``'s
+#: literal, 8 digits): the neutral arm as CALVIN recorded it, within 1e-5 rad of q0. Chains start
+#: here, so that our evaluator and CALVIN's own loop on our env start from the same bits.
+CALVIN_START_ROBOT_OBS = np.array(
+    [
+        *(0.02586889, -0.2313129, 0.5712808),
+        *(3.09045411, -0.02908596, 1.50013585),
+        0.07999963,
+        *(-1.21779124, 1.03987629, 2.11978254, -2.34205014, -0.87015899, 1.64119093, 0.55344928),
+        1.0,
+    ]
+)
 #: scene_obs indices: door, drawer, button, switch, bulb, LED, then 6 per block (xyz, Euler xyz).
 SLIDE, DRAWER, BUTTON, SWITCH, LIGHTBULB, LED = range(6)
 BLOCK_OFFSET = {"red": 6, "blue": 12, "pink": 18}
@@ -338,7 +350,8 @@ def layout_seed(state: Mapping[str, object]) -> int:
 
 
 def physical_start(state: Mapping[str, object]) -> tuple[np.ndarray, np.ndarray]:
-    """``(robot_obs (15,), scene_obs (24,))`` for a start state, as CALVIN's ``get_env_state_for_initial_condition``.
+    """``(robot_obs (15,), scene_obs (24,))`` for a start state, as CALVIN's ``get_env_state_for_initial_condition``:
+    the robot at :data:`CALVIN_START_ROBOT_OBS`.
 
     Door 0.28 if ``"left"``, drawer 0.22 if open, button 0, switch 0.088 if the bulb is on, bulb
     and LED copied. Blocks in the slider sit at its compartment's spot; on the table red takes
@@ -365,4 +378,4 @@ def physical_start(state: Mapping[str, object]) -> tuple[np.ndarray, np.ndarray]
             raise ValueError(f"{b}_block: no physical start for a block at {place!r}")
         # Drawn for every block in this order whatever its place, as CALVIN does.
         scene[k + 5] = rng.uniform(*YAW_RANGE)
-    return NEUTRAL_ROBOT_OBS.copy(), scene
+    return CALVIN_START_ROBOT_OBS.copy(), scene
