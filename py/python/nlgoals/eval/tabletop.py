@@ -119,14 +119,13 @@ class PolicyDriver:
         n: int,
         *,
         seed: int = 0,
-        generator: torch.Generator | None = None,
     ):
         self.policy, self.goals, self.normaliser = policy, goals, normaliser
         self.policy_size, self.backbone_size = frame_sizes
         params = list(policy.parameters()) if hasattr(policy, "parameters") else []
         self.device = params[0].device if params else torch.device("cpu")
         self.spec = torch.zeros(n, goals.dim, device=self.device)
-        self.generator = generator if generator is not None else torch.Generator(self.device).manual_seed(seed)
+        self.generator = torch.Generator(self.device).manual_seed(seed)
         #: The last actions sent to the envs (n, 7).
         self.sent = np.zeros((n, 7))
         self.sent[:, 6] = 1.0
