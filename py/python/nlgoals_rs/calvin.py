@@ -182,7 +182,6 @@ class CalvinEnv:
         self.cameras = _camera_names(cameras)
         self.env = TabletopEnv(cameras=bool(self.cameras), scene=_scene_letter(scene_cfg, scene))
         self._seeds = np.random.SeedSequence(int(seed))
-        self._resets = 0
         self.gripper_action = 1  # CALVIN's robot starts with the gripper command open
         self._obs = self.env.observation()
 
@@ -194,13 +193,12 @@ class CalvinEnv:
     def seed(self, seed: int | None = None) -> list[int]:
         """Reseed the stream that places blocks on a reset without ``scene_obs``."""
         seed = 0 if seed is None else int(seed)
-        self._seeds, self._resets = np.random.SeedSequence(seed), 0
+        self._seeds = np.random.SeedSequence(seed)
         return [seed]
 
     def _sampled_start(self, seed: int | None) -> np.ndarray:
         if seed is None:
             seed = int(self._seeds.spawn(1)[0].generate_state(1, np.uint64)[0] >> np.uint64(1))
-        self._resets += 1
         return self.env.reset(seed)["scene_obs"]
 
     def reset(self, robot_obs: Any = None, scene_obs: Any = None, seed: int | None = None) -> dict[str, Any]:
